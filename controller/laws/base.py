@@ -1,0 +1,52 @@
+"""The one interface every control law offers to the co-simulation master.
+
+A law is defined in continuous time by `continuous(t, q, dq, x)`: the torque and the
+derivative of the law's own states `x` (for the proposed law: the integral of sigma per joint
+and omega_hat). The sampled controller that the master runs (`step`) evaluates it once per
+control period and advances `x` with that period; a continuous-time reference (solve_ivp)
+integrates the same function together with the plant.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+# Names and order of the values `signals()` returns, as the CSV columns of contracts.md §4.
+SIGNAL_NAMES: tuple[str, ...] = (
+    "qd1", "qd2", "e1", "e2",
+    "alpha", "beta", "lambda", "b1", "omega_hat",
+    "f_hat1", "f_hat2", "d_hat1", "d_hat2",
+)
+
+
+class ControlLaw(ABC):
+    """A sampled control law with period `period` (s)."""
+
+    period: float
+
+    @property
+    @abstractmethod
+    def n_states(self) -> int:
+        """Length of the law's own state vector x (0 for a static law)."""
+
+    @abstractmethod
+    def initial_state(self) -> np.ndarray:
+        """x at t = 0."""
+
+    @abstractmethod
+    def continuous(self, t: float, q, dq, x) -> tuple[tuple[float, float], np.ndarray]:
+        """Torque (tau1, tau2) and dx/dt at time t, joint state (q, dq) and law state x."""
+
+    @abstractmethod
+    def reset(self) -> None:
+        """Back to t = 0: the sampled state is set to initial_state()."""
+
+    @abstractmethod
+    def step(self, t: float, q1: float, q2: float, dq1: float, dq2: float) -> tuple[float, float]:
+        """One control period starting at t: the torque to hold over [t, t + period)."""
+
+    @abstractmethod
+    def signals(self) -> tuple[float, ...]:
+        """The internal signals of the last `step`, in SIGNAL_NAMES order (NaN where none)."""
