@@ -1,0 +1,78 @@
+"""Load a results folder (contracts.md §4) into pandas: the time series from
+`timeseries.csv` or from `run.mcap` (JSON messages), the same frame either way."""
+
+from __future__ import annotations
+
+import json
+from collections import defaultdict
+from pathlib import Path
+
+import pandas as pd
+
+# The CSV columns of contracts.md §4, in order.
+COLUMNS: tuple[str, ...] = (
+    "t", "q1", "q2", "dq1", "dq2", "qd1", "qd2", "e1", "e2", "tau1", "tau2",
+    "tau_f1", "tau_f2", "tau_d1", "tau_d2",
+    "alpha", "beta", "lambda", "b1", "omega_hat", "f_hat1", "f_hat2", "d_hat1", "d_hat2",
+)
+
+
+def load_csv(folder: Path | str) -> pd.DataFrame:
+    """`timeseries.csv` of a results folder, float columns, row index 0..n-1."""
+    frame = pd.read_csv(Path(folder) / "timeseries.csv", dtype=float)
+    return frame.reset_index(drop=True)
+
+
+def _number(value) -> float:
+    return float("nan") if value is None else float(value)
+
+
+def _flatten(prefix: str, value, out: dict) -> None:
+    """Numbers of a JSON message as flat columns: {"q": [a, b]} -> q1, q2; {"e1": x} -> e1."""
+    if isinstance(value, dict):
+        for key, item in value.items():
+            _flatten(key if not prefix else f"{prefix}_{key}", item, out)
+    elif isinstance(value, (list, tuple)):
+        for index, item in enumerate(value, start=1):
+            _flatten(f"{prefix}{index}", item, out)
+    elif isinstance(value, (int, float)) or value is None:
+        if not isinstance(value, bool):
+            out[prefix] = _number(value)
+
+
+def load_mcap(folder: Path | str) -> pd.DataFrame:
+    """The JSON messages of `run.mcap`, one row per logged time, columns as in the CSV.
+
+    Messages of all topics at the same time are merged into one row; the time is the
+    message's own `t` field when present (exact, as logged), else its log time.
+    """
+    from mcap.reader import make_reader
+
+    rows: dict[float, dict] = defaultdict(dict)
+    with open(Path(folder) / "run.mcap", "rb") as stream:
+        reader = make_reader(stream)
+        for _schema, _channel, message in reader.iter_messages(log_time_order=True):
+            fields: dict[str, float] = {}
+            _flatten("", json.loads(message.data), fields)
+            t = fields.get("t", message.log_time * 1e-9)
+            rows[t].update(fields)
+            rows[t]["t"] = t
+    frame = pd.DataFrame([rows[t] for t in sorted(rows)])
+    ordered = [c for c in COLUMNS if c in frame.columns]
+    frame = frame[ordered].astype(float)
+    return frame.reset_index(drop=True)
+
+
+def load_timeseries(folder: Path | str, source: str = "csv") -> pd.DataFrame:
+    """The time series of a results folder from `source` = "csv" or "mcap"."""
+    if source == "csv":
+        return load_csv(folder)
+    if source == "mcap":
+        return load_mcap(folder)
+    raise ValueError(f"source must be 'csv' or 'mcap', not {source!r}")
+
+
+def load_summary(folder: Path | str) -> dict:
+    """`summary.json` of a results folder."""
+    return json.loads((Path(folder) / "summary.json").read_text())
+

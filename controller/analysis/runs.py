@@ -1,0 +1,117 @@
+"""Run a scenario, or reuse its results when `results/<stem>/` already holds a complete run
+of exactly the same scenario (its scenario.toml resolves to the same dict)."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import tempfile
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+
+import pandas as pd
+
+from controller.analysis import paths
+from controller.analysis.loading import load_summary, load_timeseries
+from controller.analysis.metrics import run_figures
+
+RESULT_FILES = ("timeseries.csv", "run.mcap", "summary.json", "scenario.toml")
+
+
+@dataclass
+class Run:
+    """One scenario's results folder."""
+
+    folder: Path
+    scenario: object          # controller.cosim.scenario.Scenario
+    summary: dict
+    reused: bool              # True when loaded from an earlier identical run
+
+    @cached_property
+    def frame(self) -> pd.DataFrame:
+        return load_timeseries(self.folder, "csv")
+
+    @property
+    def settings(self) -> dict:
+        return self.scenario.to_dict()
+
+    @property
+    def figures(self) -> dict[str, float]:
+        """max, RMS, steady-state max error and peak torque computed from the time series."""
+        return run_figures(self.frame, self.settings["run"]["settling_time"])
+
+    @property
+    def diverged(self) -> bool:
+        return self.summary.get("status") != "ok"
+
+
+def scenario_path(name: str | Path) -> Path:
+    """`fig9` -> <project>/scenarios/fig9.toml; a path is returned as is."""
+    candidate = Path(name)
+    if candidate.suffix == ".toml":
+        return candidate
+    return paths.scenarios_dir() / f"{name}.toml"
+
+
+def load_with_overrides(name: str | Path, overrides: dict | None = None):
+    """The scenario `name` with dotted keys replaced (`{"run.period": 1e-5}`), validated by
+    the co-simulation's own schema (controller.cosim.scenario)."""
+    from controller.cosim.scenario import load_scenario, override
+
+    scenario = load_scenario(scenario_path(name))
+    return override(scenario, overrides) if overrides else scenario
+
+
+def default_stem(name: str | Path, overrides: dict | None = None) -> str:
+    """The scenario's file stem, plus a short hash of the overrides when there are any."""
+    stem = scenario_path(name).stem
+    if not overrides:
+        return stem
+    digest = hashlib.sha1(json.dumps(overrides, sort_keys=True, default=str).encode()).hexdigest()
+    return f"{stem}-{digest[:8]}"
+
+
+def _matches(folder: Path, scenario) -> bool:
+    from controller.cosim.scenario import ScenarioError, load_scenario
+
+    if not all((folder / name).is_file() for name in RESULT_FILES):
+        return False
+    try:
+        return load_scenario(folder / "scenario.toml").to_dict() == scenario.to_dict()
+    except (ScenarioError, OSError, ValueError):
+        return False
+
+
+def run(
+    name: str | Path,
+    overrides: dict | None = None,
+    *,
+    stem: str | None = None,
+    results: Path | None = None,
+    fmu: Path | None = None,
+    force: bool = False,
+) -> Run:
+    """Results of scenario `name` with `overrides`, in `<results>/<stem>/`: loaded when that
+    folder holds a complete run of the same scenario, else run now (written into a fresh
+    folder beside it, then swapped in, so an interrupted run never leaves a mixed folder)."""
+    from controller.cosim import run_scenario
+
+    scenario = load_with_overrides(name, overrides)
+    results = Path(results) if results is not None else paths.results_dir()
+    folder = results / (stem or default_stem(name, overrides))
+    if not force and _matches(folder, scenario):
+        return Run(folder, scenario, load_summary(folder), reused=True)
+
+    results.mkdir(parents=True, exist_ok=True)
+    fresh = Path(tempfile.mkdtemp(prefix=f".{folder.name}-", dir=results))
+    try:
+        run_scenario(scenario, fresh, fmu_path=fmu or paths.fmu_path(scenario.to_dict()["run"]["fmi"]))
+        if folder.exists():
+            shutil.rmtree(folder)
+        fresh.rename(folder)
+    finally:
+        if fresh.exists():
+            shutil.rmtree(fresh)
+    return Run(folder, scenario, load_summary(folder), reused=False)
