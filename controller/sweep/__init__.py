@@ -1,0 +1,16 @@
+"""Sweeps: many variants of one scenario, one Dask task per run (``run-sweep``).
+
+``spec`` reads and checks the sweep file, ``points`` generates, resolves and hashes its points,
+``store`` journals results and writes the tables, ``task`` is what a worker runs, ``cluster``
+picks the Dask cluster, ``runner`` ties them together, ``cli`` is the command.
+"""
+
+from controller.sweep.spec import SweepError, SweepSpec, load_sweep_file, parse_sweep
+
+__all__ = ["SweepError", "SweepSpec", "load_sweep_file", "parse_sweep", "run_sweep"]
+
+
+def run_sweep(*args, **kwargs):
+    """See :func:`controller.sweep.runner.run_sweep` (imported lazily: it loads Dask)."""
+    from controller.sweep.runner import run_sweep as run
+    return run(*args, **kwargs)

@@ -1,0 +1,40 @@
+"""Which Dask cluster a sweep runs on: one it starts itself, or one already running elsewhere."""
+
+from __future__ import annotations
+
+import logging
+import os
+from contextlib import contextmanager
+from typing import Iterator
+
+import dask
+from distributed import Client, LocalCluster
+
+
+def scheduler_address(explicit: str | None = None) -> str | None:
+    """``--scheduler``, else Dask's own setting (env var DASK_SCHEDULER_ADDRESS), else None."""
+    return explicit or dask.config.get("scheduler-address", None) or None
+
+
+@contextmanager
+def sweep_client(scheduler: str | None = None, workers: int | None = None,
+                 wait_timeout: float = 120.0) -> Iterator[Client]:
+    """A client for the sweep.
+
+    With a scheduler address: connect to that cluster and start nothing (``workers`` = wait
+    until that many workers have joined). Without: a LocalCluster of ``workers`` (default: one
+    per core) single-threaded worker processes, stopped on exit. One thread per process
+    because a run is pure-Python CPU work that the GIL would serialise.
+    """
+    address = scheduler_address(scheduler)
+    if address:
+        with Client(address, timeout=wait_timeout) as client:
+            if workers:
+                client.wait_for_workers(workers, timeout=wait_timeout)
+            yield client
+        return
+    n = workers or os.cpu_count() or 1
+    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                      dashboard_address=None, silence_logs=logging.ERROR) as cluster, \
+            Client(cluster) as client:
+        yield client

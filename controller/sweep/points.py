@@ -1,0 +1,172 @@
+"""The points of a sweep: generated from the spec, checked against the base scenario, resolved.
+
+A point is the base scenario with the ``[fixed]`` keys and the point's own values set, passed
+through the scenario validator (:func:`controller.cosim.scenario.scenario_from_dict`) and
+written back fully resolved (``Scenario.to_dict()``). Its identity is the SHA-256 of that
+resolved dict, so a result stays valid however the sweep file that produced it is edited.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import itertools
+import json
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from controller.sweep.spec import Range, SweepError, SweepSpec
+
+
+@dataclass(frozen=True)
+class Point:
+    index: int
+    values: dict[str, Any]   # varied dotted key -> value as applied
+    scenario: dict           # resolved scenario (Scenario.to_dict())
+    hash: str                # scenario_hash(scenario)
+    logs: bool               # keep the full per-point logs
+
+
+def scenario_hash(resolved: dict) -> str:
+    """SHA-256 of a resolved scenario dict in canonical JSON (sorted keys, exact float repr)."""
+    text = json.dumps(resolved, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def flatten(tree: dict, prefix: str = "") -> dict[str, Any]:
+    """{dotted key: leaf} of a nested dict; lists are leaves."""
+    flat: dict[str, Any] = {}
+    for key, value in tree.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            flat.update(flatten(value, name + "."))
+        else:
+            flat[name] = value
+    return flat
+
+
+def set_dotted(tree: dict, key: str, value: Any) -> None:
+    *parents, leaf = key.split(".")
+    for name in parents:
+        tree = tree[name]
+    tree[leaf] = value
+
+
+def coerce(value: Any, like: Any, fail) -> Any:
+    """``value`` as the type of the base scenario's ``like``, or ``fail(problem)``."""
+    if isinstance(like, bool):
+        if not isinstance(value, bool):
+            fail(f"must be true or false like the base scenario's value, got {value!r}")
+        return value
+    if isinstance(like, int):
+        if isinstance(value, float) and value.is_integer():
+            return int(value)
+        if not isinstance(value, int) or isinstance(value, bool):
+            fail(f"must be an integer like the base scenario's value {like!r}, got {value!r}")
+        return value
+    if isinstance(like, float):
+        if not isinstance(value, (int, float)) or isinstance(value, bool):
+            fail(f"must be a number like the base scenario's value {like!r}, got {value!r}")
+        return float(value)
+    if isinstance(like, str):
+        if not isinstance(value, str):
+            fail(f"must be a string like the base scenario's value {like!r}, got {value!r}")
+        return value
+    if isinstance(like, list):
+        if not isinstance(value, list) or len(value) != len(like):
+            fail(f"must be a list of {len(like)} like the base scenario's value {like!r}, got {value!r}")
+        return [coerce(v, l, fail) for v, l in zip(value, like)]
+    fail(f"cannot be varied (base value {like!r})")
+
+
+def _draws(spec: SweepSpec, base_flat: dict) -> list[dict[str, Any]]:
+    """The raw values of every point, in generation order."""
+    if spec.mode == "grid":
+        axes = [ax.values() if isinstance(ax, Range) else ax for ax in spec.grid.values()]
+        return [dict(zip(spec.grid, combo)) for combo in itertools.product(*axes)]
+    if spec.mode == "points":
+        return [dict(p) for p in spec.points]
+    rng = np.random.default_rng(spec.random_seed)
+    columns = {}
+    for key, (low, high) in spec.random_ranges.items():
+        like = base_flat.get(key)
+        if isinstance(like, int) and not isinstance(like, bool):
+            columns[key] = [int(v) for v in rng.integers(int(low), int(high), endpoint=True,
+                                                         size=spec.random_n)]
+        else:
+            columns[key] = [float(v) for v in rng.uniform(low, high, size=spec.random_n)]
+    return [{k: columns[k][i] for k in columns} for i in range(spec.random_n)]
+
+
+def _where(spec: SweepSpec, index: int, key: str) -> str:
+    if spec.mode == "grid":
+        return f"grid.{key}"
+    if spec.mode == "points":
+        return f"points[{index}].{key}"
+    return f"random.ranges.{key}"
+
+
+def resolve_points(spec: SweepSpec, base: dict | None = None) -> list[Point]:
+    """Every point of the sweep, checked and resolved; raises SweepError on the first problem.
+
+    ``base`` is the base scenario's resolved dict (default: loaded from ``spec.base``)."""
+    from controller.cosim.scenario import (PLANT_DEFAULTS, ScenarioError, load_scenario,
+                                           scenario_from_dict)
+
+    if base is None:
+        try:
+            base = load_scenario(spec.base).to_dict()
+        except ScenarioError as err:  # the base file's own one-line message
+            raise SweepError(spec.source, "base", f"bad base scenario: {err}") from None
+    # [plant] of a resolved scenario lists only what it sets; every FMU parameter is a key of it
+    # all the same, with the FMU's default (contracts.md §1).
+    base_flat = {**{f"plant.{k}": v for k, v in PLANT_DEFAULTS.items()}, **flatten(base)}
+
+    def check_key(key: str, where: str) -> None:
+        if key not in base_flat:
+            raise SweepError(spec.source, where, f"the base scenario {spec.base.name} has no key {key}")
+
+    def typed(key: str, value: Any, where: str) -> Any:
+        def fail(problem: str):
+            raise SweepError(spec.source, where, problem)
+        return coerce(value, base_flat[key], fail)
+
+    fixed = {}
+    for key, value in spec.fixed.items():
+        check_key(key, f"fixed.{key}")
+        fixed[key] = typed(key, value, f"fixed.{key}")
+
+    draws = _draws(spec, base_flat)
+    if isinstance(spec.logs, tuple) and spec.logs and spec.logs[-1] >= len(draws):
+        raise SweepError(spec.source, "logs.points",
+                         f"index {spec.logs[-1]} beyond the {len(draws)} points (0..{len(draws) - 1})")
+
+    points: list[Point] = []
+    seen: dict[str, int] = {}
+    source = str(spec.source)
+    for index, raw_values in enumerate(draws):
+        values = {}
+        for key, value in raw_values.items():
+            where = _where(spec, index, key)
+            check_key(key, where)
+            values[key] = typed(key, value, where)
+        tree = copy.deepcopy(base)
+        for key, value in {**fixed, **values}.items():
+            set_dotted(tree, key, value)
+        try:
+            resolved = scenario_from_dict(tree, source).to_dict()
+        except ScenarioError as err:
+            problem = str(err).removeprefix(f"{source}: ")
+            bad = next((k for k in values if problem.startswith(f"{k}:")), None)
+            where = _where(spec, index, bad) if bad else f"point {index}"
+            raise SweepError(spec.source, where, f"refused by the scenario: {problem}") from None
+        digest = scenario_hash(resolved)
+        if digest in seen:
+            raise SweepError(spec.source, f"point {index}",
+                             f"the same scenario as point {seen[digest]} ({values})")
+        seen[digest] = index
+        logs = spec.logs == "all" or index in spec.logs
+        points.append(Point(index, values, resolved, digest, logs))
+    return points

@@ -1,0 +1,176 @@
+"""Run a sweep: each point without a result becomes one Dask task, results are journaled as
+they arrive, and the tables are rebuilt from the journal (see :mod:`controller.sweep.store`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import sys
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+from distributed import Client, as_completed
+from distributed.client import FutureCancelledError
+
+from controller.sweep.cluster import sweep_client
+from controller.sweep.points import Point, resolve_points
+from controller.sweep.spec import SweepError, SweepSpec, load_sweep_file
+from controller.sweep.store import ResultStore
+from controller.sweep.task import run_point
+
+TABLE_EVERY_S = 10.0  # rewrite the tables at most this often while running (and at the end)
+
+
+@dataclass
+class SweepOutcome:
+    out_dir: Path
+    points: int                      # points in the sweep
+    skipped: int                     # already had a result when the run started
+    counts: Counter = field(default_factory=Counter)  # status -> points run now
+    table: pd.DataFrame | None = None
+    interrupted: bool = False
+
+    @property
+    def failed(self) -> int:
+        return self.counts.get("failed", 0)
+
+
+def default_out_dir(spec: SweepSpec) -> Path:
+    return Path("results") / spec.stem
+
+
+def fmus_for(points: list[Point], fmu_path: str | Path | None = None) -> dict[int, tuple[bytes, str]]:
+    """{FMI version: (FMU bytes, SHA-256)} for the versions the points use, built once here in
+    the client (``fmu_src.build.ensure_fmu``) so that workers need no compiler and no shared disk."""
+    versions = sorted({int(p.scenario.get("run", {}).get("fmi", 2)) for p in points})
+    if fmu_path is not None and len(versions) > 1:
+        raise SweepError("run-sweep", "--fmu", f"gives one FMU but the points use FMI versions {versions}")
+    fmus = {}
+    for version in versions:
+        if fmu_path is None:
+            from fmu_src.build import ensure_fmu
+            path = ensure_fmu(version)
+        else:
+            path = Path(fmu_path)
+        content = path.read_bytes()
+        fmus[version] = (content, hashlib.sha256(content).hexdigest())
+    return fmus
+
+
+def run_sweep(sweep: SweepSpec | str | Path, out_dir: str | Path | None = None, *,
+              client: Client | None = None, scheduler: str | None = None,
+              workers: int | None = None, fmu_path: str | Path | None = None,
+              retry_failed: bool = False, progress: bool | None = None) -> SweepOutcome:
+    """Run every point of ``sweep`` that has no result in ``out_dir`` yet.
+
+    ``client``: an existing Dask client (kept open); otherwise one from
+    :func:`controller.sweep.cluster.sweep_client` (``scheduler``, ``workers``).
+    ``progress``: a progress bar on stderr (default: when stderr is a terminal).
+    Raises SweepError for a bad sweep file, before anything is written.
+    """
+    spec = sweep if isinstance(sweep, SweepSpec) else load_sweep_file(sweep)
+    points = resolve_points(spec)
+    out = Path(out_dir) if out_dir is not None else default_out_dir(spec)
+    with ResultStore(out) as store:
+        if spec.source.is_file():
+            (out / "sweep.toml").write_bytes(spec.source.read_bytes())
+        if retry_failed:
+            store.records = {h: r for h, r in store.records.items() if r["status"] != "failed"}
+        todo = [p for p in points if not store.has(p.hash)]
+        outcome = SweepOutcome(out, len(points), len(points) - len(todo))
+        try:
+            if todo:
+                fmus = fmus_for(todo, fmu_path)
+                def refresh():
+                    store.write_tables(points, spec.varied_keys)
+                if client is not None:
+                    _run_points(client, spec, todo, fmus, store, outcome, progress, refresh)
+                else:
+                    with sweep_client(scheduler, workers) as own:
+                        _run_points(own, spec, todo, fmus, store, outcome, progress, refresh)
+        except KeyboardInterrupt:
+            outcome.interrupted = True
+        finally:
+            outcome.table = store.write_tables(points, spec.varied_keys)
+    return outcome
+
+
+def _run_points(client: Client, spec: SweepSpec, todo: list[Point],
+                fmus: dict[int, tuple[bytes, str]], store: ResultStore,
+                outcome: SweepOutcome, progress: bool | None, refresh_tables) -> None:
+    # The FMU goes to the cluster once; each task names it as a dependency.
+    shipped = {v: (client.scatter(content, broadcast=True, hash=True), sha)
+               for v, (content, sha) in fmus.items()}
+    source = str(spec.base)
+    queue = iter(todo)
+    running = as_completed()
+    by_key: dict[str, Point] = {}
+
+    def window() -> int:
+        # Bound what sits in the scheduler: enough to keep every thread busy, not a million.
+        return max(8, 4 * sum(client.nthreads().values()))
+
+    def submit_more(limit: int) -> None:
+        while running.count() < limit:
+            point = next(queue, None)
+            if point is None:
+                return
+            fmu, sha = shipped[int(point.scenario.get("run", {}).get("fmi", 2))]
+            future = client.submit(run_point, point.scenario, source, fmu, sha, point.logs,
+                                   key=f"run_point-{point.hash}", retries=0)
+            by_key[future.key] = point
+            running.add(future)
+
+    bar = _progress_bar(len(todo) + outcome.skipped, outcome.skipped, progress)
+    limit, limit_at = window(), time.monotonic()
+    tables_at = time.monotonic()
+    try:
+        submit_more(limit)
+        for future in running:
+            point = by_key.pop(future.key)
+            try:
+                result = future.result()
+            except FutureCancelledError:
+                raise  # the client lost the cluster: not a result of this point
+            except Exception as err:  # e.g. KilledWorker: the task killed workers too often
+                result = {"status": "failed", "reason": f"{type(err).__name__}: {err}".replace("\n", " "),
+                          "summary": {}, "files": {}, "worker": "", "task_time_s": float("nan")}
+            future.release()
+            files = result.pop("files", {})
+            if files:
+                store.write_point_files(point, files)
+            store.append({"hash": point.hash, "index": point.index, "values": point.values,
+                          **result, "finished_at": time.time()})
+            outcome.counts[result["status"]] += 1
+            if bar is not None:
+                bar.set_postfix(_postfix(outcome.counts), refresh=False)
+                bar.update(1)
+            now = time.monotonic()
+            if now - limit_at > 10.0:
+                limit, limit_at = window(), now
+            if now - tables_at > TABLE_EVERY_S:
+                refresh_tables()
+                tables_at = now
+            submit_more(limit)
+    finally:
+        if bar is not None:
+            bar.close()
+        running.clear()
+
+
+def _postfix(counts: Counter) -> dict:
+    return {"ok": counts.get("ok", 0), "diverged": counts.get("diverged", 0),
+            "failed": counts.get("failed", 0)}
+
+
+def _progress_bar(total: int, initial: int, progress: bool | None):
+    if progress is None:
+        progress = sys.stderr.isatty()
+    if not progress:
+        return None
+    from tqdm import tqdm
+    return tqdm(total=total, initial=initial, unit="pt", dynamic_ncols=True, file=sys.stderr,
+                desc="sweep", smoothing=0.05)

@@ -1,0 +1,68 @@
+"""What a Dask worker runs for one point: one whole scenario, start to end (one task per run).
+
+Workers need not share a filesystem with the client: the FMU arrives as bytes (scattered once
+per cluster) and is kept per worker host in a temp folder named by its SHA-256; the run writes
+into a private temp folder and the point's files travel back only when its logs are wanted.
+An exception in the run becomes a ``failed`` result, so one bad point never stops a sweep.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import socket
+import tempfile
+import time
+import traceback
+from pathlib import Path
+
+FMU_CACHE = Path(tempfile.gettempdir()) / "twolink-sweep-fmu"
+
+
+def fmu_on_this_host(content: bytes, sha256: str) -> Path:
+    """The FMU as a local file, written once per host and content (atomically)."""
+    path = FMU_CACHE / f"{sha256}.fmu"
+    if path.is_file():
+        return path
+    if hashlib.sha256(content).hexdigest() != sha256:
+        raise ValueError("FMU bytes do not match their SHA-256")
+    FMU_CACHE.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_bytes(content)
+    os.replace(tmp, path)
+    return path
+
+
+def _worker_name() -> str:
+    try:
+        from distributed import get_worker
+        return get_worker().address
+    except (ImportError, ValueError):
+        return f"{socket.gethostname()}:{os.getpid()}"
+
+
+def run_point(scenario: dict, source: str, fmu: bytes, fmu_sha256: str, logs: bool) -> dict:
+    """Run one resolved scenario; return its status, reason, summary and (if ``logs``) files."""
+    from controller.cosim import run_scenario
+    from controller.cosim.scenario import scenario_from_dict
+
+    start = time.perf_counter()
+    result = {"status": "failed", "reason": "", "summary": {}, "files": {},
+              "worker": _worker_name()}
+    try:
+        fmu_path = fmu_on_this_host(fmu, fmu_sha256)
+        with tempfile.TemporaryDirectory(prefix="sweep-point-") as tmp:
+            summary = run_scenario(scenario_from_dict(scenario, source), Path(tmp),
+                                   fmu_path=fmu_path, logs=logs, quiet=True)
+            if logs:
+                result["files"] = {p.name: p.read_bytes() for p in Path(tmp).iterdir() if p.is_file()}
+        result["summary"] = dict(summary)
+        result["status"] = summary.get("status", "ok")
+        if result["status"] != "ok":
+            result["reason"] = f"{result['status']} at t = {summary.get('t_end')} s"
+    except Exception as err:  # any failure of the run is a result of the sweep, not its end
+        last = traceback.extract_tb(err.__traceback__)[-1]
+        result["reason"] = (f"{type(err).__name__}: {err} "
+                            f"({Path(last.filename).name}:{last.lineno})").replace("\n", " ")
+    result["task_time_s"] = time.perf_counter() - start
+    return result
