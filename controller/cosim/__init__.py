@@ -1,0 +1,16 @@
+"""Co-simulation: scenario files, the FMPy master that closes the loop around the plant FMU,
+and the MCAP / CSV / summary logs of a run (contracts.md §2-§4)."""
+
+from controller.cosim.master import RunInterrupted, build_law, run_scenario
+from controller.cosim.scenario import Scenario, ScenarioError, load_scenario, override, scenario_from_dict
+
+__all__ = [
+    "RunInterrupted",
+    "Scenario",
+    "ScenarioError",
+    "build_law",
+    "load_scenario",
+    "override",
+    "run_scenario",
+    "scenario_from_dict",
+]

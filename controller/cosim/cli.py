@@ -1,0 +1,74 @@
+"""`run-scenario SCENARIO.toml [--out DIR] [--fmu PATH] [--fmi 2|3] [--set KEY=VALUE] [--quiet]`
+
+A thin layer over `controller.cosim.run_scenario` (contracts.md §2). Exit status: 0 ok,
+1 diverged, 2 bad input (one line on stderr, no traceback), 128 + signal number when
+interrupted (130 for Ctrl-C, 143 for SIGTERM).
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import tomllib
+from pathlib import Path
+
+from controller.cosim.master import RunInterrupted, run_scenario
+from controller.cosim.scenario import ScenarioError, load_scenario, override
+
+
+def _parse_set(items: list[str], source: str) -> dict:
+    changes = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or not key.strip():
+            raise ScenarioError(source, "--set", f"{item!r} is not KEY=VALUE")
+        try:
+            value = tomllib.loads(f"v = {text}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = text  # a bare word is a string, e.g. controller.law=robust
+        changes[key.strip()] = value
+    return changes
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="run-scenario", description="Run one co-simulation scenario "
+                                "(plant FMU + controller) and write its MCAP, CSV and summary.")
+    p.add_argument("scenario", type=Path, help="scenario TOML file, e.g. scenarios/fig19.toml")
+    p.add_argument("--out", type=Path, default=None, help="results folder (default: results/<scenario stem>/)")
+    p.add_argument("--fmu", type=Path, default=None,
+                   help="plant FMU to use (default: build/fmi<N>/TwoLinkArm.fmu, built when missing or stale)")
+    p.add_argument("--fmi", type=int, choices=(2, 3), default=None, help="FMI version (default: the scenario's run.fmi, 2)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scenario key, e.g. --set run.duration=1.0 (TOML value syntax)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar and no summary line")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        scenario = load_scenario(args.scenario)
+        if args.set:
+            scenario = override(scenario, _parse_set(args.set, scenario.source))
+        out = args.out if args.out is not None else Path("results") / scenario.name
+        summary = run_scenario(scenario, out, fmu_path=args.fmu, fmi=args.fmi, quiet=args.quiet)
+    except ScenarioError as exc:
+        print(exc, file=sys.stderr)
+        return 2
+    except RunInterrupted as exc:
+        where = f"; partial results in {exc.results_dir}" if exc.results_dir else ""
+        print(f"{args.scenario}: interrupted ({exc.summary.get('reason')}){where}", file=sys.stderr)
+        return 128 + (exc.signum or signal.SIGINT)
+    if summary["status"] == "diverged":
+        print(f"{args.scenario}: diverged: {summary['reason']}; results in {out}", file=sys.stderr)
+        return 1
+    if not args.quiet:
+        print(f"{scenario.name}: ok, {summary['steps']} steps ({summary['t_end']:g} s) in "
+              f"{summary['wall_time_s']:.2f} s; max |e| = {summary['max_abs_e1']:.3g}, "
+              f"{summary['max_abs_e2']:.3g} rad; results in {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
