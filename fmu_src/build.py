@@ -1,0 +1,171 @@
+"""Build the TwoLinkArm plant FMUs (FMI 2.0 and 3.0 Co-Simulation) from the C sources beside this file.
+
+The FMI headers come from the installed FMPy package (its ``c-code`` folder); they are never copied
+into the repository. Each FMU is written aside and renamed into place, so a parallel reader or
+builder never sees half a file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import zipfile
+from importlib import metadata
+from pathlib import Path
+
+SOURCE_DIR = Path(__file__).resolve().parent
+MODEL_IDENTIFIER = "TwoLinkArm"
+VERSIONS = (2, 3)
+
+COMMON_SOURCES = ("model.c", "integrator.c")
+HEADERS = ("config.h", "model.h", "integrator.h")
+CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-fPIC", "-shared", "-fvisibility=hidden")
+# Fixed timestamp inside the archives, so the same sources give the same FMU bytes.
+ZIP_DATE = (2020, 1, 1, 0, 0, 0)
+
+
+class BuildError(RuntimeError):
+    """The FMU could not be built (compiler missing or failing, FMPy headers missing)."""
+
+
+def fmi_headers_dir() -> Path:
+    """The FMI 2 and 3 headers shipped with FMPy."""
+    import fmpy
+
+    headers = Path(fmpy.__file__).resolve().parent / "c-code"
+    if not (headers / "fmi2Functions.h").is_file() or not (headers / "fmi3Functions.h").is_file():
+        raise BuildError(f"{headers}: FMPy's FMI headers (fmi2Functions.h, fmi3Functions.h) are missing")
+    return headers
+
+
+def instantiation_token() -> str:
+    """The GUID / instantiation token, defined once in config.h."""
+    text = (SOURCE_DIR / "config.h").read_text()
+    match = re.search(r'#define\s+INSTANTIATION_TOKEN\s+"([^"]+)"', text)
+    if not match:
+        raise BuildError(f"{SOURCE_DIR / 'config.h'}: no INSTANTIATION_TOKEN definition")
+    return match.group(1)
+
+
+def package_version() -> str:
+    try:
+        return metadata.version("twolink-robust-fuzzy")
+    except metadata.PackageNotFoundError:
+        return "0.0.0"
+
+
+def sources(version: int) -> tuple[str, ...]:
+    return COMMON_SOURCES + (f"fmi{version}_wrapper.c",)
+
+
+def binary_dir(version: int) -> str:
+    """Platform folder under binaries/: FMI 2 names (linux64) differ from FMI 3 tuples (x86_64-linux)."""
+    import fmpy
+
+    if fmpy.system != "linux":
+        raise BuildError(f"build-fmu compiles with gcc for Linux only (this is {fmpy.system}); "
+                         "use `fmpy compile` on the built FMU's sources elsewhere")
+    return fmpy.platform if version == 2 else fmpy.platform_tuple
+
+
+def model_description(version: int) -> str:
+    template = (SOURCE_DIR / f"modelDescription_fmi{version}.xml").read_text()
+    return template.replace("@INSTANTIATION_TOKEN@", instantiation_token()).replace("@VERSION@", package_version())
+
+
+def compile_binary(version: int, out_file: Path, compiler: str = "gcc", extra_flags: tuple[str, ...] = ()) -> None:
+    """Compile the shared library of one FMI version with warnings as errors."""
+    if shutil.which(compiler) is None:
+        raise BuildError(f"C compiler '{compiler}' not found on PATH")
+    defines = ("-DFMI3_OVERRIDE_FUNCTION_PREFIX=1",) if version == 3 else ()
+    command = [compiler, *CFLAGS, *extra_flags, *defines, f"-I{SOURCE_DIR}", f"-I{fmi_headers_dir()}",
+               *(str(SOURCE_DIR / name) for name in sources(version)), "-o", str(out_file), "-lm"]
+    result = subprocess.run(command, capture_output=True, text=True)
+    if result.returncode != 0:
+        raise BuildError(f"compiling the FMI {version} binary failed:\n{' '.join(command)}\n{result.stderr}")
+
+
+def _write_fmu(version: int, binary: Path, fmu_file: Path) -> None:
+    def add(zf: zipfile.ZipFile, name: str, data: bytes, executable: bool = False) -> None:
+        info = zipfile.ZipInfo(name, date_time=ZIP_DATE)
+        info.compress_type = zipfile.ZIP_DEFLATED
+        info.external_attr = (0o755 if executable else 0o644) << 16
+        zf.writestr(info, data)
+
+    with zipfile.ZipFile(fmu_file, "w") as zf:
+        add(zf, "modelDescription.xml", model_description(version).encode())
+        add(zf, f"binaries/{binary_dir(version)}/{MODEL_IDENTIFIER}.so", binary.read_bytes(), executable=True)
+        for name in HEADERS + sources(version):
+            add(zf, f"sources/{name}", (SOURCE_DIR / name).read_bytes())
+        if version == 3:
+            add(zf, "sources/buildDescription.xml", (SOURCE_DIR / "buildDescription.xml").read_bytes())
+        add(zf, "documentation/index.html", (SOURCE_DIR / "documentation" / "index.html").read_bytes())
+
+
+def fmu_path(version: int, build_dir: Path | str = Path("build")) -> Path:
+    return Path(build_dir) / f"fmi{version}" / f"{MODEL_IDENTIFIER}.fmu"
+
+
+def build_fmus(versions=VERSIONS, build_dir: Path | str = Path("build")) -> dict[int, Path]:
+    """Build ``build_dir/fmi{2,3}/TwoLinkArm.fmu`` for the given FMI versions; return {version: path}."""
+    built = {}
+    for version in versions:
+        if version not in VERSIONS:
+            raise ValueError(f"FMI version must be one of {VERSIONS}, not {version!r}")
+        target = fmu_path(version, build_dir)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(prefix="twolinkarm-") as tmp:
+            binary = Path(tmp) / f"{MODEL_IDENTIFIER}.so"
+            compile_binary(version, binary)
+            # aside in the target folder (same file system), then an atomic rename
+            fd, aside = tempfile.mkstemp(prefix=f".{MODEL_IDENTIFIER}.", suffix=".fmu.part", dir=target.parent)
+            os.close(fd)
+            try:
+                _write_fmu(version, binary, Path(aside))
+                os.replace(aside, target)
+            finally:
+                if os.path.exists(aside):
+                    os.unlink(aside)
+        built[version] = target
+    return built
+
+
+def _newest_source_mtime() -> float:
+    return max(p.stat().st_mtime for p in SOURCE_DIR.rglob("*")
+               if p.is_file() and "__pycache__" not in p.parts)
+
+
+def ensure_fmu(version: int = 2, build_dir: Path | str = Path("build")) -> Path:
+    """Return the FMU of ``version`` under ``build_dir``, building it when missing or older than fmu_src/."""
+    target = fmu_path(version, build_dir)
+    if not target.is_file() or target.stat().st_mtime < _newest_source_mtime():
+        build_fmus((version,), build_dir)
+    return target
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="build-fmu", description="Build the TwoLinkArm plant FMUs into DIR/fmi2 and DIR/fmi3.")
+    parser.add_argument("--fmi", choices=("2", "3", "all"), default="all", help="FMI version to build (default: all)")
+    parser.add_argument("--out", default="build", metavar="DIR", help="build folder (default: build)")
+    args = parser.parse_args(argv)
+    versions = VERSIONS if args.fmi == "all" else (int(args.fmi),)
+    try:
+        built = build_fmus(versions, Path(args.out))
+    except BuildError as error:
+        print(f"build-fmu: {error}", file=sys.stderr)
+        return 1
+    except OSError as error:
+        print(f"build-fmu: {args.out}: {error.strerror}", file=sys.stderr)
+        return 2
+    for version, path in built.items():
+        print(f"FMI {version}.0: {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,339 @@
+/* FMI 2.0 Co-Simulation entry points of TwoLinkArm: state machine, logging and the
+ * translation to the model / integrator API. No physics here. */
+#include <stdarg.h>
+#include <stdio.h>
+#include <string.h>
+#include <math.h>
+
+#include "fmi2Functions.h"
+#include "config.h"
+#include "model.h"
+#include "integrator.h"
+
+typedef enum {
+    Instantiated = 1 << 0,
+    InitializationMode = 1 << 1,
+    StepComplete = 1 << 2,
+    Terminated = 1 << 3,
+    Error = 1 << 4
+} State;
+
+#define ANY_STATE (Instantiated | InitializationMode | StepComplete | Terminated | Error)
+
+typedef struct {
+    Model model;
+    State state;
+    fmi2Boolean logging_on;
+    char *name;
+    fmi2CallbackFunctions callbacks;
+    double start_time;
+} Instance;
+
+static void log_message(const Instance *inst, fmi2Status status, const char *category, const char *fmt, ...) {
+    char buffer[1024];
+    va_list args;
+    if (!inst || !inst->callbacks.logger) return;
+    if (status == fmi2OK && !inst->logging_on) return;
+    va_start(args, fmt);
+    vsnprintf(buffer, sizeof(buffer), fmt, args);
+    va_end(args);
+    /* the message goes through "%s" so that a '%' in it is never read as a format */
+    inst->callbacks.logger(inst->callbacks.componentEnvironment, inst->name, status, category, "%s", buffer);
+}
+
+/* The one error path: log the reason and leave the function with fmi2Error. */
+#define FAIL(inst, ...) do { \
+        log_message((inst), fmi2Error, "logStatusError", __VA_ARGS__); \
+        return fmi2Error; \
+    } while (0)
+
+#define CHECK(cond, inst, ...) do { if (!(cond)) FAIL(inst, __VA_ARGS__); } while (0)
+
+/* Every function first checks that the instance may be called in its current state. */
+#define ENTER(c, f, allowed) \
+    Instance *inst = (Instance *)(c); \
+    if (!inst) return fmi2Error; \
+    CHECK(inst->state & (allowed), inst, "%s must not be called in the current state", f)
+
+static void *allocate(const Instance *inst, size_t size) {
+    return inst->callbacks.allocateMemory(1, size);
+}
+
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories, const fmi2String categories[]) {
+    ENTER(c, "fmi2SetDebugLogging", ANY_STATE);
+    (void)nCategories; (void)categories;
+    inst->logging_on = loggingOn;
+    return fmi2OK;
+}
+
+fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                              fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
+                              fmi2Boolean visible, fmi2Boolean loggingOn) {
+    Instance *inst;
+    (void)fmuResourceLocation; (void)visible;
+    if (!functions || !functions->allocateMemory || !functions->freeMemory) return NULL;
+    if (!instanceName) instanceName = "";
+    inst = (Instance *)functions->allocateMemory(1, sizeof(Instance));
+    if (!inst) return NULL;
+    memset(inst, 0, sizeof(*inst));
+    inst->callbacks = *functions;
+    inst->logging_on = loggingOn;
+    inst->name = (char *)allocate(inst, strlen(instanceName) + 1);
+    if (!inst->name) { functions->freeMemory(inst); return NULL; }
+    strcpy(inst->name, instanceName);
+    if (fmuType != fmi2CoSimulation) {
+        log_message(inst, fmi2Error, "logStatusError", "TwoLinkArm supports Co-Simulation only");
+        fmi2FreeInstance(inst);
+        return NULL;
+    }
+    if (!fmuGUID || strcmp(fmuGUID, INSTANTIATION_TOKEN) != 0) {
+        log_message(inst, fmi2Error, "logStatusError", "wrong GUID %s, expected %s",
+                    fmuGUID ? fmuGUID : "(null)", INSTANTIATION_TOKEN);
+        fmi2FreeInstance(inst);
+        return NULL;
+    }
+    model_set_defaults(&inst->model);
+    inst->state = Instantiated;
+    return inst;
+}
+
+void fmi2FreeInstance(fmi2Component c) {
+    Instance *inst = (Instance *)c;
+    fmi2CallbackFreeMemory free_memory;
+    if (!inst) return;
+    free_memory = inst->callbacks.freeMemory;
+    free_memory(inst->name);
+    free_memory(inst);
+}
+
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
+                               fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
+    ENTER(c, "fmi2SetupExperiment", Instantiated);
+    (void)toleranceDefined; (void)tolerance; (void)stopTimeDefined; (void)stopTime;
+    CHECK(isfinite(startTime), inst, "fmi2SetupExperiment: startTime = %g is not finite", startTime);
+    inst->start_time = startTime;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
+    ENTER(c, "fmi2EnterInitializationMode", Instantiated);
+    inst->state = InitializationMode;
+    return fmi2OK;
+}
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+    char msg[256];
+    ENTER(c, "fmi2ExitInitializationMode", InitializationMode);
+    if (model_check_parameters(&inst->model, msg, sizeof(msg)) != 0) {
+        inst->state = Error;
+        FAIL(inst, "%s", msg);
+    }
+    model_initialize(&inst->model, inst->start_time);
+    inst->state = StepComplete;
+    return fmi2OK;
+}
+
+fmi2Status fmi2Terminate(fmi2Component c) {
+    ENTER(c, "fmi2Terminate", StepComplete | Error);
+    inst->state = Terminated;
+    return fmi2OK;
+}
+
+fmi2Status fmi2Reset(fmi2Component c) {
+    ENTER(c, "fmi2Reset", ANY_STATE);
+    model_set_defaults(&inst->model);
+    inst->start_time = 0;
+    inst->state = Instantiated;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
+    size_t i;
+    ENTER(c, "fmi2GetReal", ANY_STATE);
+    CHECK(nvr == 0 || (vr && value), inst, "fmi2GetReal: vr or value is NULL");
+    for (i = 0; i < nvr; i++)
+        CHECK(model_get(&inst->model, vr[i], &value[i]) == 0, inst,
+              "fmi2GetReal: unknown value reference %u", (unsigned)vr[i]);
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
+    size_t i;
+    ENTER(c, "fmi2SetReal", Instantiated | InitializationMode | StepComplete);
+    CHECK(nvr == 0 || (vr && value), inst, "fmi2SetReal: vr or value is NULL");
+    for (i = 0; i < nvr; i++) {
+        const int kind = model_variable_kind(vr[i]);
+        CHECK(kind == VAR_INPUT || kind == VAR_PARAMETER, inst,
+              "fmi2SetReal: value reference %u is not an input or a parameter", (unsigned)vr[i]);
+        CHECK(kind == VAR_INPUT || inst->state != StepComplete, inst,
+              "fmi2SetReal: parameter %s is fixed after initialisation", model_variable_name(vr[i]));
+        model_set(&inst->model, vr[i], value[i]);
+    }
+    return fmi2OK;
+}
+
+/* No integer, boolean or string variables: only empty requests succeed. */
+#define NO_VARIABLES(f, T) \
+    fmi2Status f(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, T value[]) { \
+        ENTER(c, #f, ANY_STATE); (void)vr; (void)value; \
+        CHECK(nvr == 0, inst, #f ": TwoLinkArm has no variables of this type"); \
+        return fmi2OK; \
+    }
+NO_VARIABLES(fmi2GetInteger, fmi2Integer)
+NO_VARIABLES(fmi2GetBoolean, fmi2Boolean)
+NO_VARIABLES(fmi2GetString, fmi2String)
+NO_VARIABLES(fmi2SetInteger, const fmi2Integer)
+NO_VARIABLES(fmi2SetBoolean, const fmi2Boolean)
+NO_VARIABLES(fmi2SetString, const fmi2String)
+
+/* FMU state: a copy of the model and the instance state; plain data, so serialisation is a copy of bytes. */
+typedef struct {
+    Model model;
+    State state;
+    double start_time;
+} Snapshot;
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
+    Snapshot *s;
+    ENTER(c, "fmi2GetFMUstate", ANY_STATE);
+    CHECK(FMUstate, inst, "fmi2GetFMUstate: FMUstate is NULL");
+    s = (Snapshot *)*FMUstate;
+    if (!s) {
+        s = (Snapshot *)allocate(inst, sizeof(Snapshot));
+        CHECK(s, inst, "fmi2GetFMUstate: out of memory");
+        *FMUstate = s;
+    }
+    s->model = inst->model;
+    s->state = inst->state;
+    s->start_time = inst->start_time;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
+    const Snapshot *s = (const Snapshot *)FMUstate;
+    ENTER(c, "fmi2SetFMUstate", ANY_STATE);
+    CHECK(s, inst, "fmi2SetFMUstate: FMUstate is NULL");
+    inst->model = s->model;
+    inst->state = s->state;
+    inst->start_time = s->start_time;
+    return fmi2OK;
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
+    ENTER(c, "fmi2FreeFMUstate", ANY_STATE);
+    if (FMUstate && *FMUstate) {
+        inst->callbacks.freeMemory(*FMUstate);
+        *FMUstate = NULL;
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
+    ENTER(c, "fmi2SerializedFMUstateSize", ANY_STATE);
+    (void)FMUstate;
+    CHECK(size, inst, "fmi2SerializedFMUstateSize: size is NULL");
+    *size = sizeof(Snapshot);
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
+    ENTER(c, "fmi2SerializeFMUstate", ANY_STATE);
+    CHECK(FMUstate && serializedState, inst, "fmi2SerializeFMUstate: NULL argument");
+    CHECK(size == sizeof(Snapshot), inst, "fmi2SerializeFMUstate: size %lu, expected %lu",
+          (unsigned long)size, (unsigned long)sizeof(Snapshot));
+    memcpy(serializedState, FMUstate, sizeof(Snapshot));
+    return fmi2OK;
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size, fmi2FMUstate *FMUstate) {
+    Snapshot *s;
+    ENTER(c, "fmi2DeSerializeFMUstate", ANY_STATE);
+    CHECK(serializedState && FMUstate, inst, "fmi2DeSerializeFMUstate: NULL argument");
+    CHECK(size == sizeof(Snapshot), inst, "fmi2DeSerializeFMUstate: size %lu, expected %lu",
+          (unsigned long)size, (unsigned long)sizeof(Snapshot));
+    s = (Snapshot *)allocate(inst, sizeof(Snapshot));
+    CHECK(s, inst, "fmi2DeSerializeFMUstate: out of memory");
+    memcpy(s, serializedState, sizeof(Snapshot));
+    *FMUstate = s;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
+                                        const fmi2ValueReference vKnown_ref[], size_t nKnown,
+                                        const fmi2Real dvKnown[], fmi2Real dvUnknown[]) {
+    ENTER(c, "fmi2GetDirectionalDerivative", ANY_STATE);
+    (void)vUnknown_ref; (void)nUnknown; (void)vKnown_ref; (void)nKnown; (void)dvKnown; (void)dvUnknown;
+    FAIL(inst, "fmi2GetDirectionalDerivative is not supported");
+}
+
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                       const fmi2Integer order[], const fmi2Real value[]) {
+    ENTER(c, "fmi2SetRealInputDerivatives", ANY_STATE);
+    (void)vr; (void)nvr; (void)order; (void)value;
+    FAIL(inst, "fmi2SetRealInputDerivatives is not supported (inputs are held constant over a step)");
+}
+
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                        const fmi2Integer order[], fmi2Real value[]) {
+    ENTER(c, "fmi2GetRealOutputDerivatives", ANY_STATE);
+    (void)vr; (void)nvr; (void)order; (void)value;
+    FAIL(inst, "fmi2GetRealOutputDerivatives is not supported");
+}
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
+                      fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
+    char msg[512];
+    const double t = currentCommunicationPoint, h = communicationStepSize;
+    ENTER(c, "fmi2DoStep", StepComplete);
+    (void)noSetFMUStatePriorToCurrentPoint;
+    CHECK(isfinite(h) && h >= 0, inst, "fmi2DoStep: communicationStepSize = %g must be >= 0", h);
+    CHECK(isfinite(t) && fabs(t - inst->model.time) <= 1e-9 * (1.0 + fabs(t)), inst,
+          "fmi2DoStep: currentCommunicationPoint = %.17g differs from the FMU's time %.17g",
+          t, inst->model.time);
+    if (h == 0) return fmi2OK;
+    if (integrator_advance(&inst->model, t, h, msg, sizeof(msg)) != 0) {
+        inst->state = Error;
+        FAIL(inst, "%s", msg);
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2CancelStep(fmi2Component c) {
+    ENTER(c, "fmi2CancelStep", ANY_STATE);
+    FAIL(inst, "fmi2CancelStep: doStep never runs asynchronously");
+}
+
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) {
+    ENTER(c, "fmi2GetStatus", ANY_STATE);
+    (void)s; (void)value;
+    FAIL(inst, "fmi2GetStatus: doStep never runs asynchronously");
+}
+
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
+    ENTER(c, "fmi2GetRealStatus", ANY_STATE);
+    CHECK(s == fmi2LastSuccessfulTime && value, inst, "fmi2GetRealStatus: only fmi2LastSuccessfulTime is available");
+    *value = inst->model.time;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) {
+    ENTER(c, "fmi2GetIntegerStatus", ANY_STATE);
+    (void)s; (void)value;
+    FAIL(inst, "fmi2GetIntegerStatus: no integer status");
+}
+
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
+    ENTER(c, "fmi2GetBooleanStatus", ANY_STATE);
+    CHECK(s == fmi2Terminated && value, inst, "fmi2GetBooleanStatus: only fmi2Terminated is available");
+    *value = fmi2False;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) {
+    ENTER(c, "fmi2GetStringStatus", ANY_STATE);
+    (void)s; (void)value;
+    FAIL(inst, "fmi2GetStringStatus: no string status");
+}

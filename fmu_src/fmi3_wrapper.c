@@ -1,0 +1,431 @@
+/* FMI 3.0 Co-Simulation entry points of TwoLinkArm: state machine, logging and the
+ * translation to the model / integrator API. No physics here.
+ * The names carry the prefix TwoLinkArm_ unless FMI3_OVERRIDE_FUNCTION_PREFIX is defined
+ * (build.py and sources/buildDescription.xml define it, so the shared library exports plain names). */
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <math.h>
+
+#include "config.h"
+#ifndef FMI3_FUNCTION_PREFIX
+#define FMI3_FUNCTION_PREFIX TwoLinkArm_
+#endif
+#include "fmi3Functions.h"
+#include "model.h"
+#include "integrator.h"
+
+typedef enum {
+    Instantiated = 1 << 0,
+    InitializationMode = 1 << 1,
+    StepMode = 1 << 2,
+    Terminated = 1 << 3,
+    Error = 1 << 4
+} State;
+
+#define ANY_STATE (Instantiated | InitializationMode | StepMode | Terminated | Error)
+
+typedef struct {
+    Model model;
+    State state;
+    fmi3Boolean logging_on;
+    fmi3InstanceEnvironment environment;
+    fmi3LogMessageCallback log;
+    double start_time;
+} Instance;
+
+static void log_message(const Instance *inst, fmi3Status status, const char *category, const char *fmt, ...) {
+    char buffer[1024];
+    va_list args;
+    if (!inst || !inst->log) return;
+    if (status == fmi3OK && !inst->logging_on) return;
+    va_start(args, fmt);
+    vsnprintf(buffer, sizeof(buffer), fmt, args);
+    va_end(args);
+    inst->log(inst->environment, status, category, buffer);
+}
+
+/* The one error path: log the reason and leave the function with fmi3Error. */
+#define FAIL(inst, ...) do { \
+        log_message((inst), fmi3Error, "logStatusError", __VA_ARGS__); \
+        return fmi3Error; \
+    } while (0)
+
+#define CHECK(cond, inst, ...) do { if (!(cond)) FAIL(inst, __VA_ARGS__); } while (0)
+
+/* Every function first checks that the instance may be called in its current state. */
+#define ENTER(c, f, allowed) \
+    Instance *inst = (Instance *)(c); \
+    if (!inst) return fmi3Error; \
+    CHECK(inst->state & (allowed), inst, "%s must not be called in the current state", f)
+
+const char *fmi3GetVersion(void) { return fmi3Version; }
+
+fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, size_t nCategories, const fmi3String categories[]) {
+    ENTER(instance, "fmi3SetDebugLogging", ANY_STATE);
+    (void)nCategories; (void)categories;
+    inst->logging_on = loggingOn;
+    return fmi3OK;
+}
+
+fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String instantiationToken, fmi3String resourcePath,
+                                         fmi3Boolean visible, fmi3Boolean loggingOn, fmi3Boolean eventModeUsed,
+                                         fmi3Boolean earlyReturnAllowed, const fmi3ValueReference requiredIntermediateVariables[],
+                                         size_t nRequiredIntermediateVariables, fmi3InstanceEnvironment instanceEnvironment,
+                                         fmi3LogMessageCallback logMessage, fmi3IntermediateUpdateCallback intermediateUpdate) {
+    Instance *inst;
+    (void)instanceName; (void)resourcePath; (void)visible; (void)eventModeUsed; (void)earlyReturnAllowed;
+    (void)requiredIntermediateVariables; (void)nRequiredIntermediateVariables; (void)intermediateUpdate;
+    inst = (Instance *)calloc(1, sizeof(Instance));
+    if (!inst) return NULL;
+    inst->environment = instanceEnvironment;
+    inst->log = logMessage;
+    inst->logging_on = loggingOn;
+    if (!instantiationToken || strcmp(instantiationToken, INSTANTIATION_TOKEN) != 0) {
+        log_message(inst, fmi3Error, "logStatusError", "wrong instantiationToken %s, expected %s",
+                    instantiationToken ? instantiationToken : "(null)", INSTANTIATION_TOKEN);
+        free(inst);
+        return NULL;
+    }
+    model_set_defaults(&inst->model);
+    inst->state = Instantiated;
+    return inst;
+}
+
+fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String instantiationToken, fmi3String resourcePath,
+                                          fmi3Boolean visible, fmi3Boolean loggingOn, fmi3InstanceEnvironment instanceEnvironment,
+                                          fmi3LogMessageCallback logMessage) {
+    (void)instanceName; (void)instantiationToken; (void)resourcePath; (void)visible; (void)loggingOn;
+    if (logMessage) logMessage(instanceEnvironment, fmi3Error, "logStatusError", "TwoLinkArm supports Co-Simulation only");
+    return NULL;
+}
+
+fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3String instantiationToken, fmi3String resourcePath,
+                                               fmi3Boolean visible, fmi3Boolean loggingOn, fmi3InstanceEnvironment instanceEnvironment,
+                                               fmi3LogMessageCallback logMessage, fmi3ClockUpdateCallback clockUpdate,
+                                               fmi3LockPreemptionCallback lockPreemption, fmi3UnlockPreemptionCallback unlockPreemption) {
+    (void)instanceName; (void)instantiationToken; (void)resourcePath; (void)visible; (void)loggingOn;
+    (void)clockUpdate; (void)lockPreemption; (void)unlockPreemption;
+    if (logMessage) logMessage(instanceEnvironment, fmi3Error, "logStatusError", "TwoLinkArm supports Co-Simulation only");
+    return NULL;
+}
+
+void fmi3FreeInstance(fmi3Instance instance) {
+    free(instance);
+}
+
+fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean toleranceDefined, fmi3Float64 tolerance,
+                                       fmi3Float64 startTime, fmi3Boolean stopTimeDefined, fmi3Float64 stopTime) {
+    ENTER(instance, "fmi3EnterInitializationMode", Instantiated);
+    (void)toleranceDefined; (void)tolerance; (void)stopTimeDefined; (void)stopTime;
+    CHECK(isfinite(startTime), inst, "fmi3EnterInitializationMode: startTime = %g is not finite", startTime);
+    inst->start_time = startTime;
+    inst->state = InitializationMode;
+    return fmi3OK;
+}
+
+fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
+    char msg[256];
+    ENTER(instance, "fmi3ExitInitializationMode", InitializationMode);
+    if (model_check_parameters(&inst->model, msg, sizeof(msg)) != 0) {
+        inst->state = Error;
+        FAIL(inst, "%s", msg);
+    }
+    model_initialize(&inst->model, inst->start_time);
+    inst->state = StepMode;
+    return fmi3OK;
+}
+
+fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
+    ENTER(instance, "fmi3EnterEventMode", ANY_STATE);
+    FAIL(inst, "fmi3EnterEventMode: TwoLinkArm has no events");
+}
+
+fmi3Status fmi3Terminate(fmi3Instance instance) {
+    ENTER(instance, "fmi3Terminate", StepMode | Error);
+    inst->state = Terminated;
+    return fmi3OK;
+}
+
+fmi3Status fmi3Reset(fmi3Instance instance) {
+    ENTER(instance, "fmi3Reset", ANY_STATE);
+    model_set_defaults(&inst->model);
+    inst->start_time = 0;
+    inst->state = Instantiated;
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                          fmi3Float64 values[], size_t nValues) {
+    size_t i;
+    ENTER(instance, "fmi3GetFloat64", ANY_STATE);
+    CHECK(nValues == nValueReferences, inst, "fmi3GetFloat64: nValues = %lu, expected %lu (all scalars)",
+          (unsigned long)nValues, (unsigned long)nValueReferences);
+    CHECK(nValueReferences == 0 || (valueReferences && values), inst, "fmi3GetFloat64: NULL argument");
+    for (i = 0; i < nValueReferences; i++)
+        CHECK(model_get(&inst->model, valueReferences[i], &values[i]) == 0, inst,
+              "fmi3GetFloat64: unknown value reference %u", (unsigned)valueReferences[i]);
+    return fmi3OK;
+}
+
+fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                          const fmi3Float64 values[], size_t nValues) {
+    size_t i;
+    ENTER(instance, "fmi3SetFloat64", Instantiated | InitializationMode | StepMode);
+    CHECK(nValues == nValueReferences, inst, "fmi3SetFloat64: nValues = %lu, expected %lu (all scalars)",
+          (unsigned long)nValues, (unsigned long)nValueReferences);
+    CHECK(nValueReferences == 0 || (valueReferences && values), inst, "fmi3SetFloat64: NULL argument");
+    for (i = 0; i < nValueReferences; i++) {
+        const int kind = model_variable_kind(valueReferences[i]);
+        CHECK(kind == VAR_INPUT || kind == VAR_PARAMETER, inst,
+              "fmi3SetFloat64: value reference %u is not an input or a parameter", (unsigned)valueReferences[i]);
+        CHECK(kind == VAR_INPUT || inst->state != StepMode, inst,
+              "fmi3SetFloat64: parameter %s is fixed after initialisation", model_variable_name(valueReferences[i]));
+        model_set(&inst->model, valueReferences[i], values[i]);
+    }
+    return fmi3OK;
+}
+
+/* No variables of the other types: only empty requests succeed. */
+#define NO_GETTER(f, T) \
+    fmi3Status f(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, T values[], size_t nValues) { \
+        ENTER(instance, #f, ANY_STATE); (void)vr; (void)values; (void)nValues; \
+        CHECK(nvr == 0, inst, #f ": TwoLinkArm has no variables of this type"); \
+        return fmi3OK; \
+    }
+#define NO_SETTER(f, T) \
+    fmi3Status f(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const T values[], size_t nValues) { \
+        ENTER(instance, #f, ANY_STATE); (void)vr; (void)values; (void)nValues; \
+        CHECK(nvr == 0, inst, #f ": TwoLinkArm has no variables of this type"); \
+        return fmi3OK; \
+    }
+NO_GETTER(fmi3GetFloat32, fmi3Float32)
+NO_GETTER(fmi3GetInt8, fmi3Int8)
+NO_GETTER(fmi3GetUInt8, fmi3UInt8)
+NO_GETTER(fmi3GetInt16, fmi3Int16)
+NO_GETTER(fmi3GetUInt16, fmi3UInt16)
+NO_GETTER(fmi3GetInt32, fmi3Int32)
+NO_GETTER(fmi3GetUInt32, fmi3UInt32)
+NO_GETTER(fmi3GetInt64, fmi3Int64)
+NO_GETTER(fmi3GetUInt64, fmi3UInt64)
+NO_GETTER(fmi3GetBoolean, fmi3Boolean)
+NO_GETTER(fmi3GetString, fmi3String)
+NO_SETTER(fmi3SetFloat32, fmi3Float32)
+NO_SETTER(fmi3SetInt8, fmi3Int8)
+NO_SETTER(fmi3SetUInt8, fmi3UInt8)
+NO_SETTER(fmi3SetInt16, fmi3Int16)
+NO_SETTER(fmi3SetUInt16, fmi3UInt16)
+NO_SETTER(fmi3SetInt32, fmi3Int32)
+NO_SETTER(fmi3SetUInt32, fmi3UInt32)
+NO_SETTER(fmi3SetInt64, fmi3Int64)
+NO_SETTER(fmi3SetUInt64, fmi3UInt64)
+NO_SETTER(fmi3SetBoolean, fmi3Boolean)
+NO_SETTER(fmi3SetString, fmi3String)
+
+fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, size_t valueSizes[],
+                         fmi3Binary values[], size_t nValues) {
+    ENTER(instance, "fmi3GetBinary", ANY_STATE);
+    (void)vr; (void)valueSizes; (void)values; (void)nValues;
+    CHECK(nvr == 0, inst, "fmi3GetBinary: TwoLinkArm has no variables of this type");
+    return fmi3OK;
+}
+
+fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const size_t valueSizes[],
+                         const fmi3Binary values[], size_t nValues) {
+    ENTER(instance, "fmi3SetBinary", ANY_STATE);
+    (void)vr; (void)valueSizes; (void)values; (void)nValues;
+    CHECK(nvr == 0, inst, "fmi3SetBinary: TwoLinkArm has no variables of this type");
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, fmi3Clock values[]) {
+    ENTER(instance, "fmi3GetClock", ANY_STATE);
+    (void)vr; (void)values;
+    CHECK(nvr == 0, inst, "fmi3GetClock: TwoLinkArm has no clocks");
+    return fmi3OK;
+}
+
+fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const fmi3Clock values[]) {
+    ENTER(instance, "fmi3SetClock", ANY_STATE);
+    (void)vr; (void)values;
+    CHECK(nvr == 0, inst, "fmi3SetClock: TwoLinkArm has no clocks");
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance instance, fmi3ValueReference valueReference, size_t *nDependencies) {
+    ENTER(instance, "fmi3GetNumberOfVariableDependencies", ANY_STATE);
+    (void)valueReference; (void)nDependencies;
+    FAIL(inst, "fmi3GetNumberOfVariableDependencies is not supported");
+}
+
+fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference dependent, size_t elementIndicesOfDependent[],
+                                       fmi3ValueReference independents[], size_t elementIndicesOfIndependents[],
+                                       fmi3DependencyKind dependencyKinds[], size_t nDependencies) {
+    ENTER(instance, "fmi3GetVariableDependencies", ANY_STATE);
+    (void)dependent; (void)elementIndicesOfDependent; (void)independents; (void)elementIndicesOfIndependents;
+    (void)dependencyKinds; (void)nDependencies;
+    FAIL(inst, "fmi3GetVariableDependencies is not supported");
+}
+
+/* FMU state: a copy of the model and the instance state; plain data, so serialisation is a copy of bytes. */
+typedef struct {
+    Model model;
+    State state;
+    double start_time;
+} Snapshot;
+
+fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
+    Snapshot *s;
+    ENTER(instance, "fmi3GetFMUState", ANY_STATE);
+    CHECK(FMUState, inst, "fmi3GetFMUState: FMUState is NULL");
+    s = (Snapshot *)*FMUState;
+    if (!s) {
+        s = (Snapshot *)malloc(sizeof(Snapshot));
+        CHECK(s, inst, "fmi3GetFMUState: out of memory");
+        *FMUState = s;
+    }
+    s->model = inst->model;
+    s->state = inst->state;
+    s->start_time = inst->start_time;
+    return fmi3OK;
+}
+
+fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
+    const Snapshot *s = (const Snapshot *)FMUState;
+    ENTER(instance, "fmi3SetFMUState", ANY_STATE);
+    CHECK(s, inst, "fmi3SetFMUState: FMUState is NULL");
+    inst->model = s->model;
+    inst->state = s->state;
+    inst->start_time = s->start_time;
+    return fmi3OK;
+}
+
+fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
+    ENTER(instance, "fmi3FreeFMUState", ANY_STATE);
+    if (FMUState && *FMUState) {
+        free(*FMUState);
+        *FMUState = NULL;
+    }
+    return fmi3OK;
+}
+
+fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size) {
+    ENTER(instance, "fmi3SerializedFMUStateSize", ANY_STATE);
+    (void)FMUState;
+    CHECK(size, inst, "fmi3SerializedFMUStateSize: size is NULL");
+    *size = sizeof(Snapshot);
+    return fmi3OK;
+}
+
+fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[], size_t size) {
+    ENTER(instance, "fmi3SerializeFMUState", ANY_STATE);
+    CHECK(FMUState && serializedState, inst, "fmi3SerializeFMUState: NULL argument");
+    CHECK(size == sizeof(Snapshot), inst, "fmi3SerializeFMUState: size %lu, expected %lu",
+          (unsigned long)size, (unsigned long)sizeof(Snapshot));
+    memcpy(serializedState, FMUState, sizeof(Snapshot));
+    return fmi3OK;
+}
+
+fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size, fmi3FMUState *FMUState) {
+    Snapshot *s;
+    ENTER(instance, "fmi3DeserializeFMUState", ANY_STATE);
+    CHECK(serializedState && FMUState, inst, "fmi3DeserializeFMUState: NULL argument");
+    CHECK(size == sizeof(Snapshot), inst, "fmi3DeserializeFMUState: size %lu, expected %lu",
+          (unsigned long)size, (unsigned long)sizeof(Snapshot));
+    s = (Snapshot *)malloc(sizeof(Snapshot));
+    CHECK(s, inst, "fmi3DeserializeFMUState: out of memory");
+    memcpy(s, serializedState, sizeof(Snapshot));
+    *FMUState = s;
+    return fmi3OK;
+}
+
+#define PARTIAL_DERIVATIVE(f) \
+    fmi3Status f(fmi3Instance instance, const fmi3ValueReference unknowns[], size_t nUnknowns, \
+                 const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[], size_t nSeed, \
+                 fmi3Float64 sensitivity[], size_t nSensitivity) { \
+        ENTER(instance, #f, ANY_STATE); \
+        (void)unknowns; (void)nUnknowns; (void)knowns; (void)nKnowns; (void)seed; (void)nSeed; \
+        (void)sensitivity; (void)nSensitivity; \
+        FAIL(inst, #f " is not supported"); \
+    }
+PARTIAL_DERIVATIVE(fmi3GetDirectionalDerivative)
+PARTIAL_DERIVATIVE(fmi3GetAdjointDerivative)
+
+/* Functions of interfaces and features TwoLinkArm does not have: always an error. */
+#define UNSUPPORTED(f) \
+    fmi3Status f(fmi3Instance instance) { \
+        ENTER(instance, #f, ANY_STATE); \
+        FAIL(inst, #f " is not supported by TwoLinkArm"); \
+    }
+UNSUPPORTED(fmi3EnterConfigurationMode)
+UNSUPPORTED(fmi3ExitConfigurationMode)
+UNSUPPORTED(fmi3EvaluateDiscreteStates)
+UNSUPPORTED(fmi3EnterContinuousTimeMode)
+
+#define UNSUPPORTED_ARGS(f, ...) \
+    fmi3Status f(fmi3Instance instance, __VA_ARGS__) { \
+        ENTER(instance, #f, ANY_STATE); \
+        FAIL(inst, #f " is not supported by TwoLinkArm"); \
+    }
+#if defined(__GNUC__)
+#define U __attribute__((unused))
+#else
+#define U
+#endif
+UNSUPPORTED_ARGS(fmi3GetIntervalDecimal, const fmi3ValueReference vr[] U, size_t n U, fmi3Float64 i[] U, fmi3IntervalQualifier q[] U)
+UNSUPPORTED_ARGS(fmi3GetIntervalFraction, const fmi3ValueReference vr[] U, size_t n U, fmi3UInt64 c[] U, fmi3UInt64 r[] U, fmi3IntervalQualifier q[] U)
+UNSUPPORTED_ARGS(fmi3GetShiftDecimal, const fmi3ValueReference vr[] U, size_t n U, fmi3Float64 s[] U)
+UNSUPPORTED_ARGS(fmi3GetShiftFraction, const fmi3ValueReference vr[] U, size_t n U, fmi3UInt64 c[] U, fmi3UInt64 r[] U)
+UNSUPPORTED_ARGS(fmi3SetIntervalDecimal, const fmi3ValueReference vr[] U, size_t n U, const fmi3Float64 i[] U)
+UNSUPPORTED_ARGS(fmi3SetIntervalFraction, const fmi3ValueReference vr[] U, size_t n U, const fmi3UInt64 c[] U, const fmi3UInt64 r[] U)
+UNSUPPORTED_ARGS(fmi3SetShiftDecimal, const fmi3ValueReference vr[] U, size_t n U, const fmi3Float64 s[] U)
+UNSUPPORTED_ARGS(fmi3SetShiftFraction, const fmi3ValueReference vr[] U, size_t n U, const fmi3UInt64 c[] U, const fmi3UInt64 r[] U)
+UNSUPPORTED_ARGS(fmi3UpdateDiscreteStates, fmi3Boolean *a U, fmi3Boolean *b U, fmi3Boolean *c U, fmi3Boolean *d U,
+                 fmi3Boolean *e U, fmi3Float64 *f U)
+UNSUPPORTED_ARGS(fmi3CompletedIntegratorStep, fmi3Boolean a U, fmi3Boolean *b U, fmi3Boolean *c U)
+UNSUPPORTED_ARGS(fmi3SetTime, fmi3Float64 t U)
+UNSUPPORTED_ARGS(fmi3SetContinuousStates, const fmi3Float64 x[] U, size_t n U)
+UNSUPPORTED_ARGS(fmi3GetContinuousStateDerivatives, fmi3Float64 dx[] U, size_t n U)
+UNSUPPORTED_ARGS(fmi3GetEventIndicators, fmi3Float64 z[] U, size_t n U)
+UNSUPPORTED_ARGS(fmi3GetContinuousStates, fmi3Float64 x[] U, size_t n U)
+UNSUPPORTED_ARGS(fmi3GetNominalsOfContinuousStates, fmi3Float64 x[] U, size_t n U)
+UNSUPPORTED_ARGS(fmi3GetNumberOfEventIndicators, size_t *n U)
+UNSUPPORTED_ARGS(fmi3GetNumberOfContinuousStates, size_t *n U)
+UNSUPPORTED_ARGS(fmi3ActivateModelPartition, fmi3ValueReference c U, fmi3Float64 t U)
+
+fmi3Status fmi3EnterStepMode(fmi3Instance instance) {
+    ENTER(instance, "fmi3EnterStepMode", ANY_STATE);
+    FAIL(inst, "fmi3EnterStepMode: TwoLinkArm has no event mode");
+}
+
+fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                                    const fmi3Int32 orders[], fmi3Float64 values[], size_t nValues) {
+    ENTER(instance, "fmi3GetOutputDerivatives", ANY_STATE);
+    (void)valueReferences; (void)nValueReferences; (void)orders; (void)values; (void)nValues;
+    FAIL(inst, "fmi3GetOutputDerivatives is not supported");
+}
+
+fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoint, fmi3Float64 communicationStepSize,
+                      fmi3Boolean noSetFMUStatePriorToCurrentPoint, fmi3Boolean *eventHandlingNeeded,
+                      fmi3Boolean *terminateSimulation, fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime) {
+    char msg[512];
+    const double t = currentCommunicationPoint, h = communicationStepSize;
+    int failed = 0;
+    ENTER(instance, "fmi3DoStep", StepMode);
+    (void)noSetFMUStatePriorToCurrentPoint;
+    CHECK(isfinite(h) && h >= 0, inst, "fmi3DoStep: communicationStepSize = %g must be >= 0", h);
+    CHECK(isfinite(t) && fabs(t - inst->model.time) <= 1e-9 * (1.0 + fabs(t)), inst,
+          "fmi3DoStep: currentCommunicationPoint = %.17g differs from the FMU's time %.17g",
+          t, inst->model.time);
+    if (h > 0) failed = integrator_advance(&inst->model, t, h, msg, sizeof(msg)) != 0;
+    if (eventHandlingNeeded) *eventHandlingNeeded = fmi3False;
+    if (terminateSimulation) *terminateSimulation = fmi3False;
+    if (earlyReturn) *earlyReturn = fmi3False;
+    if (lastSuccessfulTime) *lastSuccessfulTime = inst->model.time;
+    if (failed) {
+        inst->state = Error;
+        FAIL(inst, "%s", msg);
+    }
+    return fmi3OK;
+}

@@ -1,0 +1,220 @@
+#include <math.h>
+#include <stdio.h>
+#include "model.h"
+
+typedef struct {
+    const char *name;
+    VariableKind kind;
+    size_t offset;
+} Variable;
+
+#define VAR(vr, name, kind, field) [vr] = { name, kind, offsetof(Model, field) }
+
+/* One row per value reference of config.h. */
+static const Variable variables[VR_COUNT] = {
+    VAR(VR_time, "time", VAR_INDEPENDENT, time),
+    VAR(VR_tau1, "tau1", VAR_INPUT, tau[0]),
+    VAR(VR_tau2, "tau2", VAR_INPUT, tau[1]),
+    VAR(VR_d_ext1, "d_ext1", VAR_INPUT, d_ext[0]),
+    VAR(VR_d_ext2, "d_ext2", VAR_INPUT, d_ext[1]),
+    VAR(VR_q1, "q1", VAR_OUTPUT, q[0]),
+    VAR(VR_q2, "q2", VAR_OUTPUT, q[1]),
+    VAR(VR_dq1, "dq1", VAR_OUTPUT, dq[0]),
+    VAR(VR_dq2, "dq2", VAR_OUTPUT, dq[1]),
+    VAR(VR_ddq1, "ddq1", VAR_OUTPUT, ddq[0]),
+    VAR(VR_ddq2, "ddq2", VAR_OUTPUT, ddq[1]),
+    VAR(VR_tau_f1, "tau_f1", VAR_OUTPUT, tau_f[0]),
+    VAR(VR_tau_f2, "tau_f2", VAR_OUTPUT, tau_f[1]),
+    VAR(VR_tau_d1, "tau_d1", VAR_OUTPUT, tau_d[0]),
+    VAR(VR_tau_d2, "tau_d2", VAR_OUTPUT, tau_d[1]),
+    VAR(VR_m1, "m1", VAR_PARAMETER, m1),
+    VAR(VR_m2, "m2", VAR_PARAMETER, m2),
+    VAR(VR_l1, "l1", VAR_PARAMETER, l1),
+    VAR(VR_l2, "l2", VAR_PARAMETER, l2),
+    VAR(VR_lc1, "lc1", VAR_PARAMETER, lc1),
+    VAR(VR_lc2, "lc2", VAR_PARAMETER, lc2),
+    VAR(VR_I1, "I1", VAR_PARAMETER, I1),
+    VAR(VR_I2, "I2", VAR_PARAMETER, I2),
+    VAR(VR_g, "g", VAR_PARAMETER, g),
+    VAR(VR_m_load, "m_load", VAR_PARAMETER, m_load),
+    VAR(VR_fv1, "fv1", VAR_PARAMETER, fv[0]),
+    VAR(VR_fv2, "fv2", VAR_PARAMETER, fv[1]),
+    VAR(VR_fc1, "fc1", VAR_PARAMETER, fc[0]),
+    VAR(VR_fc2, "fc2", VAR_PARAMETER, fc[1]),
+    VAR(VR_fs1, "fs1", VAR_PARAMETER, fs[0]),
+    VAR(VR_fs2, "fs2", VAR_PARAMETER, fs[1]),
+    VAR(VR_v_s, "v_s", VAR_PARAMETER, v_s),
+    VAR(VR_v_t, "v_t", VAR_PARAMETER, v_t),
+    VAR(VR_d_c1, "d_c1", VAR_PARAMETER, d_c[0]),
+    VAR(VR_d_a1, "d_a1", VAR_PARAMETER, d_a[0]),
+    VAR(VR_d_w1, "d_w1", VAR_PARAMETER, d_w[0]),
+    VAR(VR_d_b1, "d_b1", VAR_PARAMETER, d_b[0]),
+    VAR(VR_d_v1, "d_v1", VAR_PARAMETER, d_v[0]),
+    VAR(VR_d_c2, "d_c2", VAR_PARAMETER, d_c[1]),
+    VAR(VR_d_a2, "d_a2", VAR_PARAMETER, d_a[1]),
+    VAR(VR_d_w2, "d_w2", VAR_PARAMETER, d_w[1]),
+    VAR(VR_d_b2, "d_b2", VAR_PARAMETER, d_b[1]),
+    VAR(VR_d_v2, "d_v2", VAR_PARAMETER, d_v[1]),
+    VAR(VR_q1_start, "q1_start", VAR_PARAMETER, q_start[0]),
+    VAR(VR_q2_start, "q2_start", VAR_PARAMETER, q_start[1]),
+    VAR(VR_dq1_start, "dq1_start", VAR_PARAMETER, dq_start[0]),
+    VAR(VR_dq2_start, "dq2_start", VAR_PARAMETER, dq_start[1]),
+    VAR(VR_h_max, "h_max", VAR_PARAMETER, h_max),
+};
+
+static const Variable *lookup(unsigned int vr) {
+    if (vr >= VR_COUNT || variables[vr].name == NULL) return NULL;
+    return &variables[vr];
+}
+
+const char *model_variable_name(unsigned int vr) {
+    const Variable *v = lookup(vr);
+    return v ? v->name : NULL;
+}
+
+int model_variable_kind(unsigned int vr) {
+    const Variable *v = lookup(vr);
+    return v ? (int)v->kind : -1;
+}
+
+static double *field(Model *m, const Variable *v) {
+    return (double *)((char *)m + v->offset);
+}
+
+int model_get(Model *m, unsigned int vr, double *value) {
+    const Variable *v = lookup(vr);
+    if (!v) return -1;
+    if (v->kind == VAR_OUTPUT && m->initialized && !m->outputs_valid) model_update_outputs(m);
+    *value = *field(m, v);
+    return 0;
+}
+
+int model_set(Model *m, unsigned int vr, double value) {
+    const Variable *v = lookup(vr);
+    if (!v || v->kind == VAR_OUTPUT || v->kind == VAR_INDEPENDENT) return -1;
+    *field(m, v) = value;
+    m->outputs_valid = 0;
+    return 0;
+}
+
+void model_set_defaults(Model *m) {
+    static const Model zero;
+    *m = zero;
+    m->m1 = DEFAULT_m1; m->m2 = DEFAULT_m2;
+    m->l1 = DEFAULT_l1; m->l2 = DEFAULT_l2;
+    m->lc1 = DEFAULT_lc1; m->lc2 = DEFAULT_lc2;
+    m->I1 = DEFAULT_I1; m->I2 = DEFAULT_I2;
+    m->g = DEFAULT_g;
+    m->v_s = DEFAULT_v_s; m->v_t = DEFAULT_v_t;
+    m->h_max = DEFAULT_h_max;
+}
+
+typedef enum { ANY_FINITE, POSITIVE, NON_NEGATIVE } Rule;
+
+static const struct { unsigned int vr; Rule rule; } parameter_rules[] = {
+    { VR_m1, POSITIVE }, { VR_m2, POSITIVE }, { VR_l1, POSITIVE }, { VR_l2, POSITIVE },
+    { VR_lc1, NON_NEGATIVE }, { VR_lc2, NON_NEGATIVE }, { VR_I1, NON_NEGATIVE }, { VR_I2, NON_NEGATIVE },
+    { VR_g, ANY_FINITE }, { VR_m_load, NON_NEGATIVE },
+    { VR_fv1, NON_NEGATIVE }, { VR_fv2, NON_NEGATIVE }, { VR_fc1, NON_NEGATIVE }, { VR_fc2, NON_NEGATIVE },
+    { VR_fs1, NON_NEGATIVE }, { VR_fs2, NON_NEGATIVE }, { VR_v_s, POSITIVE }, { VR_v_t, POSITIVE },
+    { VR_d_c1, ANY_FINITE }, { VR_d_a1, ANY_FINITE }, { VR_d_w1, ANY_FINITE }, { VR_d_b1, ANY_FINITE },
+    { VR_d_v1, ANY_FINITE }, { VR_d_c2, ANY_FINITE }, { VR_d_a2, ANY_FINITE }, { VR_d_w2, ANY_FINITE },
+    { VR_d_b2, ANY_FINITE }, { VR_d_v2, ANY_FINITE },
+    { VR_q1_start, ANY_FINITE }, { VR_q2_start, ANY_FINITE }, { VR_dq1_start, ANY_FINITE },
+    { VR_dq2_start, ANY_FINITE }, { VR_h_max, POSITIVE },
+};
+
+int model_check_parameters(const Model *m, char *msg, size_t msg_size) {
+    size_t i;
+    for (i = 0; i < sizeof(parameter_rules) / sizeof(parameter_rules[0]); i++) {
+        const Variable *v = lookup(parameter_rules[i].vr);
+        double value = *(const double *)((const char *)m + v->offset);
+        const char *problem = NULL;
+        if (!isfinite(value)) problem = "must be a finite number";
+        else if (parameter_rules[i].rule == POSITIVE && !(value > 0)) problem = "must be > 0";
+        else if (parameter_rules[i].rule == NON_NEGATIVE && !(value >= 0)) problem = "must be >= 0";
+        if (problem) {
+            snprintf(msg, msg_size, "parameter %s = %g: %s", v->name, value, problem);
+            return -1;
+        }
+    }
+    return 0;
+}
+
+/* Fold the point payload into link 2 (reading.md section 1, team brief "Payload"), then form pi. */
+static void fold_payload(Model *m) {
+    const double m2 = m->m2 + m->m_load;
+    const double lc2 = (m->m2 * m->lc2 + m->m_load * m->l2) / m2;
+    const double I2 = m->I2 + m->m2 * (lc2 - m->lc2) * (lc2 - m->lc2)
+                    + m->m_load * (m->l2 - lc2) * (m->l2 - lc2);
+    m->pi[0] = m->m1 * m->lc1 * m->lc1 + m2 * m->l1 * m->l1 + m->I1;
+    m->pi[1] = m2 * lc2 * lc2 + I2;
+    m->pi[2] = m2 * m->l1 * lc2;
+    m->pi[3] = m->m1 * m->lc1;
+    m->pi[4] = m2 * m->l1;
+    m->pi[5] = m2 * lc2;
+}
+
+void model_initialize(Model *m, double t0) {
+    int i;
+    fold_payload(m);
+    m->has_stribeck = m->has_sines = 0;
+    for (i = 0; i < 2; i++) {
+        m->q[i] = m->q_start[i];
+        m->dq[i] = m->dq_start[i];
+        if (m->fc[i] != 0 || m->fs[i] != 0) m->has_stribeck = 1;
+        if (m->d_a[i] != 0 || m->d_b[i] != 0) m->has_sines = 1;
+    }
+    m->time = t0;
+    m->initialized = 1;
+    m->outputs_valid = 0;
+}
+
+/* d_i = d_c + d_a sin(d_w t) + d_b sin(d_v t) + d_ext (contracts.md section 1). */
+void model_disturbance(const Model *m, double t, double d[2]) {
+    int i;
+    for (i = 0; i < 2; i++) {
+        d[i] = m->d_c[i] + m->d_ext[i];
+        if (m->has_sines) d[i] += m->d_a[i] * sin(m->d_w[i] * t) + m->d_b[i] * sin(m->d_v[i] * t);
+    }
+}
+
+/* f_i = fv dq + (fc + (fs - fc) exp(-(dq/v_s)^2)) tanh(dq/v_t) (issue 2, "Friction per joint"). */
+static double friction(const Model *m, int i, double dq) {
+    double f = m->fv[i] * dq;
+    if (m->has_stribeck) {
+        const double r = dq / m->v_s;
+        f += (m->fc[i] + (m->fs[i] - m->fc[i]) * exp(-r * r)) * tanh(dq / m->v_t);
+    }
+    return f;
+}
+
+/* Eq. (1) with M, C, G of reading.md section 1 (Appendix A), pi with the payload folded. */
+void model_accelerations(const Model *m, const double x[4], const double d[2], double ddq[2], double tau_f[2]) {
+    const double *pi = m->pi;
+    const double dq1 = x[2], dq2 = x[3];
+    const double c2 = cos(x[1]), s2 = sin(x[1]);
+    const double c1 = cos(x[0]), c12 = cos(x[0] + x[1]);
+    const double M11 = pi[0] + pi[1] + 2.0 * pi[2] * c2;
+    const double M12 = pi[1] + pi[2] * c2;
+    const double M22 = pi[1];
+    const double h = pi[2] * s2;
+    const double Cdq1 = -h * (2.0 * dq1 * dq2 + dq2 * dq2);
+    const double Cdq2 = h * dq1 * dq1;
+    const double G2 = pi[5] * m->g * c12;
+    const double G1 = (pi[3] + pi[4]) * m->g * c1 + G2;
+    const double f1 = friction(m, 0, dq1), f2 = friction(m, 1, dq2);
+    const double r1 = m->tau[0] - Cdq1 - G1 - f1 - d[0];
+    const double r2 = m->tau[1] - Cdq2 - G2 - f2 - d[1];
+    const double det = M11 * M22 - M12 * M12;
+    ddq[0] = (M22 * r1 - M12 * r2) / det;
+    ddq[1] = (M11 * r2 - M12 * r1) / det;
+    if (tau_f) { tau_f[0] = f1; tau_f[1] = f2; }
+}
+
+void model_update_outputs(Model *m) {
+    const double x[4] = { m->q[0], m->q[1], m->dq[0], m->dq[1] };
+    model_disturbance(m, m->time, m->tau_d);
+    model_accelerations(m, x, m->tau_d, m->ddq, m->tau_f);
+    m->outputs_valid = 1;
+}

@@ -1,0 +1,61 @@
+/* The two-link arm of reading.md section 1: variables, parameter checks and the equations of motion.
+ * Knows nothing about FMI; both wrappers call only this API and the integrator's. */
+#ifndef TWOLINKARM_MODEL_H
+#define TWOLINKARM_MODEL_H
+
+#include <stddef.h>
+#include "config.h"
+
+typedef struct {
+    /* inputs, held constant over a communication step */
+    double tau[2], d_ext[2];
+    /* state: joint angles and velocities */
+    double q[2], dq[2];
+    /* outputs computed from the state, the inputs and the time */
+    double ddq[2], tau_f[2], tau_d[2];
+    /* parameters (contracts.md section 1) */
+    double m1, m2, l1, l2, lc1, lc2, I1, I2, g, m_load;
+    double fv[2], fc[2], fs[2], v_s, v_t;
+    double d_c[2], d_a[2], d_w[2], d_b[2], d_v[2];
+    double q_start[2], dq_start[2];
+    double h_max;
+    /* derived at initialisation: the parameter vector pi of reading.md section 1, payload folded */
+    double pi[6];
+    int has_stribeck;   /* some fc or fs is non-zero: the smoothed sign term must be evaluated */
+    int has_sines;      /* some d_a or d_b is non-zero: the sine terms must be evaluated */
+    double time;
+    int initialized;    /* model_initialize ran: pi is valid */
+    int outputs_valid;  /* 0 after an input or the state changed; outputs are recomputed on demand */
+} Model;
+
+typedef enum { VAR_INDEPENDENT, VAR_INPUT, VAR_OUTPUT, VAR_PARAMETER } VariableKind;
+
+/* Defaults of contracts.md section 1; the time is 0 and the state the start values. */
+void model_set_defaults(Model *m);
+
+/* Name and kind of a value reference; NULL / -1 when vr is unknown. */
+const char *model_variable_name(unsigned int vr);
+int model_variable_kind(unsigned int vr);
+
+/* Read or write one variable; return 0, or -1 for an unknown value reference or a
+ * write to an output or the time. Writes do not check the value (see model_check_parameters). */
+int model_get(Model *m, unsigned int vr, double *value);
+int model_set(Model *m, unsigned int vr, double value);
+
+/* Check every parameter; on the first bad one write "name = value: reason" into msg and return -1. */
+int model_check_parameters(const Model *m, char *msg, size_t msg_size);
+
+/* After a successful check: fold the payload, set the state to the start values at time t0. */
+void model_initialize(Model *m, double t0);
+
+/* Disturbance torque at time t, built-in plus external input (contracts.md section 1). */
+void model_disturbance(const Model *m, double t, double d[2]);
+
+/* Equations of motion, eq. (1): ddq = M^-1 (tau - C dq - G - f - d), for the state
+ * x = (q1, q2, dq1, dq2) and the disturbance d. Writes ddq, and tau_f when not NULL. */
+void model_accelerations(const Model *m, const double x[4], const double d[2], double ddq[2], double tau_f[2]);
+
+/* Recompute ddq, tau_f and tau_d from the current state, inputs and time. */
+void model_update_outputs(Model *m);
+
+#endif
