@@ -80,3 +80,13 @@ def simulate_reference(
     frame = pd.DataFrame(rows)
     frame.attrs["nfev"] = int(solution.nfev)
     return frame
+
+
+def reference_for_scenario(scenario, *, t_eval=None, **solver) -> pd.DataFrame:
+    """The reference of a co-simulation scenario: its plant parameters and its law (built as
+    the master builds it, controller.cosim.build_law), over its duration."""
+    from controller.cosim import build_law
+
+    law = build_law(scenario)
+    plant = PlantModel.from_parameters(scenario.plant.overrides())
+    return simulate_reference(plant, law, scenario.run.duration, t_eval=t_eval, **solver)

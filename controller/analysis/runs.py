@@ -5,8 +5,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import shutil
-import tempfile
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -94,8 +92,8 @@ def run(
     force: bool = False,
 ) -> Run:
     """Results of scenario `name` with `overrides`, in `<results>/<stem>/`: loaded when that
-    folder holds a complete run of the same scenario, else run now (written into a fresh
-    folder beside it, then swapped in, so an interrupted run never leaves a mixed folder)."""
+    folder holds a complete run of the same scenario, else run now (run_scenario writes the
+    folder aside and swaps it in complete, so an interrupted run never leaves a mixed one)."""
     from controller.cosim import run_scenario
 
     scenario = load_with_overrides(name, overrides)
@@ -103,15 +101,6 @@ def run(
     folder = results / (stem or default_stem(name, overrides))
     if not force and _matches(folder, scenario):
         return Run(folder, scenario, load_summary(folder), reused=True)
-
-    results.mkdir(parents=True, exist_ok=True)
-    fresh = Path(tempfile.mkdtemp(prefix=f".{folder.name}-", dir=results))
-    try:
-        run_scenario(scenario, fresh, fmu_path=fmu or paths.fmu_path(scenario.to_dict()["run"]["fmi"]))
-        if folder.exists():
-            shutil.rmtree(folder)
-        fresh.rename(folder)
-    finally:
-        if fresh.exists():
-            shutil.rmtree(fresh)
-    return Run(folder, scenario, load_summary(folder), reused=False)
+    fmu = fmu or paths.fmu_path(scenario.to_dict()["run"]["fmi"])
+    summary = run_scenario(scenario, folder, fmu_path=fmu)
+    return Run(folder, scenario, summary, reused=False)
