@@ -42,8 +42,8 @@ def default_out_dir(spec: SweepSpec) -> Path:
     return Path("results") / spec.stem
 
 
-def fmus_for(points: list[Point], fmu_path: str | Path | None = None) -> dict[int, tuple[bytes, str]]:
-    """{FMI version: (FMU bytes, SHA-256)} for the versions the points use, built once here in
+def fmus_for(points: list[Point], fmu_path: str | Path | None = None) -> dict[int, tuple[bytes, str, str]]:
+    """{FMI version: (FMU bytes, SHA-256, path here)} for the versions the points use, built once here in
     the client (``fmu_src.build.ensure_fmu``) so that workers need no compiler and no shared disk."""
     versions = sorted({int(p.scenario.get("run", {}).get("fmi", 2)) for p in points})
     if fmu_path is not None and len(versions) > 1:
@@ -56,7 +56,7 @@ def fmus_for(points: list[Point], fmu_path: str | Path | None = None) -> dict[in
         else:
             path = Path(fmu_path)
         content = path.read_bytes()
-        fmus[version] = (content, hashlib.sha256(content).hexdigest())
+        fmus[version] = (content, hashlib.sha256(content).hexdigest(), str(path.resolve()))
     return fmus
 
 
@@ -99,11 +99,11 @@ def run_sweep(sweep: SweepSpec | str | Path, out_dir: str | Path | None = None, 
 
 
 def _run_points(client: Client, spec: SweepSpec, todo: list[Point],
-                fmus: dict[int, tuple[bytes, str]], store: ResultStore,
+                fmus: dict[int, tuple[bytes, str, str]], store: ResultStore,
                 outcome: SweepOutcome, progress: bool | None, refresh_tables) -> None:
     # The FMU goes to the cluster once; each task names it as a dependency.
-    shipped = {v: (client.scatter(content, broadcast=True, hash=True), sha)
-               for v, (content, sha) in fmus.items()}
+    shipped = {v: (client.scatter(content, broadcast=True, hash=True), sha, path)
+               for v, (content, sha, path) in fmus.items()}
     source = str(spec.base)
     queue = iter(todo)
     running = as_completed()
@@ -118,8 +118,8 @@ def _run_points(client: Client, spec: SweepSpec, todo: list[Point],
             point = next(queue, None)
             if point is None:
                 return
-            fmu, sha = shipped[int(point.scenario.get("run", {}).get("fmi", 2))]
-            future = client.submit(run_point, point.scenario, source, fmu, sha, point.logs,
+            fmu, sha, path = shipped[int(point.scenario.get("run", {}).get("fmi", 2))]
+            future = client.submit(run_point, point.scenario, source, fmu, sha, path, point.logs,
                                    key=f"run_point-{point.hash}", retries=0)
             by_key[future.key] = point
             running.add(future)

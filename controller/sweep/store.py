@@ -80,10 +80,10 @@ class ResultStore:
             if record is None:
                 continue
             summary = record.get("summary") or {}
-            summary_keys += [k for k in summary if k not in summary_keys and k != "status"]
+            summary_keys += [k for k in summary if k not in summary_keys and k not in STATUS_COLUMNS]
             rows.append({"point": point.index, "hash": point.hash, **point.values,
                          "status": record["status"], "reason": record.get("reason", ""),
-                         **{k: v for k, v in summary.items() if k != "status"},
+                         **{k: v for k, v in summary.items() if k not in STATUS_COLUMNS},
                          "worker": record.get("worker", ""),
                          "task_time_s": record.get("task_time_s", math.nan)})
         columns = [*LEAD_COLUMNS, *varied_keys, *STATUS_COLUMNS, *summary_keys, *TAIL_COLUMNS]

@@ -17,10 +17,24 @@ import traceback
 from pathlib import Path
 
 FMU_CACHE = Path(tempfile.gettempdir()) / "twolink-sweep-fmu"
+_checked: dict[tuple[str, str], bool] = {}  # (path, sha256) -> that file has that content
 
 
-def fmu_on_this_host(content: bytes, sha256: str) -> Path:
-    """The FMU as a local file, written once per host and content (atomically)."""
+def _same_content(path: Path, sha256: str) -> bool:
+    key = (str(path), sha256)
+    if key not in _checked:
+        try:
+            _checked[key] = hashlib.sha256(path.read_bytes()).hexdigest() == sha256
+        except OSError:
+            _checked[key] = False
+    return _checked[key]
+
+
+def fmu_on_this_host(content: bytes, sha256: str, client_path: str | None = None) -> Path:
+    """The FMU as a local file: the client's own file when this host sees it with the same
+    content (a shared disk, a LocalCluster), else a copy written once per host (atomically)."""
+    if client_path and _same_content(Path(client_path), sha256):
+        return Path(client_path)
     path = FMU_CACHE / f"{sha256}.fmu"
     if path.is_file():
         return path
@@ -41,7 +55,8 @@ def _worker_name() -> str:
         return f"{socket.gethostname()}:{os.getpid()}"
 
 
-def run_point(scenario: dict, source: str, fmu: bytes, fmu_sha256: str, logs: bool) -> dict:
+def run_point(scenario: dict, source: str, fmu: bytes, fmu_sha256: str, fmu_client_path: str,
+              logs: bool) -> dict:
     """Run one resolved scenario; return its status, reason, summary and (if ``logs``) files."""
     from controller.cosim import run_scenario
     from controller.cosim.scenario import scenario_from_dict
@@ -50,16 +65,15 @@ def run_point(scenario: dict, source: str, fmu: bytes, fmu_sha256: str, logs: bo
     result = {"status": "failed", "reason": "", "summary": {}, "files": {},
               "worker": _worker_name()}
     try:
-        fmu_path = fmu_on_this_host(fmu, fmu_sha256)
+        fmu_path = fmu_on_this_host(fmu, fmu_sha256, fmu_client_path)
         with tempfile.TemporaryDirectory(prefix="sweep-point-") as tmp:
             summary = run_scenario(scenario_from_dict(scenario, source), Path(tmp),
                                    fmu_path=fmu_path, logs=logs, quiet=True)
             if logs:
                 result["files"] = {p.name: p.read_bytes() for p in Path(tmp).iterdir() if p.is_file()}
         result["summary"] = dict(summary)
-        result["status"] = summary.get("status", "ok")
-        if result["status"] != "ok":
-            result["reason"] = f"{result['status']} at t = {summary.get('t_end')} s"
+        result["status"] = summary["status"]
+        result["reason"] = summary.get("reason") or ""
     except Exception as err:  # any failure of the run is a result of the sweep, not its end
         last = traceback.extract_tb(err.__traceback__)[-1]
         result["reason"] = (f"{type(err).__name__}: {err} "
