@@ -240,11 +240,15 @@ def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, 
     if out_dir is not None and Path(out_dir).exists() and not Path(out_dir).is_dir():
         raise ScenarioError(scenario.source, "--out", f"{out_dir} exists and is not a directory")
     fmu = _resolve_fmu(fmu_path, run.fmi, scenario.source)
-    law = build_law(scenario)
     try:
         plant = FmuPlant(fmu, scenario.plant.overrides(), stop_time=run.duration, fmi=run.fmi)
     except PlantError as exc:
         raise ScenarioError(scenario.source, exc.key, exc.problem) from None
+    try:
+        law = build_law(scenario)
+    except BaseException:
+        plant.close()
+        raise
 
     summary = {
         "scenario": scenario.name,

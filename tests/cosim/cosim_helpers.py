@@ -1,0 +1,63 @@
+"""Helpers of the co-simulation tests: scenario copies with overridden keys, and readers of
+the three result files that use other code than the writers (pandas, mcap's readers, json)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pandas as pd
+import tomli_w
+from mcap.reader import NonSeekingReader, make_reader
+
+from controller.cosim.scenario import load_scenario, override
+
+REPO = Path(__file__).resolve().parents[2]
+SCENARIOS = REPO / "scenarios"
+
+
+def write_scenario_copy(folder: Path, name: str, changes: dict | None = None) -> Path:
+    """A validated copy of scenarios/<name>.toml with dotted keys changed, same file stem."""
+    scenario = load_scenario(SCENARIOS / f"{name}.toml")
+    if changes:
+        scenario = override(scenario, changes)
+    path = Path(folder) / f"{name}.toml"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(tomli_w.dumps(scenario.to_dict()))
+    return path
+
+
+def read_csv(folder: Path) -> pd.DataFrame:
+    return pd.read_csv(folder / "timeseries.csv")
+
+
+def read_summary(folder: Path) -> dict:
+    return json.loads((folder / "summary.json").read_text())
+
+
+def _decode(message) -> dict:
+    return {k: (math.nan if v is None else v) for k, v in json.loads(message.data).items()}
+
+
+def read_mcap(path: Path) -> dict[str, list[tuple[int, dict]]]:
+    """topic -> [(log_time, message as a dict with None read as NaN)], of a finished file."""
+    out: dict[str, list] = {}
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        for schema, channel, message in reader.iter_messages(log_time_order=False):
+            assert schema.encoding == "jsonschema" and channel.message_encoding == "json"
+            out.setdefault(channel.topic, []).append((message.log_time, _decode(message)))
+    return out
+
+
+def read_mcap_unfinished(path: Path) -> dict[str, list[tuple[int, dict]]]:
+    """The same for a file still being written (shared/pitfalls.md: NonSeekingReader)."""
+    out: dict[str, list] = {}
+    with open(path, "rb") as f:
+        try:
+            for schema, channel, message in NonSeekingReader(f).iter_messages(log_time_order=False):
+                out.setdefault(channel.topic, []).append((message.log_time, _decode(message)))
+        except Exception:  # the record being written when we read stops the stream
+            pass
+    return out
