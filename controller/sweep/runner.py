@@ -12,13 +12,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import pandas as pd
+import tomli_w
 from distributed import Client, as_completed
 from distributed.client import FutureCancelledError
 
 from controller.sweep.cluster import sweep_client
 from controller.sweep.points import Point, resolve_points
 from controller.sweep.spec import SweepError, SweepSpec, load_sweep_file
-from controller.sweep.store import ResultStore
+from controller.sweep.store import ResultStore, write_atomically
 from controller.sweep.task import run_point
 
 TABLE_EVERY_S = 10.0  # rewrite the tables at most this often while running (and at the end)
@@ -75,8 +76,9 @@ def run_sweep(sweep: SweepSpec | str | Path, out_dir: str | Path | None = None, 
     points = resolve_points(spec)
     out = Path(out_dir) if out_dir is not None else default_out_dir(spec)
     with ResultStore(out) as store:
-        if spec.source.is_file():
-            (out / "sweep.toml").write_bytes(spec.source.read_bytes())
+        # the sweep as run (it may have been built in code rather than read from this file)
+        text = tomli_w.dumps({**spec.raw, "base": str(spec.base.resolve())})
+        write_atomically(out / "sweep.toml", lambda p: p.write_text(text))
         if retry_failed:
             store.records = {h: r for h, r in store.records.items() if r["status"] != "failed"}
         todo = [p for p in points if not store.has(p.hash)]

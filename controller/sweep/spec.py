@@ -90,6 +90,7 @@ class SweepSpec:
     random_seed: int = 0
     random_ranges: dict[str, tuple[float, float]] = field(default_factory=dict)
     logs: tuple[int, ...] | str = ()
+    raw: dict = field(default_factory=dict, compare=False, repr=False)  # the file's content
 
     @property
     def stem(self) -> str:
@@ -168,7 +169,7 @@ def parse_sweep(raw: dict, source: str | Path) -> SweepSpec:
         fail(f"fixed.{clash[0]}", f"is also varied in [{mode}]")
     logs = _parse_logs(raw.get("logs", {}), fail)
     return SweepSpec(source=source, base=base, description=description, fixed=fixed,
-                     mode=mode, logs=logs, **spec)
+                     mode=mode, logs=logs, raw=raw, **spec)
 
 
 def _is_range(value: Any) -> bool:

@@ -92,8 +92,8 @@ class ResultStore:
     def write_tables(self, points: Iterable[Point], varied_keys: list[str]) -> pd.DataFrame:
         """Rewrite sweep.parquet and sweep.csv from the journal, each atomically."""
         frame = self.table(points, varied_keys)
-        _replace(self.out_dir / "sweep.parquet", lambda p: frame.to_parquet(p, index=False))
-        _replace(self.out_dir / "sweep.csv", lambda p: frame.to_csv(p, index=False))
+        write_atomically(self.out_dir / "sweep.parquet", lambda p: frame.to_parquet(p, index=False))
+        write_atomically(self.out_dir / "sweep.csv", lambda p: frame.to_csv(p, index=False))
         return frame
 
     def write_point_files(self, point: Point, files: dict[str, bytes]) -> Path:
@@ -101,7 +101,7 @@ class ResultStore:
         folder = self.out_dir / "points" / f"{point.index:06d}-{point.hash[:12]}"
         folder.mkdir(parents=True, exist_ok=True)
         for name, content in files.items():
-            _replace(folder / Path(name).name, lambda p, c=content: p.write_bytes(c))
+            write_atomically(folder / Path(name).name, lambda p, c=content: p.write_bytes(c))
         return folder
 
     def close(self) -> None:
@@ -115,7 +115,7 @@ class ResultStore:
         self.close()
 
 
-def _replace(path: Path, write) -> None:
+def write_atomically(path: Path, write) -> None:
     """Write through ``write(tmp_path)`` and rename over ``path``: readers never see half a file."""
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
