@@ -30,15 +30,22 @@ typedef struct {
 } Instance;
 
 static void log_message(const Instance *inst, fmi2Status status, const char *category, const char *fmt, ...) {
-    char buffer[1024];
+    char text[512], message[1024];
+    size_t i, j;
     va_list args;
     if (!inst || !inst->callbacks.logger) return;
     if (status == fmi2OK && !inst->logging_on) return;
     va_start(args, fmt);
-    vsnprintf(buffer, sizeof(buffer), fmt, args);
+    vsnprintf(text, sizeof(text), fmt, args);
     va_end(args);
-    /* the message goes through "%s" so that a '%' in it is never read as a format */
-    inst->callbacks.logger(inst->callbacks.componentEnvironment, inst->name, status, category, "%s", buffer);
+    /* the logger treats the message as a printf format (importers such as FMPy print it as is):
+     * pass it formatted already, with any '%' doubled so that no importer reads it as a conversion */
+    for (i = 0, j = 0; text[i] && j + 2 < sizeof(message); i++) {
+        if (text[i] == '%') message[j++] = '%';
+        message[j++] = text[i];
+    }
+    message[j] = '\0';
+    inst->callbacks.logger(inst->callbacks.componentEnvironment, inst->name, status, category, message);
 }
 
 /* The one error path: log the reason and leave the function with fmi2Error. */

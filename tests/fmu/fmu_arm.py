@@ -1,0 +1,99 @@
+"""A thin, version-neutral handle on one TwoLinkArm instance through FMPy's low-level API,
+with the FMU's log messages collected (tests only)."""
+
+from __future__ import annotations
+
+import itertools
+import tempfile
+from ctypes import c_char_p
+
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import calloc, free  # the libc allocators FMPy itself hands to FMUs
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+from fmpy.fmi3 import FMU3Slave
+
+_counter = itertools.count()
+_extracted: dict[str, tuple] = {}
+
+
+def _unpacked(path):
+    """Extract each FMU once per process (into a temporary folder) and read its description."""
+    key = str(path)
+    if key not in _extracted:
+        folder = tempfile.mkdtemp(prefix="twolinkarm-unzip-")
+        _extracted[key] = (extract(key, unzipdir=folder), read_model_description(key))
+    return _extracted[key]
+
+
+class Arm:
+    """One instance, instantiated and (unless ``initialize=False``) initialised with ``parameters``."""
+
+    def __init__(self, path, version: int, start_time: float = 0.0, initialize: bool = True, **parameters):
+        self.version = version
+        unzipdir, md = _unpacked(path)
+        self.model_description = md
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.messages: list[tuple[int, str]] = []
+        self.time = start_time
+        name = f"arm{next(_counter)}"
+        if version == 2:
+            self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier="TwoLinkArm", instanceName=name)
+            self._callbacks = fmi2CallbackFunctions()
+            self._callbacks.logger = fmi2CallbackLoggerTYPE(self._log2)
+            self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+            self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+            self.fmu.instantiate(callbacks=self._callbacks)
+        else:
+            self.fmu = FMU3Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier="TwoLinkArm", instanceName=name)
+            self.fmu.instantiate(logMessage=self._log3)
+        if parameters:
+            self.set(**parameters)
+        if initialize:
+            self.initialize()
+
+    def _log2(self, env, instance_name, status, category, message):
+        self.messages.append((status, message.decode()))
+
+    def _log3(self, env, status, category, message):
+        self.messages.append((status, message.decode()))
+
+    def initialize(self):
+        if self.version == 2:
+            self.fmu.setupExperiment(startTime=self.time)
+            self.fmu.enterInitializationMode()
+        else:
+            self.fmu.enterInitializationMode(startTime=self.time)
+        self.fmu.exitInitializationMode()
+
+    def set(self, **values):
+        refs = [self.vr[n] for n in values]
+        (self.fmu.setReal if self.version == 2 else self.fmu.setFloat64)(refs, [float(x) for x in values.values()])
+
+    def get(self, *names) -> list[float]:
+        refs = [self.vr[n] for n in names]
+        return list((self.fmu.getReal if self.version == 2 else self.fmu.getFloat64)(refs))
+
+    def step(self, h: float):
+        self.fmu.doStep(self.time, h)
+        self.time += h
+
+    def save(self):
+        return self.fmu.getFMUstate() if self.version == 2 else self.fmu.getFMUState()
+
+    def restore(self, state, time):
+        (self.fmu.setFMUstate if self.version == 2 else self.fmu.setFMUState)(state)
+        self.time = time
+
+    def free_state(self, state):
+        (self.fmu.freeFMUstate if self.version == 2 else self.fmu.freeFMUState)(state)
+
+    def close(self):
+        # freeInstance also unloads the library: one shared object per instance is fine for tests
+        self.fmu.freeInstance()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
