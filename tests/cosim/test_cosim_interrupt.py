@@ -1,0 +1,64 @@
+"""A run killed midway by SIGTERM or SIGINT (Ctrl-C) still finishes its MCAP, flushes its CSV
+and writes its summary with status "interrupted", beside the previous complete result, which
+it leaves alone. Every message that was in the file before the signal is in the final file."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from cosim_helpers import read_csv, read_mcap, read_mcap_unfinished, read_summary
+
+RUN_SCENARIO = str(Path(sys.executable).with_name("run-scenario"))
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
+def test_killed_run_keeps_every_message_and_the_previous_result(signum, scenario_copy, fmu2_path, tmp_path):
+    # Fig. 8 at 100 kHz: a million steps, long enough to be killed midway.
+    path = scenario_copy("fig8", {"run.log_every": 10})
+    out = tmp_path / "results" / "fig8"
+    out.mkdir(parents=True)
+    (out / "summary.json").write_text('{"status": "ok", "earlier": true}\n')
+    proc = subprocess.Popen([RUN_SCENARIO, str(path), "--out", str(out), "--fmu", str(fmu2_path)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    partial = out.with_name(f"fig8.partial-{proc.pid}") / "run.mcap"
+    before = {}
+    deadline = time.monotonic() + 300
+    try:
+        while time.monotonic() < deadline and proc.poll() is None:
+            if partial.exists():
+                before = read_mcap_unfinished(partial)
+                if sum(len(v) for v in before.values()) >= 600:
+                    break
+            time.sleep(0.1)
+        assert proc.poll() is None, "the run ended before it could be interrupted"
+        assert before, "nothing was written before the signal"
+        proc.send_signal(signum)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 128 + signum
+    assert "interrupted" in err and "Traceback" not in err
+
+    # The previous complete result is untouched; the interrupted one is beside it.
+    assert (out / "summary.json").read_text() == '{"status": "ok", "earlier": true}\n'
+    done = out.with_name("fig8.interrupted")
+    assert sorted(p.name for p in out.parent.iterdir()) == ["fig8", "fig8.interrupted"]
+    summary = read_summary(done)
+    assert summary["status"] == "interrupted" and signal.Signals(signum).name in summary["reason"]
+    assert 0 < summary["steps"] < 1_000_000
+
+    after = read_mcap(done / "run.mcap")  # make_reader: the file was finished
+    df = read_csv(done)
+    assert len(df) == summary["logged_rows"]
+    for topic, rows in after.items():
+        assert len(rows) == len(df), topic
+    for topic, rows in before.items():
+        assert rows == after[topic][: len(rows)], topic  # nothing written before the kill is lost
+    assert df["t"].iloc[-1] <= summary["t_end"]
