@@ -128,7 +128,7 @@ def _run_points(client: Client, spec: SweepSpec, todo: list[Point],
 
     bar = _progress_bar(len(todo) + outcome.skipped, outcome.skipped, progress)
     limit, limit_at = window(), time.monotonic()
-    tables_at = time.monotonic()
+    tables_at, table_every = time.monotonic(), TABLE_EVERY_S
     try:
         submit_more(limit)
         for future in running:
@@ -153,9 +153,11 @@ def _run_points(client: Client, spec: SweepSpec, todo: list[Point],
             now = time.monotonic()
             if now - limit_at > 10.0:
                 limit, limit_at = window(), now
-            if now - tables_at > TABLE_EVERY_S:
+            if now - tables_at > table_every:
                 refresh_tables()
-                tables_at = now
+                # a big table takes long to write: keep that under ~5 % of the client's time
+                table_every = max(TABLE_EVERY_S, 20 * (time.monotonic() - now))
+                tables_at = time.monotonic()
             submit_more(limit)
     finally:
         if bar is not None:
