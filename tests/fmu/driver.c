@@ -1,0 +1,266 @@
+/* Calls the TwoLinkArm FMI 2 and FMI 3 functions directly, the way an importer written in C would,
+ * through every path the FMU has: instantiate, initialise, step, get/set/serialise the state,
+ * reset, bad parameters, a diverging state, misuse, terminate and free.
+ * Built and run under AddressSanitizer and UndefinedBehaviorSanitizer by test_fmu_sanitizers.py.
+ * Exit status 0 and "driver: all N checks passed" when every check holds.
+ * "driver --leak" leaks on purpose, so the test can see that leak detection is active. */
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+#include "fmi3Functions.h"
+#include "config.h"
+
+static int checks = 0, failures = 0;
+static int errors_logged = 0;
+static char last_message[1024];
+
+#define EXPECT(cond) do { \
+        checks++; \
+        if (!(cond)) { failures++; fprintf(stderr, "%s:%d: check failed: %s\n", __FILE__, __LINE__, #cond); } \
+    } while (0)
+
+/* ---------------------------------------------------------------- FMI 2 */
+
+static void logger2(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
+                    fmi2String message, ...) {
+    va_list args;
+    (void)env; (void)name; (void)category;
+    va_start(args, message);
+    vsnprintf(last_message, sizeof(last_message), message, args);
+    va_end(args);
+    if (status == fmi2Error) errors_logged++;
+}
+
+static void *allocate2(size_t n, size_t size) { return calloc(n, size); }
+
+static const fmi2CallbackFunctions callbacks2 = { logger2, allocate2, free, NULL, NULL };
+
+static fmi2Component new2(void) {
+    return fmi2Instantiate("arm2", fmi2CoSimulation, INSTANTIATION_TOKEN, "file:///nowhere", &callbacks2, fmi2False, fmi2False);
+}
+
+static fmi2Status init2(fmi2Component c) {
+    fmi2Status s = fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0);
+    if (s != fmi2OK) return s;
+    s = fmi2EnterInitializationMode(c);
+    if (s != fmi2OK) return s;
+    return fmi2ExitInitializationMode(c);
+}
+
+static void run2(fmi2Component c, int first, int n, double h, double out[][4]) {
+    const fmi2ValueReference in_vr[2] = { VR_tau1, VR_tau2 }, out_vr[4] = { VR_q1, VR_q2, VR_dq1, VR_dq2 };
+    int k;
+    for (k = first; k < first + n; k++) {
+        const double tau[2] = { 20.0 * sin(0.1 * k), -5.0 };
+        EXPECT(fmi2SetReal(c, in_vr, 2, tau) == fmi2OK);
+        EXPECT(fmi2DoStep(c, k * h, h, fmi2True) == fmi2OK);
+        EXPECT(fmi2GetReal(c, out_vr, 4, out[k - first]) == fmi2OK);
+    }
+}
+
+static void bad_parameter2(fmi2ValueReference vr, double value, const char *name) {
+    fmi2Component c = new2();
+    const size_t before = (size_t)errors_logged;
+    EXPECT(c != NULL);
+    EXPECT(fmi2SetReal(c, &vr, 1, &value) == fmi2OK);
+    EXPECT(init2(c) == fmi2Error);
+    EXPECT((size_t)errors_logged == before + 1);
+    EXPECT(strstr(last_message, name) != NULL);
+    EXPECT(fmi2DoStep(c, 0.0, 1e-3, fmi2True) == fmi2Error); /* refused in the error state */
+    EXPECT(fmi2Reset(c) == fmi2OK);
+    EXPECT(init2(c) == fmi2OK);
+    fmi2FreeInstance(c);
+}
+
+static void test_fmi2(void) {
+    static double first[200][4], again[200][4];
+    const fmi2ValueReference params[3] = { VR_m_load, VR_d_a1, VR_d_w1 };
+    const double values[3] = { 2.0, 10.0, 10.0 };
+    const fmi2ValueReference vr_tau1 = VR_tau1, vr_m1 = VR_m1, vr_q1 = VR_q1;
+    fmi2FMUstate state = NULL, copy = NULL;
+    size_t size = 0;
+    fmi2Byte *bytes;
+    double huge = 1e308, q1;
+    fmi2Component c;
+
+    EXPECT(strcmp(fmi2GetVersion(), "2.0") == 0);
+    EXPECT(fmi2Instantiate("x", fmi2CoSimulation, "{wrong}", "", &callbacks2, fmi2False, fmi2False) == NULL);
+    EXPECT(fmi2Instantiate("x", fmi2ModelExchange, INSTANTIATION_TOKEN, "", &callbacks2, fmi2False, fmi2False) == NULL);
+    EXPECT(fmi2DoStep(NULL, 0.0, 1e-3, fmi2True) == fmi2Error);
+    fmi2FreeInstance(NULL);
+
+    c = new2();
+    EXPECT(c != NULL);
+    EXPECT(fmi2DoStep(c, 0.0, 1e-3, fmi2True) == fmi2Error); /* not initialised yet */
+    EXPECT(fmi2SetReal(c, params, 3, values) == fmi2OK);
+    EXPECT(init2(c) == fmi2OK);
+    EXPECT(fmi2SetReal(c, &vr_m1, 1, values) == fmi2Error); /* parameters are fixed now */
+    {
+        const fmi2ValueReference unknown = 9999;
+        double v;
+        EXPECT(fmi2GetReal(c, &unknown, 1, &v) == fmi2Error);
+    }
+    run2(c, 0, 100, 1e-3, first);
+    EXPECT(fmi2GetFMUstate(c, &state) == fmi2OK);
+    run2(c, 100, 200, 1e-3, first);
+    EXPECT(fmi2SetFMUstate(c, state) == fmi2OK);
+    run2(c, 100, 200, 1e-3, again);
+    EXPECT(memcmp(first, again, sizeof(first)) == 0);
+
+    EXPECT(fmi2SerializedFMUstateSize(c, state, &size) == fmi2OK);
+    bytes = (fmi2Byte *)malloc(size);
+    EXPECT(fmi2SerializeFMUstate(c, state, bytes, size) == fmi2OK);
+    EXPECT(fmi2DeSerializeFMUstate(c, bytes, size, &copy) == fmi2OK);
+    EXPECT(fmi2SerializeFMUstate(c, state, bytes, size - 1) == fmi2Error);
+    free(bytes);
+    EXPECT(fmi2SetFMUstate(c, copy) == fmi2OK);
+    run2(c, 100, 200, 1e-3, again);
+    EXPECT(memcmp(first, again, sizeof(first)) == 0);
+    EXPECT(fmi2GetFMUstate(c, &state) == fmi2OK); /* overwrite in place */
+    EXPECT(fmi2FreeFMUstate(c, &state) == fmi2OK && state == NULL);
+    EXPECT(fmi2FreeFMUstate(c, &copy) == fmi2OK && copy == NULL);
+
+    /* a diverging state: error status and message, the state left finite */
+    EXPECT(fmi2SetReal(c, &vr_tau1, 1, &huge) == fmi2OK);
+    EXPECT(fmi2DoStep(c, 0.3, 1e-3, fmi2True) == fmi2Error);
+    EXPECT(strstr(last_message, "non-finite") != NULL);
+    EXPECT(fmi2GetReal(c, &vr_q1, 1, &q1) == fmi2OK && isfinite(q1));
+    EXPECT(fmi2Terminate(c) == fmi2OK);
+    EXPECT(fmi2Reset(c) == fmi2OK);
+    EXPECT(init2(c) == fmi2OK);
+    EXPECT(fmi2DoStep(c, 0.0, 1e-3, fmi2True) == fmi2OK);
+    EXPECT(fmi2GetFMUstate(c, &state) == fmi2OK);
+    EXPECT(fmi2FreeFMUstate(c, &state) == fmi2OK);
+    EXPECT(fmi2Terminate(c) == fmi2OK);
+    fmi2FreeInstance(c);
+
+    bad_parameter2(VR_m1, 0.0, "m1");
+    bad_parameter2(VR_l2, -1.0, "l2");
+    bad_parameter2(VR_lc2, NAN, "lc2");
+    bad_parameter2(VR_h_max, 0.0, "h_max");
+}
+
+/* ---------------------------------------------------------------- FMI 3 */
+
+static void logger3(fmi3InstanceEnvironment env, fmi3Status status, fmi3String category, fmi3String message) {
+    (void)env; (void)category;
+    snprintf(last_message, sizeof(last_message), "%s", message);
+    if (status == fmi3Error) errors_logged++;
+}
+
+static fmi3Instance new3(void) {
+    return fmi3InstantiateCoSimulation("arm3", INSTANTIATION_TOKEN, "/nowhere/", fmi3False, fmi3False, fmi3False,
+                                       fmi3False, NULL, 0, NULL, logger3, NULL);
+}
+
+static fmi3Status init3(fmi3Instance c) {
+    fmi3Status s = fmi3EnterInitializationMode(c, fmi3False, 0.0, 0.0, fmi3False, 0.0);
+    if (s != fmi3OK) return s;
+    return fmi3ExitInitializationMode(c);
+}
+
+static void run3(fmi3Instance c, int first, int n, double h, double out[][4]) {
+    const fmi3ValueReference in_vr[2] = { VR_tau1, VR_tau2 }, out_vr[4] = { VR_q1, VR_q2, VR_dq1, VR_dq2 };
+    fmi3Boolean event, terminate, early;
+    fmi3Float64 last;
+    int k;
+    for (k = first; k < first + n; k++) {
+        const double tau[2] = { 20.0 * sin(0.1 * k), -5.0 };
+        EXPECT(fmi3SetFloat64(c, in_vr, 2, tau, 2) == fmi3OK);
+        EXPECT(fmi3DoStep(c, k * h, h, fmi3True, &event, &terminate, &early, &last) == fmi3OK);
+        EXPECT(!event && !terminate && !early && last == k * h + h);
+        EXPECT(fmi3GetFloat64(c, out_vr, 4, out[k - first], 4) == fmi3OK);
+    }
+}
+
+static void bad_parameter3(fmi3ValueReference vr, double value, const char *name) {
+    fmi3Instance c = new3();
+    const int before = errors_logged;
+    EXPECT(c != NULL);
+    EXPECT(fmi3SetFloat64(c, &vr, 1, &value, 1) == fmi3OK);
+    EXPECT(init3(c) == fmi3Error);
+    EXPECT(errors_logged == before + 1);
+    EXPECT(strstr(last_message, name) != NULL);
+    EXPECT(fmi3Reset(c) == fmi3OK);
+    EXPECT(init3(c) == fmi3OK);
+    fmi3FreeInstance(c);
+}
+
+static void test_fmi3(void) {
+    static double first[200][4], again[200][4];
+    const fmi3ValueReference params[3] = { VR_m_load, VR_fc1, VR_fs1 };
+    const double values[3] = { 1.0, 2.0, 3.0 };
+    const fmi3ValueReference vr_tau2 = VR_tau2;
+    fmi3FMUState state = NULL, copy = NULL;
+    fmi3Boolean event, terminate, early;
+    fmi3Float64 last;
+    size_t size = 0;
+    fmi3Byte *bytes;
+    double nan_value = NAN;
+    fmi3Instance c;
+
+    EXPECT(strcmp(fmi3GetVersion(), "3.0") == 0);
+    EXPECT(fmi3InstantiateCoSimulation("x", "{wrong}", "", fmi3False, fmi3False, fmi3False, fmi3False, NULL, 0,
+                                       NULL, logger3, NULL) == NULL);
+    EXPECT(fmi3InstantiateModelExchange("x", INSTANTIATION_TOKEN, "", fmi3False, fmi3False, NULL, logger3) == NULL);
+    EXPECT(fmi3DoStep(NULL, 0.0, 1e-3, fmi3True, &event, &terminate, &early, &last) == fmi3Error);
+    fmi3FreeInstance(NULL);
+
+    c = new3();
+    EXPECT(c != NULL);
+    EXPECT(fmi3SetFloat64(c, params, 3, values, 2) == fmi3Error); /* nValues must match */
+    EXPECT(fmi3SetFloat64(c, params, 3, values, 3) == fmi3OK);
+    EXPECT(init3(c) == fmi3OK);
+    EXPECT(fmi3EnterEventMode(c) == fmi3Error);
+    run3(c, 0, 100, 5e-4, first);
+    EXPECT(fmi3GetFMUState(c, &state) == fmi3OK);
+    run3(c, 100, 200, 5e-4, first);
+    EXPECT(fmi3SetFMUState(c, state) == fmi3OK);
+    run3(c, 100, 200, 5e-4, again);
+    EXPECT(memcmp(first, again, sizeof(first)) == 0);
+
+    EXPECT(fmi3SerializedFMUStateSize(c, state, &size) == fmi3OK);
+    bytes = (fmi3Byte *)malloc(size);
+    EXPECT(fmi3SerializeFMUState(c, state, bytes, size) == fmi3OK);
+    EXPECT(fmi3DeserializeFMUState(c, bytes, size, &copy) == fmi3OK);
+    free(bytes);
+    EXPECT(fmi3SetFMUState(c, copy) == fmi3OK);
+    run3(c, 100, 200, 5e-4, again);
+    EXPECT(memcmp(first, again, sizeof(first)) == 0);
+    EXPECT(fmi3FreeFMUState(c, &state) == fmi3OK && state == NULL);
+    EXPECT(fmi3FreeFMUState(c, &copy) == fmi3OK && copy == NULL);
+
+    EXPECT(fmi3SetFloat64(c, &vr_tau2, 1, &nan_value, 1) == fmi3OK);
+    EXPECT(fmi3DoStep(c, 0.15, 5e-4, fmi3True, &event, &terminate, &early, &last) == fmi3Error);
+    EXPECT(strstr(last_message, "non-finite") != NULL);
+    EXPECT(fmi3Terminate(c) == fmi3OK);
+    EXPECT(fmi3Reset(c) == fmi3OK);
+    EXPECT(init3(c) == fmi3OK);
+    EXPECT(fmi3Terminate(c) == fmi3OK);
+    fmi3FreeInstance(c);
+
+    bad_parameter3(VR_m2, 0.0, "m2");
+    bad_parameter3(VR_l1, -1.0, "l1");
+    bad_parameter3(VR_I2, NAN, "I2");
+    bad_parameter3(VR_v_s, -1.0, "v_s");
+}
+
+int main(int argc, char **argv) {
+    if (argc > 1 && strcmp(argv[1], "--leak") == 0) {
+        fmi2Component c = new2(); /* never freed */
+        printf("driver: leaked an instance at %p\n", (void *)c);
+        return 0;
+    }
+    test_fmi2();
+    test_fmi3();
+    if (failures) {
+        fprintf(stderr, "driver: %d of %d checks failed\n", failures, checks);
+        return 1;
+    }
+    printf("driver: all %d checks passed\n", checks);
+    return 0;
+}
