@@ -15,9 +15,12 @@ from __future__ import annotations
 
 import json
 import math
+import multiprocessing
+import operator
 import os
 import re
 import shutil
+import signal
 from pathlib import Path
 
 import tomli_w
@@ -133,20 +136,22 @@ class McapLog:
             )
             # '{"t":%r,"q1":%r,...}' filled with repr of the row's floats.
             template = "{" + ",".join(f'"{name}":%r' for name in ("t",) + fields) + "}"
-            columns = [0] + [_COLUMN_INDEX[name] for name in fields]
-            self._channels.append((channel_id, template, columns))
+            pick = operator.itemgetter(0, *[_COLUMN_INDEX[name] for name in fields])
+            self._channels.append((channel_id, template, pick))
         self._sequence = 0
         self._finished = False
 
     def write_rows(self, rows: list[tuple]) -> None:
         add = self._writer.add_message
-        nonfinite = _NON_FINITE.search
+        null = _NON_FINITE.sub
         for row in rows:
             time_ns = round(row[0] * 1e9)
-            for channel_id, template, columns in self._channels:
-                text = template % tuple([row[i] for i in columns])
-                if nonfinite(text):
-                    text = _NON_FINITE.sub("null", text)
+            for channel_id, template, pick in self._channels:
+                values = pick(row)
+                text = template % values
+                check = sum(values)
+                if check - check != 0.0:  # a NaN or an infinity among them
+                    text = null("null", text)
                 add(channel_id, time_ns, text.encode(), time_ns, self._sequence)
             self._sequence += 1
 
@@ -160,6 +165,94 @@ class McapLog:
                 self._file.flush()
                 os.fsync(self._file.fileno())
                 self._file.close()
+
+
+def row_from_parts(t, y, sig, tau1, tau2) -> tuple:
+    """One row in CSV_COLUMNS order from what the master keeps of a step: t, the plant's
+    outputs y (plant.OUTPUTS order), the law's signals (SIGNAL_NAMES order), the torque."""
+    return (t, y[0], y[1], y[2], y[3], *sig[:4], tau1, tau2, y[6], y[7], y[8], y[9], *sig[4:])
+
+
+class RowLogs:
+    """CSV + MCAP of a run, written in this process. `write` takes rows as (t, y, sig, tau1, tau2)."""
+
+    def __init__(self, csv_path: Path, mcap_path: Path, metadata: dict[str, str] | None = None):
+        self._csv = CsvLog(csv_path)
+        self._mcap = McapLog(mcap_path, metadata)
+
+    def write(self, parts: list[tuple]) -> None:
+        rows = [row_from_parts(*p) for p in parts]
+        self._csv.write_rows(rows)
+        self._mcap.write_rows(rows)
+
+    def close(self) -> None:
+        try:
+            self._csv.close()
+        finally:
+            self._mcap.close()
+
+
+def _writer_process(conn, csv_path, mcap_path, metadata) -> None:
+    """Body of the writer process: rows from the pipe until None or end of file, then finish.
+
+    It ignores SIGINT and SIGTERM: a Ctrl-C reaches the whole process group, and the master
+    (which stops at a step boundary) tells the writer when to finish; if the master dies, the
+    pipe's end of file finishes the files all the same.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    logs = RowLogs(Path(csv_path), Path(mcap_path), metadata)
+    try:
+        while True:
+            try:
+                parts = conn.recv()
+            except EOFError:
+                break
+            if parts is None:
+                break
+            logs.write(parts)
+    finally:
+        logs.close()
+
+
+class RowLogsProcess:
+    """The same as RowLogs, written by a second process fed through a pipe, so that JSON
+    encoding and MCAP record writing (about 10 us a message in the `mcap` package) run beside
+    the control loop instead of inside it."""
+
+    def __init__(self, csv_path: Path, mcap_path: Path, metadata: dict[str, str] | None = None):
+        # fork: no re-import of __main__ (a script without a main guard would start itself again)
+        ctx = multiprocessing.get_context("fork")
+        receiver, self._conn = ctx.Pipe(duplex=False)
+        self._proc = ctx.Process(target=_writer_process, name="run-scenario-logs",
+                                 args=(receiver, str(csv_path), str(mcap_path), metadata))
+        self._proc.start()
+        receiver.close()
+
+    def write(self, parts: list[tuple]) -> None:
+        self._conn.send(parts)
+
+    def close(self) -> None:
+        try:
+            self._conn.send(None)
+        except (BrokenPipeError, OSError):
+            pass
+        finally:
+            self._conn.close()
+        self._proc.join()
+        if self._proc.exitcode != 0:
+            raise RuntimeError(f"the log writer process failed (exit code {self._proc.exitcode})")
+
+
+def open_row_logs(csv_path: Path, mcap_path: Path, metadata: dict[str, str] | None = None, *,
+                  separate_process: bool = True):
+    """A writer process when one can be started (not inside a daemonic worker), else in-process."""
+    if separate_process and not multiprocessing.current_process().daemon:
+        try:
+            return RowLogsProcess(csv_path, mcap_path, metadata)
+        except Exception:  # e.g. no way to start a process here: write in this one
+            pass
+    return RowLogs(csv_path, mcap_path, metadata)
 
 
 class ResultFolder:

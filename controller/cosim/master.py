@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 from fmpy.fmi1 import FMICallException
 
-from controller.cosim.logs import CSV_COLUMNS, CsvLog, McapLog, ResultFolder
+from controller.cosim.logs import ResultFolder, open_row_logs
 from controller.cosim.plant import FmuPlant, PlantError, sha256
 from controller.cosim.scenario import Scenario, ScenarioError, load_scenario, override
 
@@ -103,11 +103,6 @@ class _Stats:
         for i in (0, 1):
             out[f"max_abs_tau{i + 1}"] = float(self.max_tau[i]) if self.n else math.nan
         return out
-
-
-def _row(t, y, sig, tau1, tau2) -> tuple:
-    """One row in CSV_COLUMNS order from what the loop keeps."""
-    return (t, y[0], y[1], y[2], y[3], *sig[:4], tau1, tau2, y[6], y[7], y[8], y[9], *sig[4:])
 
 
 class _StopOnSignal:
@@ -214,14 +209,17 @@ def _resolve_fmu(fmu_path, fmi: int, source: str) -> Path:
     return Path(ensure_fmu(fmi, build_dir=Path("build")))
 
 
-def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, quiet=True) -> dict:
+def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, quiet=True,
+                 log_process=True) -> dict:
     """Run one scenario and write its results into `out_dir` (contracts.md §4).
 
     `scenario`: a Scenario or the path of a TOML file. `out_dir`: default
     ``results/<scenario stem>/``; with ``logs=False`` only summary.json is written there
     (``out_dir=None`` with ``logs=False``: nothing is written). `fmu_path`: the plant FMU
     (default: ``fmu_src.build.ensure_fmu`` under ./build). `fmi`: 2 or 3, overrides run.fmi.
-    `quiet=False` shows a progress bar when stderr is a terminal.
+    `quiet=False` shows a progress bar when stderr is a terminal. `log_process`: write the CSV
+    and MCAP in a second process beside the loop (the default; in-process where a process
+    cannot be started, or with False).
 
     Returns the summary (summary.json's content). Bad input raises ScenarioError before
     anything is written; a stop by SIGINT / SIGTERM / KeyboardInterrupt raises RunInterrupted
@@ -267,7 +265,7 @@ def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, 
     }
     stats = _Stats(run.period, run.settling_time)
     outcome = _Outcome()
-    folder = csv_log = mcap_log = bar = None
+    folder = row_logs = bar = None
     logged = [0]
     interrupted = None
     started = time.perf_counter()
@@ -280,17 +278,14 @@ def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, 
                     raise ScenarioError(scenario.source, "--out", str(exc)) from None
                 folder.write_scenario(scenario.to_dict())
                 if logs:
-                    csv_log = CsvLog(folder.path("timeseries.csv"))
-                    mcap_log = McapLog(folder.path("run.mcap"), metadata={
+                    row_logs = open_row_logs(folder.path("timeseries.csv"), folder.path("run.mcap"), metadata={
                         "scenario": scenario.name, "description": scenario.description,
                         "fmu_sha256": summary["fmu_sha256"], "package_version": __version__,
-                    })
+                    }, separate_process=log_process)
 
             def emit_rows(rows):
-                if rows and csv_log is not None:
-                    table = [_row(*r) for r in rows]
-                    csv_log.write_rows(table)
-                    mcap_log.write_rows(table)
+                if rows and row_logs is not None:
+                    row_logs.write(list(rows))
                 logged[0] += len(rows)
                 rows.clear()
 
@@ -322,7 +317,8 @@ def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, 
                        wall_time_s=time.perf_counter() - started, **stats.as_dict())
         summary["us_per_step"] = summary["wall_time_s"] / max(outcome.steps, 1) * 1e6
         if folder is not None:
-            _close_all(csv_log, mcap_log)
+            if row_logs is not None:
+                row_logs.close()
             folder.write_summary(summary)
             if outcome.status == "interrupted":
                 folder.keep_interrupted()
@@ -332,15 +328,3 @@ def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, 
         results_dir = folder.interrupted_dir if folder is not None else None
         raise RunInterrupted(summary, results_dir, stop.signum) from interrupted
     return summary
-
-
-def _close_all(*logs) -> None:
-    errors = []
-    for log in logs:
-        if log is not None:
-            try:
-                log.close()
-            except Exception as exc:  # close the others anyway
-                errors.append(exc)
-    if errors:
-        raise errors[0]

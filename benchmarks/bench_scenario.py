@@ -1,0 +1,122 @@
+"""Benchmark: Fig. 19 end to end with its logging, against a bare FMU loop of the same length.
+
+    python benchmarks/bench_scenario.py [--repeats 3] [--scenario scenarios/fig19.toml] [--fmu PATH]
+
+Each repeat, in the same process:
+  1. `run_scenario` on the scenario with its logs (CSV + MCAP + summary) into a temporary
+     folder: wall time per control step, end to end (FMU start-up included);
+  2. a loop of as many steps that only steps the FMU (set the two torques, doStep, get the
+     outputs; the torques are the run's own, replayed from its CSV);
+  3. where the time goes: the control law alone (`step` + `signals` on the logged states,
+     replayed), the log writers alone (the run's rows written again, in this process; in a run
+     they work in their own process beside the loop), and the rest of the run (master loop,
+     statistics, hand-over of the rows to the writer process, start-up and finish).
+Prints the medians as a table and the ratio of 1 to 2 (target: <= 30 us per step, ratio <= 5).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from controller.cosim import build_law, load_scenario, run_scenario
+from controller.cosim.logs import CsvLog, McapLog
+from controller.cosim.plant import FmuPlant
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def bare_fmu_loop(fmu: Path, scenario, tau: np.ndarray, steps: int, log_every: int) -> float:
+    """Seconds for `steps` FMU steps with the given torques, nothing else."""
+    plant = FmuPlant(fmu, scenario.plant.overrides(), stop_time=scenario.run.duration, fmi=scenario.run.fmi)
+    try:
+        step, h = plant.stepper(), scenario.run.period
+        taus = [tuple(row) for row in tau.tolist()]
+        start = time.perf_counter()
+        for k in range(steps):
+            tau1, tau2 = taus[k // log_every]
+            step(k * h, h, tau1, tau2)
+        return time.perf_counter() - start
+    finally:
+        plant.close()
+
+
+def law_alone(scenario, df: pd.DataFrame, steps: int, log_every: int) -> float:
+    """Seconds for `steps` calls of the law (step + signals) on the logged states, replayed."""
+    law = build_law(scenario)
+    law.reset()
+    states = [tuple(r) for r in df[["q1", "q2", "dq1", "dq2"]].to_numpy().tolist()]
+    law_step, signals, h = law.step, law.signals, scenario.run.period
+    start = time.perf_counter()
+    for k in range(steps):
+        q1, q2, dq1, dq2 = states[k // log_every]
+        law_step(k * h, q1, q2, dq1, dq2)
+        signals()
+    return time.perf_counter() - start
+
+
+def writers_alone(df: pd.DataFrame, folder: Path) -> float:
+    """Seconds to write the run's rows again as CSV + MCAP."""
+    rows = [tuple(r) for r in df.to_numpy().tolist()]
+    start = time.perf_counter()
+    csv, mcap = CsvLog(folder / "again.csv"), McapLog(folder / "again.mcap")
+    for i in range(0, len(rows), 2000):
+        csv.write_rows(rows[i:i + 2000])
+        mcap.write_rows(rows[i:i + 2000])
+    csv.close()
+    mcap.close()
+    return time.perf_counter() - start
+
+
+def main(argv=None) -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--scenario", type=Path, default=REPO / "scenarios" / "fig19.toml")
+    p.add_argument("--fmu", type=Path, default=None, help="default: build/fmi2/TwoLinkArm.fmu (built if needed)")
+    p.add_argument("--repeats", type=int, default=3)
+    args = p.parse_args(argv)
+    scenario = load_scenario(args.scenario)
+    if args.fmu is None:
+        from fmu_src.build import ensure_fmu
+
+        args.fmu = Path(ensure_fmu(scenario.run.fmi, build_dir=REPO / "build"))
+    steps, log_every = scenario.run.steps, scenario.run.log_every
+    results = {k: [] for k in ("run", "bare", "law", "writers")}
+    for _ in range(args.repeats):
+        with tempfile.TemporaryDirectory() as tmp:
+            out = Path(tmp) / scenario.name
+            start = time.perf_counter()
+            summary = run_scenario(scenario, out, fmu_path=args.fmu)
+            results["run"].append((time.perf_counter() - start) / summary["steps"])
+            if summary["status"] != "ok":
+                raise SystemExit(f"{scenario.name}: {summary['status']}: {summary['reason']}")
+            df = pd.read_csv(out / "timeseries.csv")
+            tau = df[["tau1", "tau2"]].to_numpy()
+            results["bare"].append(bare_fmu_loop(args.fmu, scenario, tau, steps, log_every) / steps)
+            results["law"].append(law_alone(scenario, df, steps, log_every) / steps)
+            results["writers"].append(writers_alone(df, Path(tmp)) / steps)
+    us = {k: statistics.median(v) * 1e6 for k, v in results.items()}
+    rest = us["run"] - us["bare"] - us["law"]
+    print(f"{scenario.name}: {steps} control steps of {scenario.run.period:g} s, logged every {log_every}, "
+          f"FMI {scenario.run.fmi}, median of {args.repeats}")
+    print(f"| {'what':<48} | {'us/step':>8} |")
+    print(f"|{'-' * 50}|{'-' * 10}|")
+    for label, value in (
+        ("run_scenario end to end, with its logs", us["run"]),
+        ("bare FMU loop (set inputs, doStep, get outputs)", us["bare"]),
+        ("control law alone (step + signals)", us["law"]),
+        ("run - bare FMU - law: master, logs hand-over", rest),
+        ("CSV + MCAP writers alone (own process in a run)", us["writers"]),
+    ):
+        print(f"| {label:<48} | {value:8.2f} |")
+    print(f"ratio end to end / bare FMU loop: {us['run'] / us['bare']:.2f} (goal <= 5); "
+          f"target <= 30 us per step: {'met' if us['run'] <= 30 else 'not met'}")
+
+
+if __name__ == "__main__":
+    main()
