@@ -1,0 +1,84 @@
+"""Table 1 of the paper as data, and the layout of the fuzzy variables (reading.md §7, §A8).
+
+Both the scikit-fuzzy reference and the fast evaluator are built from what is defined here, so
+they always describe the same system.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+RULES_CSV = Path(__file__).with_name("table1_rules.csv")
+
+N_SETS = 8
+INPUTS = ("e1", "e2")
+INPUT_UNIVERSE = (-0.05, 0.05)  # rad
+OUTPUTS = ("alpha", "beta", "lambda", "b1")
+OUTPUT_UNIVERSES = {"alpha": (0.0, 250.0), "beta": (-500.0, 500.0),
+                    "lambda": (-200.0, 200.0), "b1": (0.0, 500.0)}
+# Set names of the paper, from negative/low to positive/high (te is lambda).
+SET_PREFIX = {"e1": "e1", "e2": "e2", "alpha": "a", "beta": "be", "lambda": "te", "b1": "b1"}
+
+# Universe resolution. With 8 evenly spaced triangles the breakpoints are lo + k (hi - lo) / 7;
+# a universe of 7 m + 1 points contains all of them, so scikit-fuzzy's sampled triangles are the
+# exact triangles and interpolated input memberships are exact at any m. The inputs therefore
+# need few points (m = 100). For the outputs, scikit-fuzzy's centroid is that of the polyline
+# through the universe samples (plus the points where a set is cut); it misses only the corners
+# where two clipped sets cross between samples. m = 1000 (7001 points) keeps that error of the
+# sampled centroid against the exact continuous one below 1e-6 of the output range (measured in
+# benchmarks/bench_controller.py), while scikit-fuzzy still runs in milliseconds.
+INPUT_POINTS = 7 * 100 + 1
+OUTPUT_POINTS = 7 * 1000 + 1
+
+
+def set_names(variable: str) -> list[str]:
+    return [f"{SET_PREFIX[variable]}{k}" for k in range(1, N_SETS + 1)]
+
+
+def triangle_breakpoints(universe: np.ndarray) -> list[list[float]]:
+    """[a, b, c] of the 8 evenly spaced triangles of reading.md §A8 on a universe of 7 m + 1
+    points: the peaks are every m-th sample, the end sets peak at the universe's ends (as
+    scikit-fuzzy's automf lays them out).
+
+    The breakpoints are the universe's own samples, not lo + k (hi - lo) / 7 computed anew: then
+    every membership is exactly 0 or 1 at a breakpoint. Otherwise rounding leaves memberships
+    of ~1e-16 where they should be 0, scikit-fuzzy turns those into cuts of ~1e-16, inserts
+    a spurious sample somewhere in the neighbouring cell, and its centroid moves by up to a few
+    1e-6 of the output range (seen at 701 points).
+    """
+    m = (len(universe) - 1) // (N_SETS - 1)
+    peaks = [float(v) for v in universe[::m]]
+    step = peaks[1] - peaks[0]
+    left = [peaks[0] - step] + peaks[:-1]
+    right = peaks[1:] + [peaks[-1] + step]
+    return [[a, b, c] for a, b, c in zip(left, peaks, right)]
+
+
+def check_points(points: int, what: str) -> int:
+    points = int(points)
+    if points < N_SETS or (points - 1) % (N_SETS - 1):
+        raise ValueError(f"{what} must be 7 m + 1 points (m >= 1) so that the universe holds "
+                         f"every breakpoint of the sets, got {points}")
+    return points
+
+
+def read_rules(path: Path | str = RULES_CSV) -> np.ndarray:
+    """Table 1 as an (8, 8, 4) int array: [e1 set, e2 set, output] -> output set, all 0-based,
+    outputs in OUTPUTS order. Every (e1, e2) pair must appear exactly once."""
+    table = np.full((N_SETS, N_SETS, len(OUTPUTS)), -1, dtype=np.int64)
+    with open(path, newline="") as f:
+        for row in csv.DictReader(f):
+            i, j = int(row["e1_set"]) - 1, int(row["e2_set"]) - 1
+            if table[i, j, 0] >= 0:
+                raise ValueError(f"{path}: rule (e1{i + 1}, e2{j + 1}) appears twice")
+            for o, name in enumerate(OUTPUTS):
+                k = int(row[f"{name}_set"])
+                if not 1 <= k <= N_SETS:
+                    raise ValueError(f"{path}: {name}_set {k} is outside 1..{N_SETS}")
+                table[i, j, o] = k - 1
+    if (table < 0).any():
+        raise ValueError(f"{path}: not every (e1, e2) pair has a rule")
+    return table

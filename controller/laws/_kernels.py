@@ -1,0 +1,179 @@
+"""Compiled (Numba) kernels of the three laws: one call per control step.
+
+Plain-float code: on vectors of length 2 and 6 a NumPy operation costs about a microsecond,
+more than the arithmetic itself, so every quantity is a scalar here. The parameters of a law
+travel in one float64 array `p` (layout below, filled by controller.laws._common).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from controller.dynamics import regressor_entries
+from controller.fuzzy.fast import fuzzy_gains
+
+# Layout of the parameter array p.
+P_LAMBDA = 0      # Lambda1, Lambda2
+P_K = 2           # K1, K2
+P_PI0 = 4         # pi0, 6 entries
+P_RHO = 10        # rho, 6 entries
+P_RHO_NORM = 16   # ||rho||
+P_EPS_P = 17      # eps_p per element (the norm form uses the first)
+P_EPS_D = 23
+P_G = 24
+P_PERIOD = 25
+P_ELEMENTWISE = 26  # 1.0: element-wise robust term, 0.0: norm form
+P_GAIN_SQUARED = 27  # 1.0: friction gain beta^2 alpha^2 (eq. 21), 0.0: beta^2 alpha (eq. 13)
+P_SIZE = 28
+
+# Indices into the signals array (SIGNAL_NAMES order).
+S_QD, S_E, S_GAINS, S_OMEGA, S_FHAT, S_DHAT = 0, 2, 4, 8, 9, 11
+
+
+@njit(cache=True)
+def robust_part(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2, p):
+    """Y (pi0 + u) and sigma (eq. 4, 5, 36, 37), with u of reading.md §4 in the chosen form.
+
+    Returns (Y(pi0 + u)_1, Y(pi0 + u)_2, sigma1, sigma2, e1, e2).
+    """
+    e1 = q1 - qd1
+    e2 = q2 - qd2
+    de1 = dq1 - dqd1
+    de2 = dq2 - dqd2
+    l1 = p[P_LAMBDA]
+    l2 = p[P_LAMBDA + 1]
+    v1 = dqd1 - l1 * e1          # qr'
+    v2 = dqd2 - l2 * e2
+    a1 = ddqd1 - l1 * de1        # qr''
+    a2 = ddqd2 - l2 * de2
+    s1 = dq1 - v1                # sigma = e' + Lambda e
+    s2 = dq2 - v2
+    y11, y12, y13, y14, y16, y22, y23 = regressor_entries(q1, q2, dq1, dq2, v1, v2, a1, a2,
+                                                          p[P_G])
+    # w = Y^T sigma (y21 = y24 = y25 = 0, y15 = y14, y26 = y16)
+    w1 = y11 * s1
+    w2 = y12 * s1 + y22 * s2
+    w3 = y13 * s1 + y23 * s2
+    w4 = y14 * s1
+    w5 = w4
+    w6 = y16 * s1 + y16 * s2
+    if p[P_ELEMENTWISE] != 0.0:
+        u1 = _saturate(w1, p[P_RHO], p[P_EPS_P])
+        u2 = _saturate(w2, p[P_RHO + 1], p[P_EPS_P + 1])
+        u3 = _saturate(w3, p[P_RHO + 2], p[P_EPS_P + 2])
+        u4 = _saturate(w4, p[P_RHO + 3], p[P_EPS_P + 3])
+        u5 = _saturate(w5, p[P_RHO + 4], p[P_EPS_P + 4])
+        u6 = _saturate(w6, p[P_RHO + 5], p[P_EPS_P + 5])
+    else:
+        nw = math.sqrt(w1 * w1 + w2 * w2 + w3 * w3 + w4 * w4 + w5 * w5 + w6 * w6)
+        r = -p[P_RHO_NORM] / max(nw, p[P_EPS_P])
+        u1 = r * w1
+        u2 = r * w2
+        u3 = r * w3
+        u4 = r * w4
+        u5 = r * w5
+        u6 = r * w6
+    th1 = p[P_PI0] + u1
+    th2 = p[P_PI0 + 1] + u2
+    th3 = p[P_PI0 + 2] + u3
+    th4 = p[P_PI0 + 3] + u4
+    th5 = p[P_PI0 + 4] + u5
+    th6 = p[P_PI0 + 5] + u6
+    yth1 = y11 * th1 + y12 * th2 + y13 * th3 + y14 * th4 + y14 * th5 + y16 * th6
+    yth2 = y22 * th2 + y23 * th3 + y16 * th6
+    return yth1, yth2, s1, s2, e1, e2
+
+
+@njit(cache=True, inline="always")
+def _saturate(w, rho, eps):
+    """-rho sgn(w) outside the boundary layer |w| <= eps, -rho w / eps inside (eq. 37)."""
+    if w > eps:
+        return -rho
+    if w < -eps:
+        return rho
+    return -rho * w / eps
+
+
+@njit(cache=True)
+def robust_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2, p, sig):
+    """tau = Y (pi0 + u) - K sigma (eq. 36)."""
+    yth1, yth2, s1, s2, e1, e2 = robust_part(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2,
+                                             ddqd1, ddqd2, p)
+    sig[S_QD] = qd1
+    sig[S_QD + 1] = qd2
+    sig[S_E] = e1
+    sig[S_E + 1] = e2
+    return yth1 - p[P_K] * s1, yth2 - p[P_K + 1] * s2
+
+
+@njit(cache=True)
+def adaptive_core(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2,
+                  x0, x1, x2, alpha, beta, lam, b1, p, sig):
+    """The proposed law in continuous time (eq. 8, 13, 14; reading.md §5).
+
+    x = (integral sigma1, integral sigma2, omega_hat). Returns (tau1, tau2, dx0, dx1, dx2) and
+    fills sig.
+    """
+    yth1, yth2, s1, s2, e1, e2 = robust_part(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2,
+                                             ddqd1, ddqd2, p)
+    if p[P_GAIN_SQUARED] != 0.0:
+        gain_f = beta * beta * alpha * alpha   # eq. 21-22 (reading.md §A3 option)
+    else:
+        gain_f = beta * beta * alpha           # eq. 13 (default)
+    z1 = alpha * x0
+    z2 = alpha * x1
+    den1 = z1 * z1 + 1.0
+    den2 = z2 * z2 + 1.0
+    fh1 = gain_f * math.atan(z1) / den1
+    fh2 = gain_f * math.atan(z2) / den2
+    dh1 = lam / den1
+    dh2 = lam / den2
+    ns = math.sqrt(s1 * s1 + s2 * s2)
+    r = -x2 / max(ns, p[P_EPS_D])            # eq. 14: u_d = -omega_hat sigma / max(||sigma||, eps_d)
+    ud1 = r * s1
+    ud2 = r * s2
+    tau1 = yth1 - fh1 + dh1 + ud1 - p[P_K] * s1
+    tau2 = yth2 - fh2 + dh2 + ud2 - p[P_K + 1] * s2
+    sig[S_QD] = qd1
+    sig[S_QD + 1] = qd2
+    sig[S_E] = e1
+    sig[S_E + 1] = e2
+    sig[S_GAINS] = alpha
+    sig[S_GAINS + 1] = beta
+    sig[S_GAINS + 2] = lam
+    sig[S_GAINS + 3] = b1
+    sig[S_OMEGA] = x2
+    sig[S_FHAT] = fh1
+    sig[S_FHAT + 1] = fh2
+    sig[S_DHAT] = dh1
+    sig[S_DHAT + 1] = dh2
+    return tau1, tau2, s1, s2, b1 * ns
+
+
+@njit(cache=True)
+def adaptive_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2,
+                  alpha, beta, lam, b1, p, x, sig):
+    """One control period: torque from the state x_k, then x_{k+1} = x_k + T dx/dt."""
+    tau1, tau2, d0, d1, d2 = adaptive_core(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2,
+                                           x[0], x[1], x[2], alpha, beta, lam, b1, p, sig)
+    h = p[P_PERIOD]
+    x[0] += h * d0
+    x[1] += h * d1
+    x[2] += h * d2
+    return tau1, tau2
+
+
+@njit(cache=True)
+def fuzzy_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2, evaluate, gains,
+               p, x, sig, table, scale, cells):
+    """adaptive_step with the gains of Table 1, re-evaluated from e when `evaluate`."""
+    if evaluate:
+        g0, g1, g2, g3 = fuzzy_gains(q1 - qd1, q2 - qd2, table, scale, cells)
+        gains[0] = g0
+        gains[1] = g1
+        gains[2] = g2
+        gains[3] = g3
+    return adaptive_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2,
+                         gains[0], gains[1], gains[2], gains[3], p, x, sig)

@@ -1,0 +1,45 @@
+"""Spong's robust law (1992), the baseline of the paper (eq. 36, 37; reading.md §4):
+
+    tau = Y(q, q', qr', qr'') (pi0 + u) - K sigma,
+    u = -||rho|| Y^T sigma / max(||Y^T sigma||, eps_p)                    (norm form, default)
+    u_i = -rho_i sgn((Y^T sigma)_i) outside |(Y^T sigma)_i| <= eps_p,i,
+          -rho_i (Y^T sigma)_i / eps_p,i inside                        (element-wise form)
+
+A static law: no states of its own, so the sampled and the continuous law are the same function.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controller.dynamics import PI0, RHO
+
+from . import _kernels as k
+from ._common import KernelLaw
+
+
+class RobustLaw(KernelLaw):
+    def __init__(self, trajectory, period, Lambda=(30.0, 30.0), K=(60.0, 60.0), pi0=PI0,
+                 rho=RHO, eps_p=0.01, form: str = "norm", g: float = 9.81):
+        super().__init__(trajectory, period, Lambda=Lambda, K=K, pi0=pi0, rho=rho,
+                         eps_p=eps_p, form=form, g=g)
+
+    @property
+    def n_states(self) -> int:
+        return 0
+
+    def initial_state(self) -> np.ndarray:
+        return np.zeros(0)
+
+    def reset(self) -> None:
+        self._sig[:] = np.nan
+
+    def continuous(self, t, q, dq, x=None):
+        tau = k.robust_step(float(q[0]), float(q[1]), float(dq[0]), float(dq[1]),
+                            *self._desired(t), self._p, self._scratch)
+        return tau, np.zeros(0)
+
+    def step(self, t, q1, q2, dq1, dq2):
+        (qd1, qd2), (dqd1, dqd2), (ddqd1, ddqd2) = self.trajectory.at(t)
+        return k.robust_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2,
+                             self._p, self._sig)
