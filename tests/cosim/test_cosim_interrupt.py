@@ -17,7 +17,7 @@ from cosim_helpers import read_csv, read_mcap, read_mcap_unfinished, read_summar
 RUN_SCENARIO = str(Path(sys.executable).with_name("run-scenario"))
 
 
-@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
 def test_killed_run_keeps_every_message_and_the_previous_result(signum, scenario_copy, fmu2_path, tmp_path):
     # Fig. 8 at 100 kHz: a million steps, long enough to be killed midway.
     path = scenario_copy("fig8", {"run.log_every": 10})

@@ -39,7 +39,7 @@ def _same(a, b) -> bool:
     return a.shape == b.shape and bool(np.all((a == b) | (np.isnan(a) & np.isnan(b))))
 
 
-def assert_results_agree(out: Path, scenario_path: Path, fmu: Path):
+def assert_results_agree(out: Path, scenario_path: Path, fmu: Path, name: str | None = None):
     """CSV, MCAP and summary of one run say the same, in the contract's names."""
     scenario = tomllib.loads(scenario_path.read_text())
     period, log_every = scenario["run"]["period"], scenario["run"]["log_every"]
@@ -47,7 +47,7 @@ def assert_results_agree(out: Path, scenario_path: Path, fmu: Path):
     df = read_csv(out)
     assert list(df.columns) == CONTRACT_COLUMNS
     assert CONTRACT_KEYS <= set(summary)
-    assert summary["scenario"] == scenario_path.stem
+    assert summary["scenario"] == (name or scenario_path.stem)
     assert summary["fmu_sha256"] == hashlib.sha256(fmu.read_bytes()).hexdigest()
     assert tomllib.loads((out / "scenario.toml").read_text()) == scenario
     steps = summary["steps"]
@@ -120,7 +120,7 @@ def test_fmi3_run_is_the_fmi2_run(scenario_copy, fmu2_path, fmu3_path, tmp_path)
     s2 = run_scenario(path, tmp_path / "fmi2", fmu_path=fmu2_path, fmi=2)
     s3 = run_scenario(path, tmp_path / "fmi3", fmu_path=fmu3_path, fmi=3)
     assert s2["fmi"] == 2 and s3["fmi"] == 3 and s2["fmu_sha256"] != s3["fmu_sha256"]
-    assert_results_agree(tmp_path / "fmi3", tmp_path / "fmi3" / "scenario.toml", fmu3_path)
+    assert_results_agree(tmp_path / "fmi3", tmp_path / "fmi3" / "scenario.toml", fmu3_path, "fig11")
     a, b = read_csv(tmp_path / "fmi2"), read_csv(tmp_path / "fmi3")
     np.testing.assert_allclose(a.to_numpy(), b.to_numpy(), rtol=1e-12, atol=1e-12, equal_nan=True)
 
@@ -141,7 +141,7 @@ def test_fig11_full_run_tracks_within_1e_2_rad(fmu2_path, tmp_path):
 
 
 def test_run_beyond_the_error_bound_stops_there_with_everything_logged(scenario_copy, fmu2_path, tmp_path):
-    bound = 1e-3
+    bound = 2e-5  # the robust law of Fig. 5 exceeds it within the first second
     path = scenario_copy("fig5", {"run.duration": 1.0, "run.error_bound": bound, "run.log_every": 7})
     out = tmp_path / "out"
     proc = subprocess.run([RUN_SCENARIO, str(path), "--out", str(out), "--fmu", str(fmu2_path)],
