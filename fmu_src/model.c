@@ -172,10 +172,15 @@ void model_initialize(Model *m, double t0) {
 
 /* d_i = d_c + d_a sin(d_w t) + d_b sin(d_v t) + d_ext (contracts.md section 1). */
 void model_disturbance(const Model *m, double t, double d[2]) {
-    int i;
-    for (i = 0; i < 2; i++) {
-        d[i] = m->d_c[i] + m->d_ext[i];
-        if (m->has_sines) d[i] += m->d_a[i] * sin(m->d_w[i] * t) + m->d_b[i] * sin(m->d_v[i] * t);
+    d[0] = m->d_c[0] + m->d_ext[0];
+    d[1] = m->d_c[1] + m->d_ext[1];
+    if (m->has_sines) {
+        const double sw1 = sin(m->d_w[0] * t), sv1 = sin(m->d_v[0] * t);
+        /* the same frequency on both joints (the paper's case) needs one sine, not two */
+        const double sw2 = m->d_w[1] == m->d_w[0] ? sw1 : sin(m->d_w[1] * t);
+        const double sv2 = m->d_v[1] == m->d_v[0] ? sv1 : sin(m->d_v[1] * t);
+        d[0] += m->d_a[0] * sw1 + m->d_b[0] * sv1;
+        d[1] += m->d_a[1] * sw2 + m->d_b[1] * sv2;
     }
 }
 
@@ -183,8 +188,12 @@ void model_disturbance(const Model *m, double t, double d[2]) {
 static double friction(const Model *m, int i, double dq) {
     double f = m->fv[i] * dq;
     if (m->has_stribeck) {
-        const double r = dq / m->v_s;
-        f += (m->fc[i] + (m->fs[i] - m->fc[i]) * exp(-r * r)) * tanh(dq / m->v_t);
+        const double r = dq / m->v_s, x = dq / m->v_t;
+        /* exp(-r^2) is exactly 0 beyond r^2 = 746 and tanh(x) exactly +-1 beyond |x| = 22 in
+         * double precision: skipping the calls there changes no bit and saves most of the cost */
+        const double stribeck = r * r > 746.0 ? 0.0 : exp(-r * r);
+        const double sign = fabs(x) > 22.0 ? (x > 0 ? 1.0 : -1.0) : tanh(x);
+        f += (m->fc[i] + (m->fs[i] - m->fc[i]) * stribeck) * sign;
     }
     return f;
 }
@@ -194,7 +203,8 @@ void model_accelerations(const Model *m, const double x[4], const double d[2], d
     const double *pi = m->pi;
     const double dq1 = x[2], dq2 = x[3];
     const double c2 = cos(x[1]), s2 = sin(x[1]);
-    const double c1 = cos(x[0]), c12 = cos(x[0] + x[1]);
+    const double c1 = cos(x[0]), s1 = sin(x[0]);
+    const double c12 = c1 * c2 - s1 * s2; /* cos(q1 + q2) from the two sine-cosine pairs: two calls fewer */
     const double M11 = pi[0] + pi[1] + 2.0 * pi[2] * c2;
     const double M12 = pi[1] + pi[2] * c2;
     const double M22 = pi[1];
