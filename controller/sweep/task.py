@@ -62,7 +62,7 @@ def run_point(scenario: dict, source: str, fmu: bytes, fmu_sha256: str, fmu_clie
     from controller.cosim.scenario import scenario_from_dict
 
     start = time.perf_counter()
-    result = {"status": "failed", "reason": "", "summary": {}, "files": {},
+    result = {"status": "failed", "reason": None, "summary": {}, "files": {},
               "worker": _worker_name()}
     try:
         fmu_path = fmu_on_this_host(fmu, fmu_sha256, fmu_client_path)
@@ -73,7 +73,7 @@ def run_point(scenario: dict, source: str, fmu: bytes, fmu_sha256: str, fmu_clie
                 result["files"] = {p.name: p.read_bytes() for p in Path(tmp).iterdir() if p.is_file()}
         result["summary"] = dict(summary)
         result["status"] = summary["status"]
-        result["reason"] = summary.get("reason") or ""
+        result["reason"] = summary.get("reason")  # None when ok, as in summary.json
     except Exception as err:  # any failure of the run is a result of the sweep, not its end
         last = traceback.extract_tb(err.__traceback__)[-1]
         result["reason"] = (f"{type(err).__name__}: {err} "

@@ -1,0 +1,248 @@
+"""Sweeps run for real: the compiled FMU, FMPy, Dask clusters of real processes.
+
+Each test keeps its points short (Fig. 11 cut to a fraction of a second or 1 s) so that the
+folder stays within a couple of minutes even beside other tests under pytest-xdist.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+import tomllib
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import tomli_w
+
+REPO = Path(__file__).resolve().parents[2]
+SMOKE = REPO / "scenarios" / "sweeps" / "smoke.toml"
+FIG11 = REPO / "scenarios" / "fig11.toml"
+BIN = Path(sys.executable).parent
+TIMEOUT = 300  # s: generous, the machine is shared with other tests
+# Differ between any two runs by nature: timings, and where the FMU file was read from.
+NOT_COMPARED = {"wall_time_s", "us_per_step"}
+
+
+def _set(tree: dict, dotted: str, value) -> None:
+    *parents, leaf = dotted.split(".")
+    for name in parents:
+        tree = tree.setdefault(name, {})
+    tree[leaf] = value
+
+
+def _smoke_points() -> list[dict]:
+    """The smoke sweep's scenarios, built here from the two TOML files (not by controller.sweep)."""
+    sweep = tomllib.loads(SMOKE.read_text())
+    base = tomllib.loads(FIG11.read_text())
+    scenarios = []
+    for combo in itertools.product(*sweep["grid"].values()):
+        raw = json.loads(json.dumps(base))
+        for key, value in {**sweep["fixed"], **dict(zip(sweep["grid"], combo))}.items():
+            _set(raw, key, value)
+        scenarios.append({"values": dict(zip(sweep["grid"], combo)), "scenario": raw})
+    return scenarios
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    if a is None and isinstance(b, float) and math.isnan(b):  # parquet has no None in a float column
+        return True
+    return a == b
+
+
+def _run_sweep(*args, **kwargs) -> subprocess.CompletedProcess:
+    return subprocess.run([str(BIN / "run-sweep"), *map(str, args), "--no-progress"],
+                          capture_output=True, text=True, timeout=TIMEOUT, **kwargs)
+
+
+def test_smoke_sweep_gives_per_point_the_summary_of_the_same_scenario_run_alone(tmp_path, fmu2_path):
+    out = tmp_path / "sweep"
+    proc = _run_sweep(SMOKE, "--out", out, "--workers", 2, "--fmu", fmu2_path, "--logs", "1")
+    assert proc.returncode == 0, proc.stderr
+    table = pd.read_parquet(out / "sweep.parquet")
+    points = _smoke_points()
+    assert len(table) == len(points) == 4
+
+    # The same scenarios, each run alone by run-scenario (two at a time: two cores).
+    alone = []
+    for i, point in enumerate(points):
+        folder = tmp_path / f"alone{i}"
+        folder.mkdir()
+        (folder / "fig11.toml").write_text(tomli_w.dumps(point["scenario"]))
+        alone.append(folder)
+    for pair in (alone[:2], alone[2:]):
+        procs = [subprocess.Popen([str(BIN / "run-scenario"), str(f / "fig11.toml"), "--out", str(f / "out"),
+                                   "--fmu", str(fmu2_path)], stderr=subprocess.PIPE, text=True)
+                 for f in pair]
+        for p in procs:
+            assert p.wait(timeout=TIMEOUT) == 0, p.stderr.read()
+
+    csv = pd.read_csv(out / "sweep.csv")
+    for i, (point, folder) in enumerate(zip(points, alone)):
+        summary = json.loads((folder / "out" / "summary.json").read_text())
+        row = table[table["point"] == i].iloc[0]
+        for key, value in point["values"].items():
+            assert row[key] == value and csv.loc[csv["point"] == i, key].item() == value
+        assert summary["status"] == "ok"
+        compared = [k for k in summary if k not in NOT_COMPARED]
+        assert len(compared) >= 15
+        for key in compared:
+            assert _same(summary[key], row[key]), (i, key, summary[key], row[key])
+
+    # Full logs only for the listed point, and the same bytes as the run alone.
+    logged = sorted((out / "points").iterdir())
+    assert [p.name.split("-")[0] for p in logged] == ["000001"]
+    assert (logged[0] / "timeseries.csv").read_bytes() == (alone[1] / "out" / "timeseries.csv").read_bytes()
+    assert (logged[0] / "run.mcap").stat().st_size > 0
+
+    # Started again: nothing left to run, nothing run twice.
+    again = _run_sweep(SMOKE, "--out", out, "--workers", 1, "--fmu", fmu2_path)
+    assert again.returncode == 0, again.stderr
+    assert "4 done before, 0 run now" in again.stdout
+    assert len((out / "journal.jsonl").read_text().splitlines()) == 4
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture()
+def external_cluster(tmp_path):
+    """A scheduler and one single-threaded worker, started as `dask` subprocesses."""
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    procs = [subprocess.Popen([str(BIN / "dask"), "scheduler", "--host", "127.0.0.1", "--port", str(port),
+                               "--no-dashboard"], stdout=subprocess.DEVNULL,
+                              stderr=open(tmp_path / "scheduler.log", "w"))]
+    procs.append(subprocess.Popen([str(BIN / "dask"), "worker", address, "--nworkers", "1", "--nthreads", "1",
+                                   "--no-dashboard", "--listen-address", f"tcp://127.0.0.1:{_free_port()}",
+                                   "--local-directory", str(tmp_path / "worker")],
+                                  stdout=subprocess.DEVNULL, stderr=open(tmp_path / "worker.log", "w")))
+    try:
+        yield address
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in reversed(procs):
+            try:
+                p.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+def test_sweep_runs_on_a_cluster_started_elsewhere_and_its_scheduler_sees_the_tasks(
+        tmp_path, fmu2_path, external_cluster):
+    from distributed import Client
+
+    from controller.sweep.points import resolve_points
+    from controller.sweep.spec import load_sweep_file
+
+    out = tmp_path / "sweep"
+    env = {**os.environ, "DASK_SCHEDULER_ADDRESS": external_cluster}  # Dask's own variable
+    proc = _run_sweep(SMOKE, "--out", out, "--workers", 1, "--fmu", fmu2_path, env=env)
+    assert proc.returncode == 0, proc.stderr
+    table = pd.read_parquet(out / "sweep.parquet")
+    assert list(table["status"]) == ["ok"] * 4
+
+    with Client(external_cluster, timeout=60) as client:
+        workers = list(client.scheduler_info()["workers"])
+        seen = client.run_on_scheduler(
+            lambda dask_scheduler: sorted({str(t[0]) for t in dask_scheduler.transition_log}))
+    hashes = [p.hash for p in resolve_points(load_sweep_file(SMOKE))]
+    assert sorted(f"run_point-{h}" for h in hashes) == [k for k in seen if k.startswith("run_point-")]
+    assert set(table["worker"]) == set(workers)  # all ran on the one worker we started
+
+
+def _journal_lines(path: Path) -> list[dict]:
+    if not path.exists():
+        return []
+    return [json.loads(line) for line in path.read_text().splitlines() if line.endswith("}")]
+
+
+def _short_sweep(tmp_path: Path, n: int, duration: float) -> Path:
+    path = tmp_path / "short.toml"
+    alphas = ", ".join(f"{50.0 + 5.0 * i}" for i in range(n))
+    path.write_text(f'base = "{FIG11}"\n[fixed]\n"run.duration" = {duration}\n"run.settling_time" = 0.0\n'
+                    f'[grid]\n"controller.alpha" = [{alphas}]\n')
+    return path
+
+
+def test_sweep_killed_midway_and_started_again_has_every_point_exactly_once(tmp_path, fmu2_path):
+    n = 8
+    sweep = _short_sweep(tmp_path, n, 2.0)
+    out = tmp_path / "out"
+    journal = out / "journal.jsonl"
+    cmd = [str(BIN / "run-sweep"), str(sweep), "--out", str(out), "--workers", "1", "--fmu", str(fmu2_path),
+           "--no-progress"]
+    first = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.monotonic() + TIMEOUT
+        while len(_journal_lines(journal)) < 2 and time.monotonic() < deadline and first.poll() is None:
+            time.sleep(0.02)
+        os.kill(first.pid, signal.SIGKILL)
+        first.wait(timeout=30)
+    finally:
+        try:  # the local cluster's worker processes that the killed command left behind
+            os.killpg(first.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    before = _journal_lines(journal)
+    assert 2 <= len(before) < n, "the kill came too late to test a restart"
+
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=TIMEOUT)
+    assert proc.returncode == 0, proc.stderr
+    after = _journal_lines(journal)
+    assert after[:len(before)] == before  # what was done is kept, not run again
+    assert len(after) == n and len({r["hash"] for r in after}) == n
+    assert f"{len(before)} done before, {n - len(before)} run now" in proc.stdout
+    table = pd.read_parquet(out / "sweep.parquet")
+    assert sorted(table["point"]) == list(range(n)) and set(table["status"]) == {"ok"}
+
+
+def test_worker_killed_during_a_task_has_the_task_retried_elsewhere(tmp_path, fmu2_path):
+    from distributed import Client, LocalCluster
+
+    from controller.sweep.runner import run_sweep
+
+    sweep = _short_sweep(tmp_path, 4, 6.0)  # a point runs about a second
+    out = tmp_path / "out"
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        outcome = {}
+        runner = threading.Thread(target=lambda: outcome.update(
+            r=run_sweep(sweep, out, client=client, fmu_path=fmu2_path, progress=False)))
+        runner.start()
+
+        def executing(dask_worker):
+            return [str(ts.key) for ts in dask_worker.state.executing], os.getpid()
+
+        deadline, victim = time.monotonic() + TIMEOUT, None
+        while victim is None and time.monotonic() < deadline and runner.is_alive():
+            for address, (keys, pid) in client.run(executing).items():
+                if keys:
+                    victim = address, keys[0], pid
+                    break
+            time.sleep(0.05)
+        assert victim is not None, "no task was seen running"
+        time.sleep(0.2)  # well inside the run
+        os.kill(victim[2], signal.SIGKILL)
+        runner.join(timeout=TIMEOUT)
+        assert not runner.is_alive()
+
+    table = pd.read_parquet(out / "sweep.parquet")
+    assert sorted(table["point"]) == [0, 1, 2, 3] and set(table["status"]) == {"ok"}
+    killed = table[("run_point-" + table["hash"]) == victim[1]]
+    assert len(killed) == 1 and killed["worker"].item() != victim[0]  # finished by another worker
+    assert len(_journal_lines(out / "journal.jsonl")) == 4
