@@ -59,22 +59,7 @@ def robust_part(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2, p):
     w4 = y14 * s1
     w5 = w4
     w6 = y16 * s1 + y16 * s2
-    if p[P_ELEMENTWISE] != 0.0:
-        u1 = _saturate(w1, p[P_RHO], p[P_EPS_P])
-        u2 = _saturate(w2, p[P_RHO + 1], p[P_EPS_P + 1])
-        u3 = _saturate(w3, p[P_RHO + 2], p[P_EPS_P + 2])
-        u4 = _saturate(w4, p[P_RHO + 3], p[P_EPS_P + 3])
-        u5 = _saturate(w5, p[P_RHO + 4], p[P_EPS_P + 4])
-        u6 = _saturate(w6, p[P_RHO + 5], p[P_EPS_P + 5])
-    else:
-        nw = math.sqrt(w1 * w1 + w2 * w2 + w3 * w3 + w4 * w4 + w5 * w5 + w6 * w6)
-        r = -p[P_RHO_NORM] / max(nw, p[P_EPS_P])
-        u1 = r * w1
-        u2 = r * w2
-        u3 = r * w3
-        u4 = r * w4
-        u5 = r * w5
-        u6 = r * w6
+    u1, u2, u3, u4, u5, u6 = robust_term(w1, w2, w3, w4, w5, w6, p)
     th1 = p[P_PI0] + u1
     th2 = p[P_PI0 + 1] + u2
     th3 = p[P_PI0 + 2] + u3
@@ -84,6 +69,21 @@ def robust_part(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2, p):
     yth1 = y11 * th1 + y12 * th2 + y13 * th3 + y14 * th4 + y14 * th5 + y16 * th6
     yth2 = y22 * th2 + y23 * th3 + y16 * th6
     return yth1, yth2, s1, s2, e1, e2
+
+
+@njit(cache=True)
+def robust_term(w1, w2, w3, w4, w5, w6, p):
+    """u of eq. 37 for w = Y^T sigma: norm form -||rho|| w / max(||w||, eps_p), or element-wise."""
+    if p[P_ELEMENTWISE] != 0.0:
+        return (_saturate(w1, p[P_RHO], p[P_EPS_P]),
+                _saturate(w2, p[P_RHO + 1], p[P_EPS_P + 1]),
+                _saturate(w3, p[P_RHO + 2], p[P_EPS_P + 2]),
+                _saturate(w4, p[P_RHO + 3], p[P_EPS_P + 3]),
+                _saturate(w5, p[P_RHO + 4], p[P_EPS_P + 4]),
+                _saturate(w6, p[P_RHO + 5], p[P_EPS_P + 5]))
+    nw = math.sqrt(w1 * w1 + w2 * w2 + w3 * w3 + w4 * w4 + w5 * w5 + w6 * w6)
+    r = -p[P_RHO_NORM] / max(nw, p[P_EPS_P])
+    return r * w1, r * w2, r * w3, r * w4, r * w5, r * w6
 
 
 @njit(cache=True, inline="always")
