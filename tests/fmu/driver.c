@@ -13,6 +13,7 @@
 #include "fmi2Functions.h"
 #include "fmi3Functions.h"
 #include "config.h"
+#include "integrator.h"
 
 static int checks = 0, failures = 0;
 static int errors_logged = 0;
@@ -249,12 +250,36 @@ static void test_fmi3(void) {
     bad_parameter3(VR_v_s, -1.0, "v_s");
 }
 
+/* ---------------------------------------------------------------- sub-step count */
+
+static void test_substeps(void) {
+    unsigned int seed = 12345;
+    int i;
+    EXPECT(integrator_substeps(1e-3, 1e-4) == 10);
+    EXPECT(integrator_substeps(1e-4, 1e-4) == 1);
+    EXPECT(integrator_substeps(1e-5, 1e-4) == 1); /* shorter than h_max: one sub-step, still a step */
+    EXPECT(integrator_substeps(0.3, 0.1) == 3);   /* 0.3 / 0.1 = 2.9999999999999996 */
+    EXPECT(integrator_substeps(0.7, 0.1) == 7);   /* 0.7 / 0.1 = 6.999999999999999 */
+    for (i = 0; i < 100000; i++) {
+        /* the least n with h / n <= h_max, for random h and h_max */
+        double h, h_max;
+        long n;
+        seed = seed * 1103515245u + 12345u;
+        h = 1e-6 + (seed % 100000) * 1e-7;
+        seed = seed * 1103515245u + 12345u;
+        h_max = 1e-6 + (seed % 1000) * 1e-6;
+        n = integrator_substeps(h, h_max);
+        EXPECT(n >= 1 && h / (double)n <= h_max && (n == 1 || h / (double)(n - 1) > h_max));
+    }
+}
+
 int main(int argc, char **argv) {
     if (argc > 1 && strcmp(argv[1], "--leak") == 0) {
         fmi2Component c = new2(); /* never freed */
         printf("driver: leaked an instance at %p\n", (void *)c);
         return 0;
     }
+    test_substeps();
     test_fmi2();
     test_fmi3();
     if (failures) {

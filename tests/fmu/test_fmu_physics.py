@@ -201,3 +201,23 @@ def test_a_step_shorter_than_h_max_still_advances_the_state(fmu3_path):
     assert t == 1e-5
     assert dq1 == pytest.approx(ddq0[0] * 1e-5, rel=1e-6)
     assert q1 == pytest.approx(0.2 + 0.5 * ddq0[0] * 1e-10, rel=1e-12)
+
+
+def test_integrator_error_falls_with_the_fourth_power_of_h_max(fmu2_path):
+    """RK4: halving h_max divides the error after 1 s by about 2^4 = 16 (reference: h_max / 16; measured
+    about 13, the coarsest step being not quite asymptotic)."""
+    # smooth dynamics (viscous friction only): the smoothed Coulomb sign is stiff near dq = 0
+    plant = dict(TABLE_II, fv1=2.0, m_load=1.0, d_a1=5.0, d_w1=7.0, q1_start=0.5, dq2_start=2.0)
+
+    def final_state(h_max):
+        with Arm(fmu2_path, 2, **plant, h_max=h_max) as arm:
+            arm.set(tau1=30.0, tau2=5.0)
+            for k in range(10):
+                arm.fmu.doStep(k * 0.1, 0.1)
+            return np.array(arm.get("q1", "q2", "dq1", "dq2"))
+
+    reference = final_state(0.02 / 16)
+    errors = [np.max(np.abs(final_state(h) - reference)) for h in (0.02, 0.01, 0.005)]
+    ratios = errors[0] / errors[1], errors[1] / errors[2]
+    assert all(10 < r < 20 for r in ratios), (errors, ratios)  # order 3 would give 8, order 4 gives 16
+    assert errors[0] > 1e-9  # the coarsest step really makes an error worth measuring

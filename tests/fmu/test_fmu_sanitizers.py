@@ -32,7 +32,7 @@ def test_driver_runs_every_fmi_path_clean_under_asan_and_ubsan(driver):
     assert done.returncode == 0, done.stdout + done.stderr
     assert "Sanitizer" not in done.stderr and "runtime error" not in done.stderr, done.stderr
     assert "driver: all" in done.stdout and "checks passed" in done.stdout
-    assert int(done.stdout.split("all ")[1].split()[0]) > 1000
+    assert int(done.stdout.split("all ")[1].split()[0]) > 100000
 
 
 def test_leak_detection_is_active_in_this_environment(driver):
