@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import itertools
 import tempfile
-from ctypes import c_char_p
 
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import calloc, free  # the libc allocators FMPy itself hands to FMUs
