@@ -166,7 +166,8 @@ def _simulate(law, step_plant, y, steps, h, bound, log_every, emit_rows, emit_st
             try:
                 y = step_plant(t, h, tau1, tau2)
             except FMICallException as exc:
-                status, reason = "diverged", f"fmu_error: {exc} at t = {t:.6g} s"
+                message = getattr(exc, "fmu_message", "")
+                status, reason = "diverged", f"fmu_error: {exc} at t = {t:.6g} s ({message})"
                 if not logged:
                     rows_append((t, y, sig, tau1, tau2))
                 break

@@ -163,11 +163,17 @@ class FmuPlant:
     def last_message(self) -> str:
         return self.messages[-1] if self.messages else "the FMU logged no message"
 
+    def _failure(self, function: str, status: int) -> FMICallException:
+        """FMPy's exception for a failed call, with the FMU's last log message as `fmu_message`."""
+        exc = FMICallException(function, status)
+        exc.fmu_message = self.last_message
+        return exc
+
     def read_outputs(self) -> list[float]:
         """The outputs (OUTPUTS order) at the current communication point."""
         status = self._get()
         if status > _WARNING:
-            raise FMICallException(self._names[2], status)
+            raise self._failure(self._names[2], status)
         return self._out[:]
 
     def stepper(self):
@@ -179,19 +185,20 @@ class FmuPlant:
         vin, out = self._in, self._out
         set_, do, get = self._set, self._do, self._get
         names = self._names
+        fail = self._failure
 
         def step(t: float, h: float, tau1: float, tau2: float) -> list[float]:
             vin[0] = tau1
             vin[1] = tau2
             s = set_()
             if s > _WARNING:
-                raise FMICallException(names[0], s)
+                raise fail(names[0], s)
             s = do(t, h)
             if s > _WARNING:
-                raise FMICallException(names[1], s)
+                raise fail(names[1], s)
             s = get()
             if s > _WARNING:
-                raise FMICallException(names[2], s)
+                raise fail(names[2], s)
             return out[:]
 
         return step

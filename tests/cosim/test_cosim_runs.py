@@ -177,3 +177,25 @@ def test_a_new_complete_result_replaces_the_old_one(scenario_copy, fmu2_path, tm
     assert (first["steps"], second["steps"]) == (1000, 2000)
     assert read_summary(out)["steps"] == 2000 and not (out / "stale.txt").exists()
     assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith("out")) == ["out"]
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_fmu_error_stops_the_run_as_diverged_with_the_fmus_message(fmi, scenario_copy, fmu2_path, fmu3_path, tmp_path):
+    # A sampled K = 1e5 at 1 kHz multiplies the error by about K h / M = 10 a step: within a few
+    # steps the state overflows inside the FMU, which ends that step with an error status.
+    path = scenario_copy("fig4", {"run.duration": 1.0, "run.period": 1e-3, "run.log_every": 1,
+                                  "run.error_bound": 1e300, "controller.K": [1e5, 1e5]})
+    fmu = fmu2_path if fmi == 2 else fmu3_path
+    out = tmp_path / "out"
+    proc = subprocess.run([RUN_SCENARIO, str(path), "--out", str(out), "--fmu", str(fmu), "--fmi", str(fmi)],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 1 and "diverged" in proc.stderr
+    summary = read_summary(out)
+    assert summary["status"] == "diverged" and summary["reason"].startswith("fmu_error: fmi")
+    assert "DoStep" in summary["reason"]
+    assert "the FMU logged no message" not in summary["reason"]  # the FMU's own words are passed on
+    df = read_csv(out)
+    # Every step up to the failed one is logged; the failed step's row is the last.
+    assert len(df) == summary["steps"] + 1 and math.isclose(df["t"].iloc[-1], summary["t_end"])
+    assert np.isfinite(df[["q1", "q2", "dq1", "dq2"]].to_numpy()).all()
+    assert all(len(rows) == len(df) for rows in read_mcap(out / "run.mcap").values())
