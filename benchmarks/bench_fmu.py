@@ -161,117 +161,109 @@ def python_rk4_substeps_per_second(plant: dict, substeps: int, repeats: int) -> 
 
 
 # --- (b) one communication step from Python ------------------------------------------------------
+# Each loop factory returns one(t): set tau1, tau2; doStep(t, 1e-4); get q1, q2, dq1, dq2.
 
-def fmpy_loop_us(path: Path, version: int, steps: int, repeats: int) -> float:
-    arm = Instance(path, version)
+H = 1e-4
+
+
+def fmpy_api_loop(arm: Instance):
+    """FMPy's public methods, value references batched in one list per call."""
     vr_in = [arm.vr["tau1"], arm.vr["tau2"]]
     vr_out = [arm.vr[n] for n in ("q1", "q2", "dq1", "dq2")]
     set_values, get_values, do_step = arm.set_values, arm.get_values, arm.fmu.doStep
-    h = 1e-4
-    n = 0
-    per_step = []
-    try:
-        for _ in range(repeats):
-            with timed() as run:
-                for _ in range(steps):
-                    set_values(vr_in, [1.0, -0.5])
-                    do_step(n * h, h)
-                    get_values(vr_out)
-                    n += 1
-            per_step.append(run.seconds / steps * 1e6)
-    finally:
-        arm.close()
-    return statistics.median(per_step)
+
+    def one(t):
+        set_values(vr_in, [1.0, -0.5])
+        do_step(t, H)
+        return get_values(vr_out)
+    return one
 
 
-def fmpy_bound_loop_us(path: Path, version: int, steps: int, repeats: int) -> float:
-    """FMPy's own bound FMI functions (status checked by FMPy) with prebuilt ctypes arrays."""
-    arm = Instance(path, version)
-    fmu, component = arm.fmu, arm.fmu.component
+def _arrays(arm: Instance):
     vr_in = (ctypes.c_uint32 * 2)(arm.vr["tau1"], arm.vr["tau2"])
     vr_out = (ctypes.c_uint32 * 4)(*(arm.vr[n] for n in ("q1", "q2", "dq1", "dq2")))
-    values_in, values_out = (ctypes.c_double * 2)(), (ctypes.c_double * 4)()
-    h = 1e-4
-    if version == 2:
+    return vr_in, vr_out, (ctypes.c_double * 2)(), (ctypes.c_double * 4)()
+
+
+def fmpy_bound_loop(arm: Instance):
+    """FMPy's own bound FMI functions (FMPy checks the status) with prebuilt ctypes arrays."""
+    fmu, component = arm.fmu, arm.fmu.component
+    vr_in, vr_out, values_in, values_out = _arrays(arm)
+    if arm.version == 2:
         set_real, do_step, get_real = fmu.fmi2SetReal, fmu.fmi2DoStep, fmu.fmi2GetReal
 
         def one(t):
             values_in[0], values_in[1] = 1.0, -0.5
             set_real(component, vr_in, 2, values_in)
-            do_step(component, t, h, 1)
+            do_step(component, t, H, 1)
             get_real(component, vr_out, 4, values_out)
-    else:
-        set_real, do_step, get_real = fmu.fmi3SetFloat64, fmu.fmi3DoStep, fmu.fmi3GetFloat64
-        flags = [ctypes.c_bool() for _ in range(3)]
-        last = ctypes.c_double()
-        refs = [ctypes.byref(x) for x in flags] + [ctypes.byref(last)]
+        return one
+    set_real, do_step, get_real = fmu.fmi3SetFloat64, fmu.fmi3DoStep, fmu.fmi3GetFloat64
+    refs = [ctypes.byref(ctypes.c_bool()) for _ in range(3)] + [ctypes.byref(ctypes.c_double())]
 
-        def one(t):
-            values_in[0], values_in[1] = 1.0, -0.5
-            set_real(component, vr_in, 2, values_in, 2)
-            do_step(component, t, h, True, *refs)
-            get_real(component, vr_out, 4, values_out, 4)
-    n = 0
-    per_step = []
-    try:
-        for _ in range(repeats):
-            with timed() as run:
-                for _ in range(steps):
-                    one(n * h)
-                    n += 1
-            per_step.append(run.seconds / steps * 1e6)
-    finally:
-        arm.close()
-    return statistics.median(per_step)
+    def one(t):
+        values_in[0], values_in[1] = 1.0, -0.5
+        set_real(component, vr_in, 2, values_in, 2)
+        do_step(component, t, H, True, *refs)
+        get_real(component, vr_out, 4, values_out, 4)
+    return one
 
 
-def ctypes_loop_us(path: Path, version: int, steps: int, repeats: int) -> float:
-    """The same loop with raw ctypes calls and prebuilt arrays: the floor of any Python importer."""
-    arm = Instance(path, version)
-    lib = arm.fmu.dll
+def raw_ctypes_loop(arm: Instance):
+    """The library's functions called directly with prebuilt arrays: the floor of any Python importer."""
+    lib = ctypes.CDLL(str(arm.fmu.dll._name))  # the same, already loaded library: fresh function objects
     component = ctypes.c_void_p(arm.fmu.component)
-    vr_in = (ctypes.c_uint32 * 2)(arm.vr["tau1"], arm.vr["tau2"])
-    vr_out = (ctypes.c_uint32 * 4)(*(arm.vr[n] for n in ("q1", "q2", "dq1", "dq2")))
-    values_in, values_out = (ctypes.c_double * 2)(), (ctypes.c_double * 4)()
-    c_double, c_size = ctypes.c_double, ctypes.c_size_t
-    h = 1e-4
-    if version == 2:
+    vr_in, vr_out, values_in, values_out = _arrays(arm)
+    c_double, c_size, c_void_p = ctypes.c_double, ctypes.c_size_t, ctypes.c_void_p
+    if arm.version == 2:
         set_real, do_step, get_real = lib.fmi2SetReal, lib.fmi2DoStep, lib.fmi2GetReal
-        set_real.argtypes = [ctypes.c_void_p, type(vr_in), c_size, type(values_in)]
-        get_real.argtypes = [ctypes.c_void_p, type(vr_out), c_size, type(values_out)]
-        do_step.argtypes = [ctypes.c_void_p, c_double, c_double, ctypes.c_int]
+        set_real.argtypes = [c_void_p, type(vr_in), c_size, type(values_in)]
+        get_real.argtypes = [c_void_p, type(vr_out), c_size, type(values_out)]
+        do_step.argtypes = [c_void_p, c_double, c_double, ctypes.c_int]
 
         def one(t):
             values_in[0], values_in[1] = 1.0, -0.5
             set_real(component, vr_in, 2, values_in)
-            do_step(component, t, h, 1)
+            do_step(component, t, H, 1)
             get_real(component, vr_out, 4, values_out)
-    else:
-        set_real, do_step, get_real = lib.fmi3SetFloat64, lib.fmi3DoStep, lib.fmi3GetFloat64
-        set_real.argtypes = [ctypes.c_void_p, type(vr_in), c_size, type(values_in), c_size]
-        get_real.argtypes = [ctypes.c_void_p, type(vr_out), c_size, type(values_out), c_size]
-        flags = [ctypes.c_bool() for _ in range(3)]
-        last = ctypes.c_double()
-        refs = [ctypes.byref(x) for x in flags] + [ctypes.byref(last)]
-        do_step.argtypes = [ctypes.c_void_p, c_double, c_double, ctypes.c_bool] + [ctypes.c_void_p] * 4
+        return one
+    set_real, do_step, get_real = lib.fmi3SetFloat64, lib.fmi3DoStep, lib.fmi3GetFloat64
+    set_real.argtypes = [c_void_p, type(vr_in), c_size, type(values_in), c_size]
+    get_real.argtypes = [c_void_p, type(vr_out), c_size, type(values_out), c_size]
+    do_step.argtypes = [c_void_p, c_double, c_double, ctypes.c_bool] + [c_void_p] * 4
+    refs = [ctypes.byref(ctypes.c_bool()) for _ in range(3)] + [ctypes.byref(ctypes.c_double())]
 
-        def one(t):
-            values_in[0], values_in[1] = 1.0, -0.5
-            set_real(component, vr_in, 2, values_in, 2)
-            do_step(component, t, h, True, *refs)
-            get_real(component, vr_out, 4, values_out, 4)
-    n = 0
-    per_step = []
+    def one(t):
+        values_in[0], values_in[1] = 1.0, -0.5
+        set_real(component, vr_in, 2, values_in, 2)
+        do_step(component, t, H, True, *refs)
+        get_real(component, vr_out, 4, values_out, 4)
+    return one
+
+
+LOOPS = {"FMPy API": fmpy_api_loop, "FMPy bound fns": fmpy_bound_loop, "raw ctypes": raw_ctypes_loop}
+
+
+def step_loop_us(path: Path, version: int, steps: int, repeats: int) -> dict[str, tuple[float, float]]:
+    """{loop: (median, best) us per communication step}; the loops take turns within each repeat,
+    each on its own instance, so that all of them see the same machine load."""
+    arms = {name: Instance(path, version) for name in LOOPS}
+    loops = {name: factory(arms[name]) for name, factory in LOOPS.items()}
+    counts = dict.fromkeys(LOOPS, 0)
+    samples = {name: [] for name in LOOPS}
     try:
         for _ in range(repeats):
-            with timed() as run:
-                for _ in range(steps):
-                    one(n * h)
-                    n += 1
-            per_step.append(run.seconds / steps * 1e6)
+            for name, one in loops.items():
+                n = counts[name]
+                with timed() as run:
+                    for k in range(n, n + steps):
+                        one(k * H)
+                counts[name] = n + steps
+                samples[name].append(run.seconds / steps * 1e6)
     finally:
-        arm.close()
-    return statistics.median(per_step)
+        for arm in arms.values():
+            arm.close()
+    return {name: (statistics.median(v), min(v)) for name, v in samples.items()}
 
 
 def main() -> None:
@@ -299,16 +291,14 @@ def main() -> None:
 
     print(f"\n(b) one communication step from Python: set 2 inputs, doStep (h = h_max = 1e-4), get 4 outputs; "
           f"{args.steps:,} steps per repeat; target <= 8 us through FMPy")
-    print(f"{'interface':<12}{'FMPy API':>12}{'FMPy bound fns':>16}{'raw ctypes':>12}{'FMPy API - raw':>16}")
+    print(f"{'interface':<12}" + "".join(f"{name:>18}" for name in LOOPS) + f"{'API - raw':>12}")
     for version in (2, 3):
-        fmpy_us = fmpy_loop_us(fmus[version], version, args.steps, args.repeats)
-        bound_us = fmpy_bound_loop_us(fmus[version], version, args.steps, args.repeats)
-        raw_us = ctypes_loop_us(fmus[version], version, args.steps, args.repeats)
-        print(f"{'FMI ' + str(version) + '.0':<12}{fmpy_us:>10.2f}us{bound_us:>14.2f}us{raw_us:>10.2f}us"
-              f"{fmpy_us - raw_us:>14.2f}us")
-    print("FMPy API: fmu.setReal(vrs, values), fmu.doStep(t, h), fmu.getReal(vrs) (Float64 for FMI 3), value "
-          "references in one list per call;\nFMPy bound fns: FMPy's fmi2SetReal/... attributes (FMPy checks the "
-          "status) with prebuilt ctypes arrays; raw ctypes: the library's functions called directly.")
+        result = step_loop_us(fmus[version], version, args.steps, args.repeats)
+        cells = "".join(f"{f'{med:.2f} ({best:.2f})':>16}us" for med, best in result.values())
+        print(f"{'FMI ' + str(version) + '.0':<12}{cells}{result['FMPy API'][0] - result['raw ctypes'][0]:>10.2f}us")
+    print("median (best) per communication step. FMPy API: fmu.setReal(vrs, values), fmu.doStep(t, h), "
+          "fmu.getReal(vrs)\n(setFloat64/getFloat64 for FMI 3); FMPy bound fns: FMPy's fmi2SetReal/... attributes "
+          "(FMPy checks the status)\nwith prebuilt ctypes arrays; raw ctypes: the library's functions called directly.")
     print(f"\nTimes are this thread's CPU time; wall / CPU time over the run = {WALL['wall'] / WALL['cpu']:.2f} "
           "(near 1: the core was ours)")
 
