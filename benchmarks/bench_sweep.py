@@ -1,16 +1,16 @@
 """Sweep throughput and overhead: points per minute with 1 and 2 Dask workers on Fig. 11 at 2 s.
 
-    python benchmarks/bench_sweep.py [--points 8] [--repeats 3] [--duration 2.0]
+    python benchmarks/bench_sweep.py [--points 16] [--repeats 3] [--duration 2.0] [--fmu PATH]
 
-Per worker count: a LocalCluster of that many single-threaded worker processes is started
-once (not timed), then the same sweep (``--points`` distinct alpha values) is run
-``--repeats`` times into fresh folders and timed from the call of ``run_sweep`` to its
-return (resolving the points, shipping the FMU, running, journaling, writing the tables).
-The baseline, measured in the same run, is one point's own run: ``run_scenario`` of the same
-scenario in this process, without the sweep. Overhead per point with one worker =
-sweep time / points - own run time; it must stay under 5 % of the own run time.
-Medians throughout.
-"""
+Two LocalClusters (1 and 2 single-threaded worker processes) are started and warmed up once
+(not timed). Each repeat then measures, one after the other so that a change of machine
+load hits all alike: a point's own run time (``run_scenario`` of the same scenario in this
+process, without Dask or the sweep; median of 5 after a warm-up run), and the same sweep of
+``--points`` distinct alpha values on each cluster, into fresh folders, timed from the call
+of ``run_sweep`` to its return (resolving the points, shipping the FMU, running, journaling,
+writing the tables). Overhead per point with one worker = sweep time / points - own run
+time; the target is under 5 % of the own run time, and >= 1.8x points per minute from 1 to
+2 workers. Medians over the repeats."""
 
 from __future__ import annotations
 
@@ -19,6 +19,7 @@ import statistics
 import sys
 import tempfile
 import time
+from contextlib import ExitStack
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -33,75 +34,73 @@ def _sweep_file(folder: Path, points: int, duration: float) -> Path:
     return path
 
 
-def own_run_time(duration: float, fmu: Path, repeats: int) -> float:
-    """Wall time of one point run directly (the same code a worker runs, without Dask)."""
+def own_run_times(duration: float, fmu: Path, runs: int) -> list[float]:
+    """Wall times of one point run directly in this process (the same call a worker makes,
+    without Dask or the sweep), after one warm-up run (numba's cache, the FMU's first load)."""
     from controller.cosim import load_scenario, override, run_scenario
 
     scenario = override(load_scenario(FIG11), {"run.duration": duration, "run.settling_time": duration / 2,
                                                "controller.alpha": 50.0})
     times = []
-    for _ in range(repeats):
+    for _ in range(runs + 1):
         start = time.perf_counter()
         run_scenario(scenario, None, fmu_path=fmu, logs=False)
         times.append(time.perf_counter() - start)
-    return statistics.median(times)
+    return times[1:]
 
 
-def sweep_times(workers: int, sweep: Path, fmu: Path, repeats: int, scratch: Path) -> tuple[list[float], list[float]]:
-    """Wall times of ``repeats`` sweeps on a ``workers``-process cluster, and the in-worker task times."""
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--points", type=int, default=16)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--duration", type=float, default=2.0)
+    parser.add_argument("--fmu", type=Path, default=None, help="default: fmu_src.build.ensure_fmu(2)")
+    args = parser.parse_args(argv)
+
     import logging
 
     from distributed import Client, LocalCluster
 
     from controller.sweep.runner import run_sweep
 
-    walls, tasks = [], []
-    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                      silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
-        client.wait_for_workers(workers)
-        # warm-up: imports and the FMU cache in every worker, not part of a sweep's steady state
-        run_sweep(sweep, scratch / f"warm{workers}", client=client, fmu_path=fmu, progress=False)
-        for r in range(repeats):
-            start = time.perf_counter()
-            outcome = run_sweep(sweep, scratch / f"w{workers}r{r}", client=client, fmu_path=fmu, progress=False)
-            walls.append(time.perf_counter() - start)
-            assert outcome.counts.get("ok", 0) == outcome.points, outcome.counts
-            tasks += list(outcome.table["task_time_s"] - outcome.table["wall_time_s"])
-    return walls, tasks
+    if args.fmu is None:
+        from fmu_src.build import ensure_fmu
+        args.fmu = ensure_fmu(2, build_dir=REPO / "build")
 
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--points", type=int, default=8)
-    parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--duration", type=float, default=2.0)
-    parser.add_argument("--fmu", type=Path, default=None, help="default: fmu_src.build.ensure_fmu(2)")
-    args = parser.parse_args(argv)
-
-    from fmu_src.build import ensure_fmu
-    fmu = args.fmu or ensure_fmu(2, build_dir=REPO / "build")
-
-    with tempfile.TemporaryDirectory(prefix="bench-sweep-") as tmp:
+    sweep_s = {1: [], 2: []}
+    own_s, overhead_s = [], []
+    with tempfile.TemporaryDirectory(prefix="bench-sweep-") as tmp, ExitStack() as stack:
         scratch = Path(tmp)
         sweep = _sweep_file(scratch, args.points, args.duration)
-        own = own_run_time(args.duration, fmu, args.repeats)
-        results = {w: sweep_times(w, sweep, fmu, args.repeats, scratch) for w in (1, 2)}
-        own_after = own_run_time(args.duration, fmu, args.repeats)  # the machine may have changed
+        clients = {}
+        for workers in (1, 2):  # both kept up; idle workers cost nothing
+            cluster = stack.enter_context(LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                                       dashboard_address=":0", silence_logs=logging.ERROR))
+            clients[workers] = stack.enter_context(Client(cluster))
+            # warm-up: imports, numba's cache and the FMU in every worker
+            run_sweep(sweep, scratch / f"warm{workers}", client=clients[workers], fmu_path=args.fmu, progress=False)
+        for r in range(args.repeats):  # interleaved, so that a change of machine load hits all alike
+            own = statistics.median(own_run_times(args.duration, args.fmu, 5))
+            own_s.append(own)
+            for workers, client in clients.items():
+                start = time.perf_counter()
+                outcome = run_sweep(sweep, scratch / f"w{workers}r{r}", client=client, fmu_path=args.fmu,
+                                    progress=False)
+                sweep_s[workers].append(time.perf_counter() - start)
+                assert outcome.counts.get("ok", 0) == outcome.points, outcome.counts
+            overhead_s.append(sweep_s[1][-1] / args.points - own)
 
-    own = statistics.median([own, own_after])
-    rate = {w: args.points / statistics.median(walls) * 60.0 for w, (walls, _) in results.items()}
-    per_point_1 = statistics.median(results[1][0]) / args.points
-    overhead = per_point_1 - own
-    in_worker = statistics.median(results[1][1])
-    print(f"Fig. 11 at {args.duration:g} s, {args.points} points per sweep, median of {args.repeats} sweeps")
-    print(f"{'':36s}{'value':>12s}")
-    print(f"{'own run time of a point (s)':36s}{own:12.3f}")
+    own = statistics.median(own_s)
+    rate = {w: args.points / statistics.median(t) * 60.0 for w, t in sweep_s.items()}
+    overhead = statistics.median(overhead_s)
+    print(f"Fig. 11 at {args.duration:g} s, {args.points} points per sweep, median of {args.repeats} repeats")
+    print(f"{'':38s}{'value':>10s}")
+    print(f"{'own run time of a point (s)':38s}{own:10.3f}   (run_scenario in this process, median of 5 per repeat)")
     for w in (1, 2):
-        print(f"{f'points per minute, {w} worker(s)':36s}{rate[w]:12.1f}")
-    print(f"{'speed-up 1 -> 2 workers':36s}{rate[2] / rate[1]:12.2f}x   (target >= 1.8x)")
-    print(f"{'sweep time per point, 1 worker (s)':36s}{per_point_1:12.3f}")
-    print(f"{'overhead per point (s)':36s}{overhead:12.4f}   ({100 * overhead / own:.2f} % of own run, target < 5 %)")
-    print(f"{'  of which inside the worker (s)':36s}{in_worker:12.4f}   (task time - the run's wall_time_s)")
+        print(f"{f'points per minute, {w} worker(s)':38s}{rate[w]:10.1f}")
+    print(f"{'speed-up 1 -> 2 workers':38s}{rate[2] / rate[1]:10.2f}x  (target >= 1.8x)")
+    print(f"{'sweep time per point, 1 worker (s)':38s}{statistics.median(sweep_s[1]) / args.points:10.3f}")
+    print(f"{'overhead per point (s)':38s}{overhead:10.4f}   ({100 * overhead / own:.1f} % of the own run, target < 5 %)")
     return 0
 
 
