@@ -205,9 +205,12 @@ def _resolve_fmu(fmu_path, fmi: int, source: str) -> Path:
         if not path.is_file():
             raise ScenarioError(source, "--fmu", f"{path} does not exist" if not path.exists() else f"{path} is not a file")
         return path
-    from fmu_src.build import ensure_fmu
+    from fmu_src.build import BuildError, ensure_fmu
 
-    return Path(ensure_fmu(fmi, build_dir=Path("build")))
+    try:
+        return Path(ensure_fmu(fmi, build_dir=Path("build")))
+    except (BuildError, OSError) as exc:  # no compiler, build/ not writable, ...
+        raise ScenarioError(source, "--fmu", f"none given, and building build/fmi{fmi}/TwoLinkArm.fmu failed: {exc}") from None
 
 
 def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, quiet=True,

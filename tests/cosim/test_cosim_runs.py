@@ -199,3 +199,50 @@ def test_fmu_error_stops_the_run_as_diverged_with_the_fmus_message(fmi, scenario
     assert len(df) == summary["steps"] + 1 and math.isclose(df["t"].iloc[-1], summary["t_end"])
     assert np.isfinite(df[["q1", "q2", "dq1", "dq2"]].to_numpy()).all()
     assert all(len(rows) == len(df) for rows in read_mcap(out / "run.mcap").values())
+
+
+def test_set_overrides_a_key_and_the_result_records_it(fmu2_path, tmp_path):
+    from controller.cosim.cli import main
+
+    scenario = Path(__file__).resolve().parents[2] / "scenarios" / "fig5.toml"
+    rc = main([str(scenario), "--out", str(tmp_path / "out"), "--fmu", str(fmu2_path), "--quiet",
+               "--set", "run.duration=0.05", "--set", "run.log_every=5"])
+    assert rc == 0
+    summary = read_summary(tmp_path / "out")
+    assert summary["steps"] == 500 and summary["logged_rows"] == 100
+    ran = tomllib.loads((tmp_path / "out" / "scenario.toml").read_text())
+    assert ran["run"]["duration"] == 0.05 and ran["run"]["log_every"] == 5
+
+
+def _run_on_a_terminal(args: list[str]) -> tuple[int, str]:
+    """Run with stderr on a pseudo-terminal; return the exit code and what the terminal got."""
+    import fcntl
+    import pty
+    import struct
+    import termios
+
+    master, slave = pty.openpty()
+    # A real terminal has a size; a new pty is 0 x 0, which tqdm draws as an empty line.
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=slave)
+    os.close(slave)
+    seen = b""
+    while True:
+        try:
+            chunk = os.read(master, 4096)
+        except OSError:  # EIO: the child closed its end
+            break
+        if not chunk:
+            break
+        seen += chunk
+    os.close(master)
+    return proc.wait(timeout=300), seen.decode(errors="replace")
+
+
+def test_progress_bar_on_a_terminal_only_without_quiet(scenario_copy, fmu2_path, tmp_path):
+    path = scenario_copy("fig5", {"run.duration": 0.5})
+    base = [RUN_SCENARIO, str(path), "--fmu", str(fmu2_path)]
+    rc, seen = _run_on_a_terminal(base + ["--out", str(tmp_path / "a")])
+    assert rc == 0 and "fig5:" in seen and "step" in seen and "%" in seen
+    rc, seen = _run_on_a_terminal(base + ["--out", str(tmp_path / "b"), "--quiet"])
+    assert rc == 0 and seen == ""
