@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
+from concurrent.futures import CancelledError
 
 from controller.sweep.spec import SweepError, load_sweep_file
 from controller.sweep.store import StoreBusy
@@ -74,10 +75,14 @@ def main(argv: list[str] | None = None) -> int:
     except (SweepError, StoreBusy) as err:
         print(err, file=sys.stderr)
         return 2
-    except (OSError, TimeoutError) as err:
+    except (OSError, TimeoutError) as err:  # e.g. no scheduler at that address
         print(f"run-sweep: {args.sweep}: cannot run: {type(err).__name__}: {err}".replace("\n", " "),
               file=sys.stderr)
         return 2
+    except CancelledError as err:  # the cluster went away mid-sweep; the journal has the rest
+        print(f"run-sweep: {args.sweep}: the Dask cluster dropped the sweep ({err}); "
+              "the points done are kept: run again to finish".replace("\n", " "), file=sys.stderr)
+        return 1
     counts = outcome.counts
     ran = sum(counts.values())
     print(f"{outcome.out_dir}: {outcome.points} points, {outcome.skipped} done before, {ran} run now "

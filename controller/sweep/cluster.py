@@ -18,7 +18,7 @@ def scheduler_address(explicit: str | None = None) -> str | None:
 
 @contextmanager
 def sweep_client(scheduler: str | None = None, workers: int | None = None,
-                 wait_timeout: float = 120.0) -> Iterator[Client]:
+                 connect_timeout: float = 20.0, wait_timeout: float = 600.0) -> Iterator[Client]:
     """A client for the sweep.
 
     With a scheduler address: connect to that cluster and start nothing (``workers`` = wait
@@ -28,7 +28,7 @@ def sweep_client(scheduler: str | None = None, workers: int | None = None,
     """
     address = scheduler_address(scheduler)
     if address:
-        with Client(address, timeout=wait_timeout) as client:
+        with Client(address, timeout=connect_timeout) as client:
             if workers:
                 client.wait_for_workers(workers, timeout=wait_timeout)
             yield client
