@@ -4,7 +4,9 @@
 
 Each repeat, in the same process:
   1. `run_scenario` on the scenario with its logs (CSV + MCAP + summary) into a temporary
-     folder: wall time per control step, end to end (FMU start-up included);
+     folder: wall time per control step, end to end (start-up included: FMU unzip and
+     instantiation, law set-up, numba's first call, writer process), and the same with the
+     start-up taken out (a one-step run of the same scenario measures it);
   2. a loop of as many steps that only steps the FMU (set the two torques, doStep, get the
      outputs; the torques are the run's own, replayed from its CSV);
   3. where the time goes: the control law alone (`step` + `signals` on the logged states,
@@ -25,7 +27,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from controller.cosim import build_law, load_scenario, run_scenario
+from controller.cosim import build_law, load_scenario, override, run_scenario
 from controller.cosim.logs import CsvLog, McapLog
 from controller.cosim.plant import FmuPlant
 
@@ -86,13 +88,19 @@ def main(argv=None) -> None:
 
         args.fmu = Path(ensure_fmu(scenario.run.fmi, build_dir=REPO / "build"))
     steps, log_every = scenario.run.steps, scenario.run.log_every
-    results = {k: [] for k in ("run", "bare", "law", "writers")}
+    one_step = override(scenario, {"run.duration": scenario.run.period})
+    results = {k: [] for k in ("run", "loop", "bare", "law", "writers")}
     for _ in range(args.repeats):
         with tempfile.TemporaryDirectory() as tmp:
             out = Path(tmp) / scenario.name
             start = time.perf_counter()
+            run_scenario(one_step, Path(tmp) / "one_step", fmu_path=args.fmu)
+            startup = time.perf_counter() - start
+            start = time.perf_counter()
             summary = run_scenario(scenario, out, fmu_path=args.fmu)
-            results["run"].append((time.perf_counter() - start) / summary["steps"])
+            total = time.perf_counter() - start
+            results["run"].append(total / summary["steps"])
+            results["loop"].append((total - startup) / summary["steps"])
             if summary["status"] != "ok":
                 raise SystemExit(f"{scenario.name}: {summary['status']}: {summary['reason']}")
             df = pd.read_csv(out / "timeseries.csv")
@@ -101,21 +109,23 @@ def main(argv=None) -> None:
             results["law"].append(law_alone(scenario, df, steps, log_every) / steps)
             results["writers"].append(writers_alone(df, Path(tmp)) / steps)
     us = {k: statistics.median(v) * 1e6 for k, v in results.items()}
-    rest = us["run"] - us["bare"] - us["law"]
+    rest = us["loop"] - us["bare"] - us["law"]
     print(f"{scenario.name}: {steps} control steps of {scenario.run.period:g} s, logged every {log_every}, "
           f"FMI {scenario.run.fmi}, median of {args.repeats}")
     print(f"| {'what':<48} | {'us/step':>8} |")
     print(f"|{'-' * 50}|{'-' * 10}|")
     for label, value in (
         ("run_scenario end to end, with its logs", us["run"]),
+        ("the same without start-up (one-step run)", us["loop"]),
         ("bare FMU loop (set inputs, doStep, get outputs)", us["bare"]),
         ("control law alone (step + signals)", us["law"]),
-        ("run - bare FMU - law: master, logs hand-over", rest),
+        ("loop - bare FMU - law: master, logs hand-over", rest),
         ("CSV + MCAP writers alone (own process in a run)", us["writers"]),
     ):
         print(f"| {label:<48} | {value:8.2f} |")
-    print(f"ratio end to end / bare FMU loop: {us['run'] / us['bare']:.2f} (goal <= 5); "
-          f"target <= 30 us per step: {'met' if us['run'] <= 30 else 'not met'}")
+    print(f"ratio to the bare FMU loop: end to end {us['run'] / us['bare']:.2f}, without start-up "
+          f"{us['loop'] / us['bare']:.2f} (goal <= 5); end to end <= 30 us per step: "
+          f"{'met' if us['run'] <= 30 else 'not met'}")
 
 
 if __name__ == "__main__":

@@ -79,20 +79,21 @@ def json_schema(topic: str) -> bytes:
     return json.dumps(schema).encode()
 
 
-def _finite_or_none(value):
+def finite_or_none(value):
+    """The same structure with every NaN and infinity replaced by None (JSON's null)."""
     if isinstance(value, float) and not math.isfinite(value):
         return None
     if isinstance(value, dict):
-        return {k: _finite_or_none(v) for k, v in value.items()}
+        return {k: finite_or_none(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_finite_or_none(v) for v in value]
+        return [finite_or_none(v) for v in value]
     return value
 
 
 def write_json(path: Path, content: dict) -> None:
     """Write JSON strictly (NaN -> null) through a temporary file and an atomic rename."""
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(_finite_or_none(content), indent=2, allow_nan=False) + "\n")
+    tmp.write_text(json.dumps(finite_or_none(content), indent=2, allow_nan=False) + "\n")
     os.replace(tmp, path)
 
 
@@ -246,8 +247,19 @@ class RowLogsProcess:
 
 def open_row_logs(csv_path: Path, mcap_path: Path, metadata: dict[str, str] | None = None, *,
                   separate_process: bool = True):
-    """A writer process when one can be started (not inside a daemonic worker), else in-process."""
-    if separate_process and not multiprocessing.current_process().daemon:
+    """A writer process when one can be started safely, else in-process: not inside a daemonic
+    worker (it may not have children), and only from the main thread (forking a process whose
+    other threads may hold locks, as in a Dask worker, is not safe)."""
+    import sys
+    import threading
+
+    if (separate_process and not multiprocessing.current_process().daemon
+            and threading.current_thread() is threading.main_thread()):
+        for stream in (sys.stdout, sys.stderr):  # else the child would write them out again
+            try:
+                stream.flush()
+            except Exception:
+                pass
         try:
             return RowLogsProcess(csv_path, mcap_path, metadata)
         except Exception:  # e.g. no way to start a process here: write in this one

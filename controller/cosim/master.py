@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 from fmpy.fmi1 import FMICallException
 
-from controller.cosim.logs import ResultFolder, open_row_logs
+from controller.cosim.logs import ResultFolder, finite_or_none, open_row_logs
 from controller.cosim.plant import FmuPlant, PlantError, sha256
 from controller.cosim.scenario import Scenario, ScenarioError, load_scenario, override
 
@@ -225,7 +225,8 @@ def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, 
     and MCAP in a second process beside the loop (the default; in-process where a process
     cannot be started, or with False).
 
-    Returns the summary (summary.json's content). Bad input raises ScenarioError before
+    Returns the summary (summary.json's content; a figure that does not exist, such as
+    ss_max_abs_e1 of a run shorter than its settling time, is None). Bad input raises ScenarioError before
     anything is written; a stop by SIGINT / SIGTERM / KeyboardInterrupt raises RunInterrupted
     after the logs are finished and moved to ``<out_dir>.interrupted/``; any other exception
     does the same and then propagates.
@@ -280,8 +281,8 @@ def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, 
                     folder = ResultFolder(Path(out_dir))
                 except OSError as exc:
                     raise ScenarioError(scenario.source, "--out", str(exc)) from None
-                folder.write_scenario(scenario.to_dict())
                 if logs:
+                    folder.write_scenario(scenario.to_dict())
                     row_logs = open_row_logs(folder.path("timeseries.csv"), folder.path("run.mcap"), metadata={
                         "scenario": scenario.name, "description": scenario.description,
                         "fmu_sha256": summary["fmu_sha256"], "package_version": __version__,
@@ -316,18 +317,26 @@ def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, 
         plant.close()
         if bar is not None:
             bar.close()
+        log_error = None
+        if row_logs is not None:
+            try:
+                row_logs.close()  # waits for the writer process: part of the run's wall time
+            except Exception as exc:  # e.g. disk full: the logs are not complete
+                log_error = exc
+                outcome.status, outcome.reason = "interrupted", f"log writer failed: {exc}"
         summary.update(status=outcome.status, reason=outcome.reason, steps=outcome.steps,
                        t_end=outcome.steps * run.period, logged_rows=logged[0],
                        wall_time_s=time.perf_counter() - started, **stats.as_dict())
         summary["us_per_step"] = summary["wall_time_s"] / max(outcome.steps, 1) * 1e6
+        summary = finite_or_none(summary)  # as in summary.json: JSON has no NaN
         if folder is not None:
-            if row_logs is not None:
-                row_logs.close()
             folder.write_summary(summary)
             if outcome.status == "interrupted":
                 folder.keep_interrupted()
             else:
                 folder.commit()
+        if log_error is not None:
+            raise log_error
     if outcome.status == "interrupted":
         results_dir = folder.interrupted_dir if folder is not None else None
         raise RunInterrupted(summary, results_dir, stop.signum) from interrupted

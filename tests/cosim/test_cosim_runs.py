@@ -246,3 +246,24 @@ def test_progress_bar_on_a_terminal_only_without_quiet(scenario_copy, fmu2_path,
     assert rc == 0 and "fig5:" in seen and "step" in seen and "%" in seen
     rc, seen = _run_on_a_terminal(base + ["--out", str(tmp_path / "b"), "--quiet"])
     assert rc == 0 and seen == ""
+
+
+def test_without_logs_only_the_summary_is_written(scenario_copy, fmu2_path, tmp_path):
+    path = scenario_copy("fig11", {"run.duration": 0.1})
+    with_logs = run_scenario(path, tmp_path / "full", fmu_path=fmu2_path)
+    summary = run_scenario(path, tmp_path / "summary_only", fmu_path=fmu2_path, logs=False)
+    assert sorted(p.name for p in (tmp_path / "summary_only").iterdir()) == ["summary.json"]
+    assert read_summary(tmp_path / "summary_only") == summary
+    nothing = run_scenario(path, None, fmu_path=fmu2_path, logs=False)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["full", "scenarios", "summary_only"]
+    for key in ("steps", "max_abs_e1", "rms_e2", "max_abs_tau1"):  # logging does not change the run
+        assert with_logs[key] == summary[key] == nothing[key]
+
+
+def test_writer_process_and_in_process_writer_write_the_same_files(scenario_copy, fmu2_path, tmp_path):
+    path = scenario_copy("fig13", {"run.duration": 0.3, "run.log_every": 3})
+    run_scenario(path, tmp_path / "process", fmu_path=fmu2_path, log_process=True)
+    run_scenario(path, tmp_path / "inline", fmu_path=fmu2_path, log_process=False)
+    a, b = tmp_path / "process", tmp_path / "inline"
+    assert (a / "timeseries.csv").read_bytes() == (b / "timeseries.csv").read_bytes()
+    assert read_mcap(a / "run.mcap") == read_mcap(b / "run.mcap")
