@@ -133,6 +133,7 @@ class FmuPlant:
         self._do = lambda t, h: f_do(comp, t, h, 1)
         self._get = lambda: f_get(comp, vr_out, n_out, out)
         self._names = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal")
+        self._raw = (f_set, f_do, f_get, comp, None)
 
     def _open_fmi3(self, args, refs, parameters, stop_time):
         from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64
@@ -156,6 +157,7 @@ class FmuPlant:
         self._do = lambda t, h: f_do(inst, t, h, True, *flags)
         self._get = lambda: f_get(inst, vr_out, n_out, out, n_out)
         self._names = ("fmi3SetFloat64", "fmi3DoStep", "fmi3GetFloat64")
+        self._raw = (f_set, f_do, f_get, inst, flags)
 
     # --- stepping --------------------------------------------------------------------------
 
@@ -182,24 +184,42 @@ class FmuPlant:
         It holds (tau1, tau2) over [t, t + h]: one set call, one doStep, one get call, with
         everything bound locally for the master's hot loop.
         """
-        vin, out = self._in, self._out
-        set_, do, get = self._set, self._do, self._get
-        names = self._names
+        vin, out, vr_in, vr_out = self._in, self._out, self._vr_in, self._vr_out
+        n_in, n_out = len(vin), len(out)
+        f_set, f_do, f_get, c, flags = self._raw
+        set_name, do_name, get_name = self._names
         fail = self._failure
 
-        def step(t: float, h: float, tau1: float, tau2: float) -> list[float]:
-            vin[0] = tau1
-            vin[1] = tau2
-            s = set_()
-            if s > _WARNING:
-                raise fail(names[0], s)
-            s = do(t, h)
-            if s > _WARNING:
-                raise fail(names[1], s)
-            s = get()
-            if s > _WARNING:
-                raise fail(names[2], s)
-            return out[:]
+        if flags is None:  # FMI 2: fmi2SetReal(c, vr, nvr, value), fmi2DoStep(c, t, h, noSetPrior)
+            def step(t: float, h: float, tau1: float, tau2: float) -> list[float]:
+                vin[0] = tau1
+                vin[1] = tau2
+                s = f_set(c, vr_in, n_in, vin)
+                if s > _WARNING:
+                    raise fail(set_name, s)
+                s = f_do(c, t, h, 1)
+                if s > _WARNING:
+                    raise fail(do_name, s)
+                s = f_get(c, vr_out, n_out, out)
+                if s > _WARNING:
+                    raise fail(get_name, s)
+                return out[:]
+        else:  # FMI 3: value counts after the arrays, and doStep's four output flags
+            event, terminate, early, last = flags
+
+            def step(t: float, h: float, tau1: float, tau2: float) -> list[float]:
+                vin[0] = tau1
+                vin[1] = tau2
+                s = f_set(c, vr_in, n_in, vin, n_in)
+                if s > _WARNING:
+                    raise fail(set_name, s)
+                s = f_do(c, t, h, True, event, terminate, early, last)
+                if s > _WARNING:
+                    raise fail(do_name, s)
+                s = f_get(c, vr_out, n_out, out, n_out)
+                if s > _WARNING:
+                    raise fail(get_name, s)
+                return out[:]
 
         return step
 
