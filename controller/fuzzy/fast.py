@@ -18,9 +18,9 @@ sampled membership crosses its cut (here t = 1 - a and t = b, added by interp_un
 The only corners it can miss are the crossings of two clipped sets (t = a, 1 - b or 1/2) that
 fall strictly between samples; there its polyline takes the chord of the sample cell. The
 evaluator adds exactly that chord-minus-corner difference for such cells, so it reproduces the
-sampled centroid of a universe of `output_points` = 7 m + 1 points (the breakpoints lie on the
-grid, shared/pitfalls.md) up to rounding, at a cost independent of m. `output_points=None`
-gives the exact continuous centroid instead.
+sampled centroid of a universe of `output_points` = 7 m + 1 points (so that every breakpoint is a
+sample, controller.fuzzy.rules) up to rounding, at a cost independent of m.
+`output_points=None` gives the exact continuous centroid instead.
 """
 
 from __future__ import annotations

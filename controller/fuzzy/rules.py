@@ -24,12 +24,14 @@ SET_PREFIX = {"e1": "e1", "e2": "e2", "alpha": "a", "beta": "be", "lambda": "te"
 
 # Universe resolution. With 8 evenly spaced triangles the breakpoints are lo + k (hi - lo) / 7;
 # a universe of 7 m + 1 points contains all of them, so scikit-fuzzy's sampled triangles are the
-# exact triangles and interpolated input memberships are exact at any m. The inputs therefore
-# need few points (m = 100). For the outputs, scikit-fuzzy's centroid is that of the polyline
-# through the universe samples (plus the points where a set is cut); it misses only the corners
-# where two clipped sets cross between samples. m = 1000 (7001 points) keeps that error of the
-# sampled centroid against the exact continuous one below 1e-6 of the output range (measured in
-# benchmarks/bench_controller.py), while scikit-fuzzy still runs in milliseconds.
+# exact triangles and interpolated input memberships are exact at any m: the inputs need few
+# points (m = 100). For the outputs, scikit-fuzzy's centroid is that of the polyline through the
+# universe samples (plus the points where a set is cut); it misses only the corners where two
+# clipped sets cross between samples, an error falling as 1/m^2. Against the exact continuous
+# centroid, the largest error over 2000 inputs is 1e-3 of the output range at 71 points,
+# 1e-5 at 701 and 9e-8 at 7001 (benchmarks/bench_controller.py). 7001 points (m = 1000) is the
+# default: below 1e-6 of the range, while a scikit-fuzzy compute() still costs only tens of ms.
+# The fast evaluator reproduces the sampled centroid at any m for the same cost.
 INPUT_POINTS = 7 * 100 + 1
 OUTPUT_POINTS = 7 * 1000 + 1
 
