@@ -9,6 +9,7 @@ import sys
 import time
 from collections import Counter
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 
 import pandas as pd
@@ -80,14 +81,13 @@ def run_sweep(sweep: SweepSpec | str | Path, out_dir: str | Path | None = None, 
         text = tomli_w.dumps({**spec.raw, "base": str(spec.base.resolve())})
         write_atomically(out / "sweep.toml", lambda p: p.write_text(text))
         if retry_failed:
-            store.records = {h: r for h, r in store.records.items() if r["status"] != "failed"}
+            store.forget("failed")
         todo = [p for p in points if not store.has(p.hash)]
         outcome = SweepOutcome(out, len(points), len(points) - len(todo))
         try:
             if todo:
                 fmus = fmus_for(todo, fmu_path)
-                def refresh():
-                    store.write_tables(points, spec.varied_keys)
+                refresh = partial(store.write_tables, points, spec.varied_keys)
                 if client is not None:
                     _run_points(client, spec, todo, fmus, store, outcome, progress, refresh)
                 else:
@@ -176,5 +176,5 @@ def _progress_bar(total: int, initial: int, progress: bool | None):
     if not progress:
         return None
     from tqdm import tqdm
-    return tqdm(total=total, initial=initial, unit="pt", dynamic_ncols=True, file=sys.stderr,
+    return tqdm(total=total, initial=initial, unit="pt", file=sys.stderr,
                 desc="sweep", smoothing=0.05)

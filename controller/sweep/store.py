@@ -65,6 +65,11 @@ class ResultStore:
     def has(self, digest: str) -> bool:
         return digest in self.records
 
+    def forget(self, status: str) -> None:
+        """Treat the points with this status as not run (their journal lines stay; a new
+        result for the same point, appended later, wins)."""
+        self.records = {h: r for h, r in self.records.items() if r["status"] != status}
+
     def append(self, record: dict) -> None:
         """Add one finished point, durably, before returning."""
         self._journal.write(json.dumps(record, separators=(",", ":")) + "\n")

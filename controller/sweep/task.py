@@ -1,8 +1,8 @@
 """What a Dask worker runs for one point: one whole scenario, start to end (one task per run).
 
 Workers need not share a filesystem with the client: the FMU arrives as bytes (scattered once
-per cluster) and is kept per worker host in a temp folder named by its SHA-256; the run writes
-into a private temp folder and the point's files travel back only when its logs are wanted.
+per cluster) and is kept per worker host in a temp folder named by its SHA-256; a run writes
+nothing, or, when its logs are wanted, into a private temp folder whose files travel back.
 An exception in the run becomes a ``failed`` result, so one bad point never stops a sweep.
 """
 
@@ -66,11 +66,13 @@ def run_point(scenario: dict, source: str, fmu: bytes, fmu_sha256: str, fmu_clie
               "worker": _worker_name()}
     try:
         fmu_path = fmu_on_this_host(fmu, fmu_sha256, fmu_client_path)
-        with tempfile.TemporaryDirectory(prefix="sweep-point-") as tmp:
-            summary = run_scenario(scenario_from_dict(scenario, source), Path(tmp),
-                                   fmu_path=fmu_path, logs=logs, quiet=True)
-            if logs:
+        run = scenario_from_dict(scenario, source)
+        if logs:
+            with tempfile.TemporaryDirectory(prefix="sweep-point-") as tmp:
+                summary = run_scenario(run, Path(tmp), fmu_path=fmu_path, logs=True, quiet=True)
                 result["files"] = {p.name: p.read_bytes() for p in Path(tmp).iterdir() if p.is_file()}
+        else:  # no folder: nothing is written
+            summary = run_scenario(run, None, fmu_path=fmu_path, logs=False, quiet=True)
         result["summary"] = dict(summary)
         result["status"] = summary["status"]
         result["reason"] = summary.get("reason")  # None when ok, as in summary.json
