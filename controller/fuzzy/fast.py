@@ -122,7 +122,7 @@ def _segment_integrals(a, b, m, buf, corners):
 def _memberships(e, lo, width):
     """(segment s, membership in set s, membership in set s + 1) of a clipped input."""
     u = (e - lo) / width
-    if not (u > 0.0):  # also catches NaN: clipped to the lower end like scikit-fuzzy's fmax
+    if u <= 0.0:
         return 0, 1.0, 0.0
     if u >= N_SEG:
         return N_SEG - 1, 0.0, 1.0
@@ -138,6 +138,8 @@ def fuzzy_gains(e1, e2, table, scale, out_cells):
     table: (8, 8, 4) output set per (e1 set, e2 set); scale: [input lo, input segment width,
     4 output lo, 4 output segment widths]; out_cells: grid cells per output segment (0: exact).
     """
+    if math.isnan(e1) or math.isnan(e2):  # a diverged run: no gains rather than made-up ones
+        return math.nan, math.nan, math.nan, math.nan
     s1, mu1a, mu1b = _memberships(e1, scale[0], scale[1])
     s2, mu2a, mu2b = _memberships(e2, scale[0], scale[1])
     n_out = table.shape[2]

@@ -3,6 +3,10 @@
 Plain-float code: on vectors of length 2 and 6 a NumPy operation costs about a microsecond,
 more than the arithmetic itself, so every quantity is a scalar here. The parameters of a law
 travel in one float64 array `p` (layout below, filled by controller.laws._common).
+
+Numba caches the compiled code beside the sources (cache=True), checked against this file's
+timestamp only: after editing controller.dynamics.regressor_entries or controller.fuzzy.fast,
+touch this file (or delete its __pycache__) so that the kernels are compiled again.
 """
 
 from __future__ import annotations

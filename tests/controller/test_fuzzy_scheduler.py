@@ -130,3 +130,7 @@ def test_default_resolution_is_within_1e_6_of_range_of_the_continuous_centroid()
 def test_universes_without_every_breakpoint_are_refused(points):
     with pytest.raises(ValueError, match="7 m \\+ 1"):
         paper_scheduler(output_points=points)
+
+
+def test_a_nan_error_gives_nan_gains():
+    assert all(np.isnan(paper_scheduler()(float("nan"), 0.0)))
