@@ -84,8 +84,9 @@ def random_inputs(n, seed):
     e = rng.uniform(-0.08, 0.08, (n, 2))
     lo, hi = INPUT_UNIVERSE
     e[:4] = [(lo, lo), (lo, hi), (hi, lo), (hi, hi)]
-    on_peaks = e[4:20]
-    on_peaks[:, 0] = peaks(lo, hi)[rng.integers(0, 8, len(on_peaks))]   # exactly on breakpoints
+    both, one = e[4:36], e[36:68]   # exactly on breakpoints: both errors, or e1 only
+    both[:] = peaks(lo, hi)[rng.integers(0, 8, both.shape)]
+    one[:, 0] = peaks(lo, hi)[rng.integers(0, 8, len(one))]
     return e
 
 
