@@ -60,7 +60,7 @@ def _polyline_integrals(ts, n, a, b):
 
 
 @njit(cache=True)
-def _sorted_points(buf, n, lo, hi, extra, n_extra):
+def _sorted_points(buf, lo, hi, extra, n_extra):
     """buf[0] = lo, the extra points strictly inside (lo, hi) in ascending order, then hi."""
     m = 0
     buf[m] = lo
@@ -86,7 +86,7 @@ def _segment_integrals(a, b, m, buf, corners):
     corners[2] = a
     corners[3] = 1.0 - b
     corners[4] = 0.5
-    n = _sorted_points(buf, 0, 0.0, 1.0, corners, 5)
+    n = _sorted_points(buf, 0.0, 1.0, corners, 5)
     i0, i1 = _polyline_integrals(buf, n, a, b)
     if m == 0:
         return i0, i1
@@ -108,7 +108,7 @@ def _segment_integrals(a, b, m, buf, corners):
         if not (tl < c < tr) or tl == last_tl:
             continue  # c is a sample, or its cell was corrected already
         last_tl = tl
-        n = _sorted_points(buf, 0, tl, tr, corners[2:], 3)
+        n = _sorted_points(buf, tl, tr, corners[2:], 3)
         true0, true1 = _polyline_integrals(buf, n, a, b)
         fl = _f(tl, a, b)
         fr = _f(tr, a, b)

@@ -38,6 +38,7 @@ class FuzzyAdaptiveLaw(AdaptiveTerms):
             self.steps_per_schedule = n
         self.schedule_period = schedule_period
         self._compiled = isinstance(self.scheduler, FuzzyScheduler)
+        self._fuzzy_args = self.scheduler.kernel_args if self._compiled else ()
         self.reset()
 
     def reset(self) -> None:
@@ -57,8 +58,7 @@ class FuzzyAdaptiveLaw(AdaptiveTerms):
         self._step_index += 1
         if self._compiled:
             return k.fuzzy_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2, evaluate,
-                                self._gains, self._p, self._x, self._sig,
-                                *self.scheduler.kernel_args)
+                                self._gains, self._p, self._x, self._sig, *self._fuzzy_args)
         if evaluate:
             self._gains[:] = self.scheduler(q1 - qd1, q2 - qd2)
         g = self._gains
