@@ -53,6 +53,7 @@ def test_first_code_cell_reads_the_quick_switch():
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
 def test_notebook_executes_without_error_and_draws_figures(path, quick_environment):
+    repo_results = sorted((ROOT / "results").rglob("*")) if (ROOT / "results").exists() else []
     notebook = nbformat.read(path, as_version=4)
     NotebookClient(notebook, timeout=600, kernel_name="python3",
                    resources={"metadata": {"path": str(ROOT)}}).execute()  # raises on a cell error
@@ -61,4 +62,6 @@ def test_notebook_executes_without_error_and_draws_figures(path, quick_environme
     assert not errors
     assert _images(notebook) >= 1, f"{path.name} drew no figure"
     # Results went to the redirected folder, none into the repository's results/.
-    assert any(quick_environment.iterdir()) or path.stem == "gain_sweep"
+    assert any(quick_environment.iterdir())
+    after = sorted((ROOT / "results").rglob("*")) if (ROOT / "results").exists() else []
+    assert after == repo_results

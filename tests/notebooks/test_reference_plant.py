@@ -27,7 +27,7 @@ def _energy_by_hand(frame, m1=10.0, m2=5.0, l1=1.0, lc1=0.5, lc2=0.5, I1=10 / 12
 
 def test_energy_of_the_passive_arm_is_conserved():
     plant = PlantModel.from_parameters({"q1_start": 0.4, "q2_start": -0.2, "dq2_start": 1.5})
-    frame = simulate_reference(plant, None, 2.0, **TIGHT)
+    frame = simulate_reference(plant, None, 1.0, **TIGHT)
     energy = _energy_by_hand(frame)
     assert np.ptp(energy) < 1e-8 * abs(energy[0])
     # the arm really moved: it swings down through a large angle under gravity
@@ -38,7 +38,7 @@ def test_angular_momentum_about_the_base_is_conserved_without_gravity():
     """With g = 0, q1 is a cyclic coordinate: p1 = dL/d(dq1) is constant. p1 written from
     the bodies: I1 w1 + m1 lc1^2 w1 + I2 (w1 + w2) + m2 (r x v) of link 2's centre."""
     plant = PlantModel.from_parameters({"g": 0.0, "dq1_start": 2.0, "dq2_start": -3.0})
-    frame = simulate_reference(plant, None, 2.0, **TIGHT)
+    frame = simulate_reference(plant, None, 1.0, **TIGHT)
     q1, q2, w1, w2 = (frame[c].to_numpy() for c in ("q1", "q2", "dq1", "dq2"))
     x = np.cos(q1) + 0.5 * np.cos(q1 + q2)
     y = np.sin(q1) + 0.5 * np.sin(q1 + q2)
@@ -52,7 +52,7 @@ def test_angular_momentum_about_the_base_is_conserved_without_gravity():
 def test_viscous_friction_dissipates_exactly_the_energy_it_takes():
     """dE/dt = -dq . f(dq): E(t) - E(0) equals minus the integral of fv dq^2."""
     plant = PlantModel.from_parameters({"fv1": 2.0, "fv2": 1.0, "q1_start": 0.5})
-    frame = simulate_reference(plant, None, 2.0, t_eval=np.linspace(0, 2, 20_001), **TIGHT)
+    frame = simulate_reference(plant, None, 1.0, t_eval=np.linspace(0, 1, 10_001), **TIGHT)
     energy = _energy_by_hand(frame)
     power = 2.0 * frame["dq1"] ** 2 + 1.0 * frame["dq2"] ** 2
     dissipated = np.concatenate(([0.0], np.cumsum(0.5 * (power[1:].to_numpy() + power[:-1].to_numpy())

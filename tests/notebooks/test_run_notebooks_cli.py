@@ -27,12 +27,17 @@ def test_missing_notebook_folder_is_one_line_and_exit_2(tmp_path):
     assert done.stderr.count("\n") == 1 and "missing" in done.stderr
 
 
-def test_a_failing_cell_gives_exit_1_and_still_writes_its_report(tmp_path):
+def test_reports_have_the_figures_and_a_failing_cell_gives_exit_1(tmp_path):
     (tmp_path / "nb").mkdir()
-    notebook = nbformat.v4.new_notebook()
-    notebook.cells = [nbformat.v4.new_code_cell("x = 1"), nbformat.v4.new_code_cell("raise ValueError('boom')")]
-    nbformat.write(notebook, tmp_path / "nb" / "broken.ipynb")
+    good = nbformat.v4.new_notebook()
+    good.cells = [nbformat.v4.new_code_cell("%matplotlib inline\nimport matplotlib.pyplot as plt\nplt.plot([0, 1], [1, 0]); plt.show()")]
+    nbformat.write(good, tmp_path / "nb" / "good.ipynb")
+    broken = nbformat.v4.new_notebook()
+    broken.cells = [nbformat.v4.new_code_cell("x = 1"), nbformat.v4.new_code_cell("raise ValueError('boom')")]
+    nbformat.write(broken, tmp_path / "nb" / "broken.ipynb")
     done = _run("--notebooks", str(tmp_path / "nb"), "--out", str(tmp_path / "out"), cwd=tmp_path)
     assert done.returncode == 1
-    html = (tmp_path / "out" / "broken.html").read_text()
-    assert "boom" in html
+    assert "boom" in (tmp_path / "out" / "broken.html").read_text()
+    assert "data:image/png;base64," in (tmp_path / "out" / "good.html").read_text()
+    # the notebooks themselves are left without outputs
+    assert not nbformat.read(tmp_path / "nb" / "good.ipynb", as_version=4).cells[0].outputs
