@@ -9,12 +9,7 @@ from pathlib import Path
 
 import pandas as pd
 
-# The CSV columns of contracts.md §4, in order.
-COLUMNS: tuple[str, ...] = (
-    "t", "q1", "q2", "dq1", "dq2", "qd1", "qd2", "e1", "e2", "tau1", "tau2",
-    "tau_f1", "tau_f2", "tau_d1", "tau_d2",
-    "alpha", "beta", "lambda", "b1", "omega_hat", "f_hat1", "f_hat2", "d_hat1", "d_hat2",
-)
+from controller.cosim.logs import CSV_COLUMNS as COLUMNS  # contracts.md §4, in order
 
 
 def load_csv(folder: Path | str) -> pd.DataFrame:

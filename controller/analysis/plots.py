@@ -21,7 +21,7 @@ def side_by_side(left, right, titles: tuple[str, str], rows=ERRORS, height: floa
             ax = axes[row, col]
             ax.plot(frame["t"], frame[column], lw=0.8)
             ax.set_ylabel(label)
-            ax.ticklabel_format(axis="y", style="sci", scilimits=(-2, 3))
+            ax.ticklabel_format(axis="y", style="sci", scilimits=(-2, 3), useOffset=False)
             ax.grid(alpha=0.3)
         axes[0, col].set_title(title, fontsize=10)
         axes[-1, col].set_xlabel("t (s)")
