@@ -193,7 +193,7 @@ class RowLogs:
             self._mcap.close()
 
 
-def _writer_process(conn, csv_path, mcap_path, metadata) -> None:
+def _writer_process(conn, sender, csv_path, mcap_path, metadata) -> None:
     """Body of the writer process: rows from the pipe until None or end of file, then finish.
 
     It ignores SIGINT and SIGTERM: a Ctrl-C reaches the whole process group, and the master
@@ -202,6 +202,7 @@ def _writer_process(conn, csv_path, mcap_path, metadata) -> None:
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    sender.close()  # the forked copy of the master's end: else the pipe never reaches its end
     logs = RowLogs(Path(csv_path), Path(mcap_path), metadata)
     try:
         while True:
@@ -226,7 +227,7 @@ class RowLogsProcess:
         ctx = multiprocessing.get_context("fork")
         receiver, self._conn = ctx.Pipe(duplex=False)
         self._proc = ctx.Process(target=_writer_process, name="run-scenario-logs",
-                                 args=(receiver, str(csv_path), str(mcap_path), metadata))
+                                 args=(receiver, self._conn, str(csv_path), str(mcap_path), metadata))
         self._proc.start()
         receiver.close()
 

@@ -62,3 +62,44 @@ def test_killed_run_keeps_every_message_and_the_previous_result(signum, scenario
     for topic, rows in before.items():
         assert rows == after[topic][: len(rows)], topic  # nothing written before the kill is lost
     assert df["t"].iloc[-1] <= summary["t_end"]
+
+
+def test_hard_killed_master_still_leaves_a_finished_mcap(scenario_copy, fmu2_path, tmp_path):
+    # SIGKILL cannot be handled: the writer process sees the pipe close and finishes the files
+    # it has (the rows still in the master's memory are lost; no summary is written).
+    from mcap.reader import make_reader
+
+    path = scenario_copy("fig8", {"run.log_every": 10})
+    out = tmp_path / "results" / "fig8"
+    proc = subprocess.Popen([RUN_SCENARIO, str(path), "--out", str(out), "--fmu", str(fmu2_path)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    partial = out.with_name(f"fig8.partial-{proc.pid}")
+    before = {}
+    deadline = time.monotonic() + 300
+    try:
+        while time.monotonic() < deadline and proc.poll() is None:
+            if (partial / "run.mcap").exists():
+                before = read_mcap_unfinished(partial / "run.mcap")
+                if sum(len(v) for v in before.values()) >= 600:
+                    break
+            time.sleep(0.1)
+        assert proc.poll() is None and before
+    finally:
+        proc.kill()
+        proc.wait(timeout=60)
+    after = None
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:  # the orphaned writer finishes on its own
+        try:
+            with open(partial / "run.mcap", "rb") as f:
+                make_reader(f).get_summary()
+            after = read_mcap(partial / "run.mcap")
+            break
+        except Exception:
+            time.sleep(0.2)
+    assert after is not None, "the MCAP was never finished"
+    df = read_csv(partial)
+    assert all(len(rows) == len(df) for rows in after.values())
+    for topic, rows in before.items():
+        assert rows == after[topic][: len(rows)], topic
+    assert not out.exists() and not (partial / "summary.json").exists()
