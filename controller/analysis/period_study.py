@@ -3,6 +3,7 @@ run at several periods, each compared with the solve_ivp solution of the same pl
 
 from __future__ import annotations
 
+import numpy as np
 import pandas as pd
 
 from controller.analysis import runs
@@ -20,9 +21,9 @@ def period_overrides(period: float, duration: float, settling_time: float, extra
 
 def reference_of(name: str, duration: float, settling_time: float, extra: dict | None = None, **solver):
     """The reference frame of scenario `name` (period-independent) on the LOG_DT grid."""
-    import numpy as np
-
-    scenario = runs.load_with_overrides(name, period_overrides(LOG_DT, duration, settling_time, extra))
+    # The law's own period plays no part in continuous(); only the run's length is changed.
+    changes = {"run.duration": duration, "run.settling_time": settling_time, **(extra or {})}
+    scenario = runs.load_with_overrides(name, changes)
     t_eval = np.linspace(0.0, duration, round(duration / LOG_DT) + 1)
     return reference_for_scenario(scenario, t_eval=t_eval, **solver)
 

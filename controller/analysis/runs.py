@@ -32,17 +32,9 @@ class Run:
         return load_timeseries(self.folder, "csv")
 
     @property
-    def settings(self) -> dict:
-        return self.scenario.to_dict()
-
-    @property
     def figures(self) -> dict[str, float]:
         """max, RMS, steady-state max error and peak torque computed from the time series."""
-        return run_figures(self.frame, self.settings["run"]["settling_time"])
-
-    @property
-    def diverged(self) -> bool:
-        return self.summary.get("status") != "ok"
+        return run_figures(self.frame, self.scenario.run.settling_time)
 
 
 def scenario_path(name: str | Path) -> Path:
@@ -101,6 +93,6 @@ def run(
     folder = results / (stem or default_stem(name, overrides))
     if not force and _matches(folder, scenario):
         return Run(folder, scenario, load_summary(folder), reused=True)
-    fmu = fmu or paths.fmu_path(scenario.to_dict()["run"]["fmi"])
+    fmu = fmu or paths.fmu_path(scenario.run.fmi)
     summary = run_scenario(scenario, folder, fmu_path=fmu)
     return Run(folder, scenario, summary, reused=False)

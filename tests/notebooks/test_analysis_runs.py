@@ -69,3 +69,12 @@ def test_reference_and_fine_period_cosimulation_agree_and_converge(tmp_path, fmu
         deviation[h] = max_deviation(run.frame, reference)
     assert deviation[1e-5] < 1e-3 * size
     assert 1.5 < deviation[1e-5] / deviation[5e-6] < 3.0
+
+
+def test_reference_does_not_move_when_the_tolerance_is_tightened(monkeypatch):
+    """The reference is converged: rtol 1e-9 -> 1e-11 changes Fig. 7's errors by < 1e-10 rad,
+    well below the 1e-9..1e-7 rad deviations the control-period study resolves."""
+    default = reference_of("fig7", 0.3, 0.1)
+    tighter = reference_of("fig7", 0.3, 0.1, rtol=1e-11, atol=1e-13)
+    assert max_deviation(default, tighter) < 1e-10
+    assert max_abs(default["e2"]) > 1e-6  # a real, non-trivial error to compare
