@@ -7,6 +7,7 @@ Each repeat, in the same process:
      folder: wall time per control step, end to end (start-up included: FMU unzip and
      instantiation, law set-up, numba's first call, writer process), and the same with the
      start-up taken out (a one-step run of the same scenario measures it);
+     The same end to end with the logs written in the master's own process (log_process=False);
   2. a loop of as many steps that only steps the FMU (set the two torques, doStep, get the
      outputs; the torques are the run's own, replayed from its CSV);
   3. where the time goes: the control law alone (`step` + `signals` on the logged states,
@@ -89,7 +90,7 @@ def main(argv=None) -> None:
         args.fmu = Path(ensure_fmu(scenario.run.fmi, build_dir=REPO / "build"))
     steps, log_every = scenario.run.steps, scenario.run.log_every
     one_step = override(scenario, {"run.duration": scenario.run.period})
-    results = {k: [] for k in ("run", "loop", "bare", "law", "writers")}
+    results = {k: [] for k in ("run", "loop", "inline", "bare", "law", "writers")}
     for _ in range(args.repeats):
         with tempfile.TemporaryDirectory() as tmp:
             out = Path(tmp) / scenario.name
@@ -101,6 +102,9 @@ def main(argv=None) -> None:
             total = time.perf_counter() - start
             results["run"].append(total / summary["steps"])
             results["loop"].append((total - startup) / summary["steps"])
+            start = time.perf_counter()
+            run_scenario(scenario, Path(tmp) / "inline", fmu_path=args.fmu, log_process=False)
+            results["inline"].append((time.perf_counter() - start) / summary["steps"])
             if summary["status"] != "ok":
                 raise SystemExit(f"{scenario.name}: {summary['status']}: {summary['reason']}")
             df = pd.read_csv(out / "timeseries.csv")
@@ -117,6 +121,7 @@ def main(argv=None) -> None:
     for label, value in (
         ("run_scenario end to end, with its logs", us["run"]),
         ("the same without start-up (one-step run)", us["loop"]),
+        ("end to end, logs written in this process", us["inline"]),
         ("bare FMU loop (set inputs, doStep, get outputs)", us["bare"]),
         ("control law alone (step + signals)", us["law"]),
         ("loop - bare FMU - law: master, logs hand-over", rest),
