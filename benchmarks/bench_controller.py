@@ -120,7 +120,8 @@ def main(argv=None) -> int:
                  per_call_us(numpy_robust_step, states[:5000], args.repeats), ""))
 
     print(f"controller costs, median of {args.repeats} repeats "
-          f"(Python {sys.version.split()[0]}, {os.cpu_count()} CPUs)")
+          f"(Python {sys.version.split()[0]}, {os.cpu_count()} CPUs, "
+          f"load average {os.getloadavg()[0]:.1f} at the end)")
     print(f"{'what':<48} {'us/call':>10}  note")
     for label, us, note in rows:
         print(f"{label:<48} {us:>10.2f}  {note}")

@@ -9,7 +9,8 @@ the segment the aggregated membership is
 
     f(t) = max(min(a, 1 - t), min(b, t)),
 
-piecewise linear with corners only at t in {1 - a, b, a, 1 - b, 1/2}. The centroid is
+piecewise linear with corners at t = 1 - a, t = b and where the two clipped sets cross
+(t = a, 1 - b or 1/2). The centroid is
 integral(x f) / integral(f), summed segment by segment in closed form.
 
 scikit-fuzzy (skfuzzy.control.CrispValueCalculator.find_memberships + defuzzify.centroid)
@@ -41,81 +42,63 @@ def _f(t, a, b):
     return max(min(a, 1.0 - t), min(b, t))
 
 
-@njit(cache=True)
-def _polyline_integrals(ts, n, a, b):
-    """(integral f dt, integral t f dt) over the sorted points ts[:n], f linear in between."""
-    i0 = 0.0
-    i1 = 0.0
-    t1 = ts[0]
-    f1 = _f(t1, a, b)
-    for k in range(1, n):
-        t2 = ts[k]
-        f2 = _f(t2, a, b)
-        h = t2 - t1
-        i0 += 0.5 * h * (f1 + f2)
-        i1 += h * (t1 * (2.0 * f1 + f2) + t2 * (f1 + 2.0 * f2)) / 6.0
-        t1 = t2
-        f1 = f2
-    return i0, i1
+@njit(cache=True, inline="always")
+def _trapezoid(t1, f1, t2, f2):
+    """(integral f dt, integral t f dt) of the line from (t1, f1) to (t2, f2)."""
+    h = t2 - t1
+    return 0.5 * h * (f1 + f2), h * (t1 * (2.0 * f1 + f2) + t2 * (f1 + 2.0 * f2)) / 6.0
 
 
 @njit(cache=True)
-def _sorted_points(buf, lo, hi, extra, n_extra):
-    """buf[0] = lo, the extra points strictly inside (lo, hi) in ascending order, then hi."""
-    m = 0
-    buf[m] = lo
-    m += 1
-    for k in range(n_extra):
-        c = extra[k]
-        if lo < c < hi:
-            j = m
-            while j > 1 and buf[j - 1] > c:  # insertion sort, at most 5 points
-                buf[j] = buf[j - 1]
-                j -= 1
-            buf[j] = c
-            m += 1
-    buf[m] = hi
-    return m + 1
-
-
-@njit(cache=True)
-def _segment_integrals(a, b, m, buf, corners):
-    """Integrals of f over one segment as scikit-fuzzy samples it (m cells; m = 0: exact)."""
-    corners[0] = 1.0 - a
-    corners[1] = b
-    corners[2] = a
-    corners[3] = 1.0 - b
-    corners[4] = 0.5
-    n = _sorted_points(buf, 0.0, 1.0, corners, 5)
-    i0, i1 = _polyline_integrals(buf, n, a, b)
-    if m == 0:
+def _segment_integrals(a, b, m):
+    """(integral f dt, integral t f dt) over one segment as scikit-fuzzy samples it with m
+    cells (m = 0: exactly). f is one of three polylines, by which clipped set is on top where
+    the falling set s (cut a) and the rising set s + 1 (cut b) meet, at t = tc:
+    a, b >= 1/2: a | 1 - t | t | b, tc = 1/2;  a < 1/2, a <= b: a | t | b, tc = a;
+    otherwise (b < a, b < 1/2): a | 1 - t | b, tc = 1 - b.
+    """
+    if a >= 0.5 and b >= 0.5:
+        tc = 0.5
+        i0, i1 = _trapezoid(0.0, a, 1.0 - a, a)
+        j0, j1 = _trapezoid(1.0 - a, a, 0.5, 0.5)
+        k0, k1 = _trapezoid(0.5, 0.5, b, b)
+        l0, l1 = _trapezoid(b, b, 1.0, b)
+    elif a <= b:
+        tc = a
+        i0, i1 = _trapezoid(0.0, a, a, a)
+        j0, j1 = 0.0, 0.0
+        k0, k1 = _trapezoid(a, a, b, b)
+        l0, l1 = _trapezoid(b, b, 1.0, b)
+    else:
+        tc = 1.0 - b
+        i0, i1 = _trapezoid(0.0, a, 1.0 - a, a)
+        j0, j1 = 0.0, 0.0
+        k0, k1 = _trapezoid(1.0 - a, a, tc, b)
+        l0, l1 = _trapezoid(tc, b, 1.0, b)
+    i0 += j0 + k0 + l0
+    i1 += j1 + k1 + l1
+    if m == 0 or not (0.0 < tc < 1.0):
         return i0, i1
-    last_tl = -1.0
-    for k in range(2, 5):  # crossings of two clipped sets; 1 - a and b are samples
-        c = corners[k]
-        if not (0.0 < c < 1.0):
-            continue
-        j = math.floor(c * m)
-        tl = j / m
-        tr = (j + 1) / m
-        for q in range(2):  # the cut points inserted by scikit-fuzzy split grid cells
-            cut = corners[q]
-            if 0.0 < cut < 1.0:
-                if tl < cut <= c:
-                    tl = cut
-                if c <= cut < tr:
-                    tr = cut
-        if not (tl < c < tr) or tl == last_tl:
-            continue  # c is a sample, or its cell was corrected already
-        last_tl = tl
-        n = _sorted_points(buf, tl, tr, corners[2:], 3)
-        true0, true1 = _polyline_integrals(buf, n, a, b)
-        fl = _f(tl, a, b)
-        fr = _f(tr, a, b)
-        h = tr - tl
-        i0 += 0.5 * h * (fl + fr) - true0
-        i1 += h * (tl * (2.0 * fl + fr) + tr * (fl + 2.0 * fr)) / 6.0 - true1
-    return i0, i1
+    # scikit-fuzzy's polyline takes the chord of the sample cell around the corner tc; the
+    # cut points 1 - a and b are samples too and may narrow that cell.
+    j = math.floor(tc * m)
+    tl = j / m
+    tr = (j + 1) / m
+    for cut in (1.0 - a, b):
+        if 0.0 < cut < 1.0:
+            if tl < cut <= tc:
+                tl = cut
+            if tc <= cut < tr:
+                tr = cut
+    if not (tl < tc < tr):
+        return i0, i1
+    fl = _f(tl, a, b)
+    fc = _f(tc, a, b)
+    fr = _f(tr, a, b)
+    c0, c1 = _trapezoid(tl, fl, tr, fr)
+    l0, l1 = _trapezoid(tl, fl, tc, fc)
+    r0, r1 = _trapezoid(tc, fc, tr, fr)
+    return i0 + c0 - l0 - r0, i1 + c1 - l1 - r1
 
 
 @njit(cache=True)
@@ -154,8 +137,6 @@ def fuzzy_gains(e1, e2, table, scale, out_cells):
                     k = table[s1 + di, s2 + dj, o]
                     if w > cut[o, k]:
                         cut[o, k] = w
-    buf = np.empty(8)
-    corners = np.empty(5)
     result = np.empty(n_out)
     for o in range(n_out):
         area = 0.0
@@ -165,7 +146,7 @@ def fuzzy_gains(e1, e2, table, scale, out_cells):
             b = cut[o, s + 1]
             if a == 0.0 and b == 0.0:
                 continue
-            i0, i1 = _segment_integrals(a, b, out_cells[o], buf, corners)
+            i0, i1 = _segment_integrals(a, b, out_cells[o])
             area += i0
             moment += s * i0 + i1
         result[o] = scale[2 + o] + scale[2 + n_out + o] * moment / area
