@@ -32,10 +32,10 @@ def figures_table(runs: dict) -> pd.DataFrame:
     computed from its time series (controller.analysis.metrics)."""
     rows = []
     for number, run in runs.items():
-        row = {"figure": number, "law": FIGURES[number].law if number in FIGURES else "",
-               "f + d": FIGURES[number].with_fd if number in FIGURES else None,
+        figures = run.figures
+        row = {"figure": number, "law": FIGURES[number].law, "f + d": FIGURES[number].with_fd,
                "status": run.summary.get("status"), "t_end (s)": run.summary.get("t_end")}
-        row.update({key: run.figures[key] for key in FIGURE_COLUMNS})
+        row.update({key: figures[key] for key in FIGURE_COLUMNS})
         rows.append(row)
     return pd.DataFrame(rows).set_index("figure")
 

@@ -44,3 +44,17 @@ def test_deviation_from_a_reference_interpolates_onto_the_run_times():
     frame = pd.DataFrame({"t": [0.5, 1.5], "e1": [0.5, 0.8], "e2": [0.0, -0.1]})
     # reference at 0.5 and 1.5 is 0.5 and 0.5: deviations 0, 0.3 (e1) and 0, 0.1 (e2)
     assert max_deviation(frame, reference) == pytest.approx(0.3)
+
+
+def test_reported_table_divides_ours_by_the_papers_and_flags_beyond_a_factor_two():
+    from controller.analysis.comparison import reported_table
+
+    fig9 = {"max_abs_e1": 9.2e-3, "max_abs_e2": 5.7e-3, "ss_max_abs_e1": 2e-4, "ss_max_abs_e2": 4e-4}
+    fig11 = {"max_abs_e1": 1e-3, "max_abs_e2": 2e-3}
+    table = reported_table({9: fig9, 11: fig11}).set_index("quantity")
+    row = table.loc["max tracking error, joint 1 (transient)"]
+    assert row["ours / paper"] == pytest.approx(9.2e-3 / 4.6e-3) and not row["beyond 2x"]  # exactly 2
+    row = table.loc["tracking error in steady state"]
+    assert row["ours (rad)"] == 4e-4 and row["ours / paper"] == pytest.approx(0.4) and row["beyond 2x"]
+    row = table.loc["max tracking error"]
+    assert row["ours (rad)"] == 2e-3 and not row["beyond 2x"]
