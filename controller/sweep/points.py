@@ -28,6 +28,11 @@ class Point:
     hash: str                # scenario_hash(scenario)
     logs: bool               # keep the full per-point logs
 
+    @property
+    def fmi(self) -> int:
+        """The FMI version of the plant FMU the point runs on."""
+        return int(self.scenario["run"]["fmi"])
+
 
 def scenario_hash(resolved: dict) -> str:
     """SHA-256 of a resolved scenario dict in canonical JSON (sorted keys, exact float repr)."""

@@ -47,7 +47,7 @@ def default_out_dir(spec: SweepSpec) -> Path:
 def fmus_for(points: list[Point], fmu_path: str | Path | None = None) -> dict[int, tuple[bytes, str, str]]:
     """{FMI version: (FMU bytes, SHA-256, path here)} for the versions the points use, built once here in
     the client (``fmu_src.build.ensure_fmu``) so that workers need no compiler and no shared disk."""
-    versions = sorted({int(p.scenario.get("run", {}).get("fmi", 2)) for p in points})
+    versions = sorted({p.fmi for p in points})
     if fmu_path is not None and len(versions) > 1:
         raise SweepError("run-sweep", "--fmu", f"gives one FMU but the points use FMI versions {versions}")
     fmus = {}
@@ -120,7 +120,7 @@ def _run_points(client: Client, spec: SweepSpec, todo: list[Point],
             point = next(queue, None)
             if point is None:
                 return
-            fmu, sha, path = shipped[int(point.scenario.get("run", {}).get("fmi", 2))]
+            fmu, sha, path = shipped[point.fmi]
             future = client.submit(run_point, point.scenario, source, fmu, sha, path, point.logs,
                                    key=f"run_point-{point.hash}", retries=0)
             by_key[future.key] = point

@@ -16,6 +16,8 @@ import time
 import traceback
 from pathlib import Path
 
+from controller.cosim.plant import sha256 as file_sha256
+
 FMU_CACHE = Path(tempfile.gettempdir()) / "twolink-sweep-fmu"
 _checked: dict[tuple[str, str], bool] = {}  # (path, sha256) -> that file has that content
 
@@ -24,7 +26,7 @@ def _same_content(path: Path, sha256: str) -> bool:
     key = (str(path), sha256)
     if key not in _checked:
         try:
-            _checked[key] = hashlib.sha256(path.read_bytes()).hexdigest() == sha256
+            _checked[key] = file_sha256(path) == sha256
         except OSError:
             _checked[key] = False
     return _checked[key]
