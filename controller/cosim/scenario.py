@@ -37,7 +37,6 @@ Layout (contracts.md §3; every key but ``controller.law`` has a default)::
 
 from __future__ import annotations
 
-import math
 import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -254,6 +253,8 @@ def scenario_from_dict(raw: dict, source: str | Path = "<scenario>") -> Scenario
         raise ScenarioError(source, "(top level)", "a scenario must be a table")
     if not raw:
         raise ScenarioError(source, "(top level)", "the scenario is empty")
+    if "source" in raw:  # a field of the model, not of the file
+        raise ScenarioError(source, "source", "unknown key")
     # Per-law keys first, so that e.g. `alpha` under a robust law is named as the problem.
     ctrl = raw.get("controller")
     if isinstance(ctrl, dict) and ctrl.get("law") in LAW_KEYS:
@@ -265,8 +266,6 @@ def scenario_from_dict(raw: dict, source: str | Path = "<scenario>") -> Scenario
     except ValidationError as exc:
         error = exc.errors()[0]
         raise ScenarioError(source, _dotted(error["loc"]), _problem(error)) from None
-    if "source" in raw:
-        raise ScenarioError(source, "source", "unknown key")
     _check_consistency(scenario)
     return scenario
 
