@@ -1,8 +1,8 @@
 """`run-scenario SCENARIO.toml [--out DIR] [--fmu PATH] [--fmi 2|3] [--set KEY=VALUE] [--quiet]`
 
 A thin layer over `controller.cosim.run_scenario` (contracts.md §2). Exit status: 0 ok,
-1 diverged, 2 bad input (one line on stderr, no traceback), 128 + signal number when
-interrupted (130 for Ctrl-C, 143 for SIGTERM).
+1 diverged, 2 bad input (one line on stderr, no traceback), 3 internal error (a bug: with its
+traceback), 128 + signal number when interrupted (130 for Ctrl-C, 143 for SIGTERM).
 """
 
 from __future__ import annotations
@@ -11,6 +11,7 @@ import argparse
 import signal
 import sys
 import tomllib
+import traceback
 from pathlib import Path
 
 from controller.cosim.master import RunInterrupted, run_scenario
@@ -47,6 +48,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    out = args.out
     try:
         scenario = load_scenario(args.scenario)
         if args.set:
@@ -60,6 +62,11 @@ def main(argv: list[str] | None = None) -> int:
         where = f"; partial results in {exc.results_dir}" if exc.results_dir else ""
         print(f"{args.scenario}: interrupted ({exc.summary.get('reason')}){where}", file=sys.stderr)
         return 128 + (exc.signum or signal.SIGINT)
+    except Exception as exc:  # a bug, not bad input: show where, keep exit 1 for "diverged"
+        traceback.print_exc()
+        where = f"; the logs so far are in {out.with_name(out.name + '.interrupted')}" if out else ""
+        print(f"{args.scenario}: internal error ({type(exc).__name__}: {exc}){where}", file=sys.stderr)
+        return 3
     if summary["status"] == "diverged":
         print(f"{args.scenario}: diverged: {summary['reason']}; results in {out}", file=sys.stderr)
         return 1
