@@ -10,8 +10,8 @@ the segment the aggregated membership is
     f(t) = max(min(a, 1 - t), min(b, t)),
 
 piecewise linear with corners at t = 1 - a, t = b and where the two clipped sets cross
-(t = a, 1 - b or 1/2). The centroid is
-integral(x f) / integral(f), summed segment by segment in closed form.
+(t = a, 1 - b or 1/2). The centroid integral(x f) / integral(f) is summed segment by segment
+in closed form.
 
 scikit-fuzzy (skfuzzy.control.CrispValueCalculator.find_memberships + defuzzify.centroid)
 integrates the polyline through the universe samples joined with the points where each set's
