@@ -1,6 +1,6 @@
 """Benchmark: Fig. 19 end to end with its logging, against a bare FMU loop of the same length.
 
-    python benchmarks/bench_scenario.py [--repeats 3] [--scenario scenarios/fig19.toml] [--fmu PATH]
+    python benchmarks/bench_scenario.py [--repeats 3] [--scenario scenarios/fig19.toml] [--fmi 2|3] [--fmu PATH]
 
 Each repeat, in the same process:
   1. `run_scenario` on the scenario with its logs (CSV + MCAP + summary) into a temporary
@@ -80,10 +80,13 @@ def writers_alone(df: pd.DataFrame, folder: Path) -> float:
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--scenario", type=Path, default=REPO / "scenarios" / "fig19.toml")
-    p.add_argument("--fmu", type=Path, default=None, help="default: build/fmi2/TwoLinkArm.fmu (built if needed)")
+    p.add_argument("--fmu", type=Path, default=None, help="default: build/fmi<N>/TwoLinkArm.fmu (built if needed)")
+    p.add_argument("--fmi", type=int, choices=(2, 3), default=None, help="default: the scenario's run.fmi")
     p.add_argument("--repeats", type=int, default=3)
     args = p.parse_args(argv)
     scenario = load_scenario(args.scenario)
+    if args.fmi is not None:
+        scenario = override(scenario, {"run.fmi": args.fmi})
     if args.fmu is None:
         from fmu_src.build import ensure_fmu
 
