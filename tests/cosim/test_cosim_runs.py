@@ -267,3 +267,31 @@ def test_writer_process_and_in_process_writer_write_the_same_files(scenario_copy
     a, b = tmp_path / "process", tmp_path / "inline"
     assert (a / "timeseries.csv").read_bytes() == (b / "timeseries.csv").read_bytes()
     assert read_mcap(a / "run.mcap") == read_mcap(b / "run.mcap")
+
+
+def test_every_mcap_message_validates_against_its_channels_json_schema(scenario_copy, fmu2_path, tmp_path):
+    # jsonschema comes with nbformat (a declared dependency): an independent reader of the schemas.
+    import json
+
+    import jsonschema
+    from mcap.reader import make_reader
+
+    out = tmp_path / "out"
+    run_scenario(scenario_copy("fig5", {"run.duration": 0.05}), out, fmu_path=fmu2_path)  # NaN gains
+    with open(out / "run.mcap", "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        assert {c.topic for c in summary.channels.values()} == set(TOPIC_FIELDS)
+        validators = {}
+        for sid, schema in summary.schemas.items():
+            body = json.loads(schema.data)
+            jsonschema.Draft202012Validator.check_schema(body)
+            validators[sid] = jsonschema.Draft202012Validator(body)
+        count = 0
+        for schema, channel, message in reader.iter_messages():
+            data = json.loads(message.data)  # strict JSON: json.loads accepts NaN, so check below
+            validators[schema.id].validate(data)
+            assert set(data) == {"t", *TOPIC_FIELDS[channel.topic]}
+            assert b"NaN" not in message.data and b"nan" not in message.data
+            count += 1
+    assert count == 6 * read_summary(out)["logged_rows"]
