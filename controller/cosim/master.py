@@ -26,6 +26,7 @@ from fmpy.fmi1 import FMICallException
 
 from controller.cosim.logs import ResultFolder, finite_or_none, open_row_logs
 from controller.cosim.plant import FmuPlant, PlantError, sha256
+from controller.cosim.stats import RunStatistics
 from controller.cosim.scenario import Scenario, ScenarioError, load_scenario, override
 
 ROW_BLOCK = 2000      # logged rows kept in memory before they are written
@@ -64,45 +65,6 @@ def build_law(scenario: Scenario):
     if c.law == "adaptive":
         return AdaptiveLaw(trajectory, period, c.alpha, c.beta, c.lam, c.b1, **common)
     return FuzzyAdaptiveLaw(trajectory, period, schedule_period=c.schedule_period, **common)
-
-
-class _Stats:
-    """Statistics of contracts.md §4 over every control step (not only the logged ones)."""
-
-    def __init__(self, period: float, settling_time: float):
-        self.h, self.settling = period, settling_time
-        self.max_e = np.zeros(2)
-        self.ss_max_e = np.full(2, np.nan)
-        self.sum_sq = np.zeros(2)
-        self.max_tau = np.zeros(2)
-        self.n = 0
-
-    def add(self, block: list[tuple]) -> None:
-        """block: (e1, e2, tau1, tau2) of steps n, n+1, ..."""
-        if not block:
-            return
-        a = np.array(block, dtype=float)
-        e, tau = a[:, :2], a[:, 2:]
-        with np.errstate(invalid="ignore"):
-            self.max_e = np.fmax(self.max_e, np.abs(e).max(axis=0))
-            self.max_tau = np.fmax(self.max_tau, np.abs(tau).max(axis=0))
-            self.sum_sq += (e * e).sum(axis=0)
-            t = (self.n + np.arange(len(a))) * self.h
-            after = t >= self.settling - 1e-12
-            if after.any():
-                self.ss_max_e = np.fmax(self.ss_max_e, np.abs(e[after]).max(axis=0))
-        self.n += len(a)
-
-    def as_dict(self) -> dict:
-        rms = np.sqrt(self.sum_sq / self.n) if self.n else np.full(2, np.nan)
-        out = {}
-        for i in (0, 1):
-            out[f"max_abs_e{i + 1}"] = float(self.max_e[i]) if self.n else math.nan
-            out[f"rms_e{i + 1}"] = float(rms[i])
-            out[f"ss_max_abs_e{i + 1}"] = float(self.ss_max_e[i])
-        for i in (0, 1):
-            out[f"max_abs_tau{i + 1}"] = float(self.max_tau[i]) if self.n else math.nan
-        return out
 
 
 class _StopOnSignal:
@@ -268,7 +230,7 @@ def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, 
         "fmu_sha256": sha256(fmu),
         "package_version": __version__,
     }
-    stats = _Stats(run.period, run.settling_time)
+    stats = RunStatistics(run.period, run.settling_time)
     outcome = _Outcome()
     folder = row_logs = bar = None
     logged = [0]
