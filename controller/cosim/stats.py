@@ -6,20 +6,23 @@ The master hands over blocks of (e1, e2, tau1, tau2), one tuple per step, in ste
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 
 class RunStatistics:
-    """Statistics of contracts.md §4 over every control step (not only the logged ones)."""
+    """Statistics of contracts.md §4 over every control step (not only the logged ones).
+
+    A NaN (the step where a run diverged) does not hide the figures of the steps before it:
+    maxima skip NaN, the RMS is over the finite values.
+    """
 
     def __init__(self, period: float, settling_time: float):
         self.h, self.settling = period, settling_time
-        self.max_e = np.zeros(2)
+        self.max_e = np.full(2, np.nan)
         self.ss_max_e = np.full(2, np.nan)
+        self.max_tau = np.full(2, np.nan)
         self.sum_sq = np.zeros(2)
-        self.max_tau = np.zeros(2)
+        self.n_finite = np.zeros(2, dtype=np.int64)
         self.n = 0
 
     def add(self, block: list[tuple]) -> None:
@@ -28,23 +31,31 @@ class RunStatistics:
             return
         a = np.array(block, dtype=float)
         e, tau = a[:, :2], a[:, 2:]
-        with np.errstate(invalid="ignore"):
-            self.max_e = np.fmax(self.max_e, np.abs(e).max(axis=0))
-            self.max_tau = np.fmax(self.max_tau, np.abs(tau).max(axis=0))
-            self.sum_sq += (e * e).sum(axis=0)
-            t = (self.n + np.arange(len(a))) * self.h
-            after = t >= self.settling - 1e-12
-            if after.any():
-                self.ss_max_e = np.fmax(self.ss_max_e, np.abs(e[after]).max(axis=0))
+        t = (self.n + np.arange(len(a))) * self.h
+        after = t >= self.settling - 1e-12
+        self.max_e = np.fmax(self.max_e, _nanmax(np.abs(e)))
+        self.max_tau = np.fmax(self.max_tau, _nanmax(np.abs(tau)))
+        if after.any():
+            self.ss_max_e = np.fmax(self.ss_max_e, _nanmax(np.abs(e[after])))
+        finite = np.isfinite(e)
+        self.sum_sq += (np.where(finite, e, 0.0) ** 2).sum(axis=0)
+        self.n_finite += finite.sum(axis=0)
         self.n += len(a)
 
     def as_dict(self) -> dict:
-        rms = np.sqrt(self.sum_sq / self.n) if self.n else np.full(2, np.nan)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            rms = np.where(self.n_finite > 0, np.sqrt(self.sum_sq / np.maximum(self.n_finite, 1)), np.nan)
         out = {}
         for i in (0, 1):
-            out[f"max_abs_e{i + 1}"] = float(self.max_e[i]) if self.n else math.nan
+            out[f"max_abs_e{i + 1}"] = float(self.max_e[i])
             out[f"rms_e{i + 1}"] = float(rms[i])
             out[f"ss_max_abs_e{i + 1}"] = float(self.ss_max_e[i])
         for i in (0, 1):
-            out[f"max_abs_tau{i + 1}"] = float(self.max_tau[i]) if self.n else math.nan
+            out[f"max_abs_tau{i + 1}"] = float(self.max_tau[i])
         return out
+
+
+def _nanmax(x: np.ndarray) -> np.ndarray:
+    """Column maxima skipping NaN; NaN for a column of NaN only (no warning)."""
+    x = np.where(np.isnan(x), -np.inf, x).max(axis=0)
+    return np.where(x == -np.inf, np.nan, x)
