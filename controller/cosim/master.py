@@ -226,7 +226,7 @@ def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, 
         "period": run.period,
         "log_every": run.log_every,
         "logged_rows": 0,
-        "fmu_path": str(fmu),
+        "fmu_path": str(fmu.resolve()),
         "fmu_sha256": sha256(fmu),
         "package_version": __version__,
     }
