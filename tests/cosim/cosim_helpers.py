@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from pathlib import Path
 
 import pandas as pd
@@ -15,6 +16,11 @@ from controller.cosim.scenario import load_scenario, override
 
 REPO = Path(__file__).resolve().parents[2]
 SCENARIOS = REPO / "scenarios"
+
+# The console script of pyproject.toml, as a user runs it (the same code by -m if this
+# environment has no script folder beside its Python).
+_SCRIPT = Path(sys.executable).with_name("run-scenario")
+RUN_SCENARIO = [str(_SCRIPT)] if _SCRIPT.exists() else [sys.executable, "-m", "controller.cosim.cli"]
 
 
 def write_scenario_copy(folder: Path, name: str, changes: dict | None = None) -> Path:

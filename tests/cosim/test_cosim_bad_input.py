@@ -5,12 +5,11 @@ from __future__ import annotations
 
 import os
 import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 
 from controller.cosim.cli import main
+from cosim_helpers import RUN_SCENARIO
 
 GOOD = """
 description = "a valid scenario"
@@ -140,8 +139,7 @@ def test_console_script_prints_no_traceback(name, tmp_path, fmu2_path):
     content, key, _ = BAD_FILES[name]
     path = tmp_path / f"{name}.toml"
     path.write_text(content)
-    script = Path(sys.executable).with_name("run-scenario")
-    proc = subprocess.run([str(script), str(path), "--out", str(tmp_path / "out"), "--fmu", str(fmu2_path)],
+    proc = subprocess.run([*RUN_SCENARIO, str(path), "--out", str(tmp_path / "out"), "--fmu", str(fmu2_path)],
                           capture_output=True, text=True, timeout=120, env={**os.environ, "PYTHONWARNINGS": "ignore"})
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines() == [proc.stderr.strip()]

@@ -6,15 +6,12 @@ from __future__ import annotations
 
 import signal
 import subprocess
-import sys
 import time
-from pathlib import Path
 
 import pytest
 
-from cosim_helpers import read_csv, read_mcap, read_mcap_unfinished, read_summary
+from cosim_helpers import RUN_SCENARIO, read_csv, read_mcap, read_mcap_unfinished, read_summary
 
-RUN_SCENARIO = str(Path(sys.executable).with_name("run-scenario"))
 
 
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
@@ -24,7 +21,7 @@ def test_killed_run_keeps_every_message_and_the_previous_result(signum, scenario
     out = tmp_path / "results" / "fig8"
     out.mkdir(parents=True)
     (out / "summary.json").write_text('{"status": "ok", "earlier": true}\n')
-    proc = subprocess.Popen([RUN_SCENARIO, str(path), "--out", str(out), "--fmu", str(fmu2_path)],
+    proc = subprocess.Popen([*RUN_SCENARIO, str(path), "--out", str(out), "--fmu", str(fmu2_path)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     partial = out.with_name(f"fig8.partial-{proc.pid}") / "run.mcap"
     before = {}
@@ -71,7 +68,7 @@ def test_hard_killed_master_still_leaves_a_finished_mcap(scenario_copy, fmu2_pat
 
     path = scenario_copy("fig8", {"run.log_every": 10})
     out = tmp_path / "results" / "fig8"
-    proc = subprocess.Popen([RUN_SCENARIO, str(path), "--out", str(out), "--fmu", str(fmu2_path)],
+    proc = subprocess.Popen([*RUN_SCENARIO, str(path), "--out", str(out), "--fmu", str(fmu2_path)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     partial = out.with_name(f"fig8.partial-{proc.pid}")
     before = {}

@@ -8,7 +8,6 @@ import hashlib
 import math
 import os
 import subprocess
-import sys
 import tomllib
 from pathlib import Path
 
@@ -16,7 +15,7 @@ import numpy as np
 import pytest
 
 from controller.cosim import run_scenario
-from cosim_helpers import read_csv, read_mcap, read_summary
+from cosim_helpers import RUN_SCENARIO, read_csv, read_mcap, read_summary
 
 CONTRACT_COLUMNS = ("t, q1, q2, dq1, dq2, qd1, qd2, e1, e2, tau1, tau2, tau_f1, tau_f2, tau_d1, tau_d2, "
                     "alpha, beta, lambda, b1, omega_hat, f_hat1, f_hat2, d_hat1, d_hat2").split(", ")
@@ -31,7 +30,6 @@ TOPIC_FIELDS = {
     "/controller/estimates": ["omega_hat", "f_hat1", "f_hat2", "d_hat1", "d_hat2"],
     "/plant/friction_disturbance": ["tau_f1", "tau_f2", "tau_d1", "tau_d2"],
 }
-RUN_SCENARIO = str(Path(sys.executable).with_name("run-scenario"))
 
 
 def _same(a, b) -> bool:
@@ -102,7 +100,7 @@ def test_fig5_for_one_second_logs_agree_with_each_other_and_the_summary(scenario
 def test_fig19_for_one_second_logs_agree_with_each_other_and_the_summary(scenario_copy, fmu2_path, tmp_path):
     path = scenario_copy("fig19", {"run.duration": 1.0})
     out = tmp_path / "results" / "fig19"
-    proc = subprocess.run([RUN_SCENARIO, str(path), "--out", str(out), "--fmu", str(fmu2_path)],
+    proc = subprocess.run([*RUN_SCENARIO, str(path), "--out", str(out), "--fmu", str(fmu2_path)],
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     assert "\r" not in proc.stderr  # no progress bar when stderr is not a terminal
@@ -128,7 +126,7 @@ def test_fmi3_run_is_the_fmi2_run(scenario_copy, fmu2_path, fmu3_path, tmp_path)
 def test_fig11_full_run_tracks_within_1e_2_rad(fmu2_path, tmp_path):
     scenario = Path(__file__).resolve().parents[2] / "scenarios" / "fig11.toml"
     out = tmp_path / "fig11"
-    proc = subprocess.run([RUN_SCENARIO, str(scenario), "--out", str(out), "--fmu", str(fmu2_path), "--quiet"],
+    proc = subprocess.run([*RUN_SCENARIO, str(scenario), "--out", str(out), "--fmu", str(fmu2_path), "--quiet"],
                           capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout == ""  # --quiet
@@ -144,7 +142,7 @@ def test_run_beyond_the_error_bound_stops_there_with_everything_logged(scenario_
     bound = 2e-5  # the robust law of Fig. 5 exceeds it within the first second
     path = scenario_copy("fig5", {"run.duration": 1.0, "run.error_bound": bound, "run.log_every": 7})
     out = tmp_path / "out"
-    proc = subprocess.run([RUN_SCENARIO, str(path), "--out", str(out), "--fmu", str(fmu2_path)],
+    proc = subprocess.run([*RUN_SCENARIO, str(path), "--out", str(out), "--fmu", str(fmu2_path)],
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 1
     summary = read_summary(out)
@@ -187,7 +185,7 @@ def test_fmu_error_stops_the_run_as_diverged_with_the_fmus_message(fmi, scenario
                                   "run.error_bound": 1e300, "controller.K": [1e5, 1e5]})
     fmu = fmu2_path if fmi == 2 else fmu3_path
     out = tmp_path / "out"
-    proc = subprocess.run([RUN_SCENARIO, str(path), "--out", str(out), "--fmu", str(fmu), "--fmi", str(fmi)],
+    proc = subprocess.run([*RUN_SCENARIO, str(path), "--out", str(out), "--fmu", str(fmu), "--fmi", str(fmi)],
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 1 and "diverged" in proc.stderr
     summary = read_summary(out)
@@ -241,7 +239,7 @@ def _run_on_a_terminal(args: list[str]) -> tuple[int, str]:
 
 def test_progress_bar_on_a_terminal_only_without_quiet(scenario_copy, fmu2_path, tmp_path):
     path = scenario_copy("fig5", {"run.duration": 0.5})
-    base = [RUN_SCENARIO, str(path), "--fmu", str(fmu2_path)]
+    base = [*RUN_SCENARIO, str(path), "--fmu", str(fmu2_path)]
     rc, seen = _run_on_a_terminal(base + ["--out", str(tmp_path / "a")])
     assert rc == 0 and "fig5:" in seen and "step" in seen and "%" in seen
     rc, seen = _run_on_a_terminal(base + ["--out", str(tmp_path / "b"), "--quiet"])
