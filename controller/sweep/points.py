@@ -1,14 +1,13 @@
 """The points of a sweep: generated from the spec, checked against the base scenario, resolved.
 
-A point is the base scenario with the ``[fixed]`` keys and the point's own values set, passed
-through the scenario validator (:func:`controller.cosim.scenario.scenario_from_dict`) and
-written back fully resolved (``Scenario.to_dict()``). Its identity is the SHA-256 of that
+A point is the base scenario with the ``[fixed]`` keys and the point's own values set, checked
+again by the scenario validator (:func:`controller.cosim.scenario.override`) and written back
+fully resolved (``Scenario.to_dict()``). Its identity is the SHA-256 of that
 resolved dict, so a result stays valid however the sweep file that produced it is edited.
 """
 
 from __future__ import annotations
 
-import copy
 import hashlib
 import itertools
 import json
@@ -17,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from controller.sweep.spec import Range, SweepError, SweepSpec
+from controller.sweep.spec import Range, SweepError, SweepSpec, flatten
 
 
 @dataclass(frozen=True)
@@ -38,25 +37,6 @@ def scenario_hash(resolved: dict) -> str:
     """SHA-256 of a resolved scenario dict in canonical JSON (sorted keys, exact float repr)."""
     text = json.dumps(resolved, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
-
-
-def flatten(tree: dict, prefix: str = "") -> dict[str, Any]:
-    """{dotted key: leaf} of a nested dict; lists are leaves."""
-    flat: dict[str, Any] = {}
-    for key, value in tree.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, dict):
-            flat.update(flatten(value, name + "."))
-        else:
-            flat[name] = value
-    return flat
-
-
-def set_dotted(tree: dict, key: str, value: Any) -> None:
-    *parents, leaf = key.split(".")
-    for name in parents:
-        tree = tree[name]
-    tree[leaf] = value
 
 
 def coerce(value: Any, like: Any, fail) -> Any:
@@ -113,21 +93,17 @@ def _where(spec: SweepSpec, index: int, key: str) -> str:
     return f"random.ranges.{key}"
 
 
-def resolve_points(spec: SweepSpec, base: dict | None = None) -> list[Point]:
-    """Every point of the sweep, checked and resolved; raises SweepError on the first problem.
+def resolve_points(spec: SweepSpec) -> list[Point]:
+    """Every point of the sweep, checked and resolved; raises SweepError on the first problem."""
+    from controller.cosim.scenario import PLANT_DEFAULTS, ScenarioError, load_scenario, override
 
-    ``base`` is the base scenario's resolved dict (default: loaded from ``spec.base``)."""
-    from controller.cosim.scenario import (PLANT_DEFAULTS, ScenarioError, load_scenario,
-                                           scenario_from_dict)
-
-    if base is None:
-        try:
-            base = load_scenario(spec.base).to_dict()
-        except ScenarioError as err:  # the base file's own one-line message
-            raise SweepError(spec.source, "base", f"bad base scenario: {err}") from None
+    try:
+        base = load_scenario(spec.base)
+    except ScenarioError as err:  # the base file's own one-line message
+        raise SweepError(spec.source, "base", f"bad base scenario: {err}") from None
     # [plant] of a resolved scenario lists only what it sets; every FMU parameter is a key of it
     # all the same, with the FMU's default (contracts.md §1).
-    base_flat = {**{f"plant.{k}": v for k, v in PLANT_DEFAULTS.items()}, **flatten(base)}
+    base_flat = {**{f"plant.{k}": v for k, v in PLANT_DEFAULTS.items()}, **flatten(base.to_dict())}
 
     def check_key(key: str, where: str) -> None:
         if key not in base_flat:
@@ -150,23 +126,17 @@ def resolve_points(spec: SweepSpec, base: dict | None = None) -> list[Point]:
 
     points: list[Point] = []
     seen: dict[str, int] = {}
-    source = str(spec.source)
     for index, raw_values in enumerate(draws):
         values = {}
         for key, value in raw_values.items():
             where = _where(spec, index, key)
             check_key(key, where)
             values[key] = typed(key, value, where)
-        tree = copy.deepcopy(base)
-        for key, value in {**fixed, **values}.items():
-            set_dotted(tree, key, value)
         try:
-            resolved = scenario_from_dict(tree, source).to_dict()
+            resolved = override(base, {**fixed, **values}).to_dict()
         except ScenarioError as err:
-            problem = str(err).removeprefix(f"{source}: ")
-            bad = next((k for k in values if problem.startswith(f"{k}:")), None)
-            where = _where(spec, index, bad) if bad else f"point {index}"
-            raise SweepError(spec.source, where, f"refused by the scenario: {problem}") from None
+            where = _where(spec, index, err.key) if err.key in values else f"point {index}"
+            raise SweepError(spec.source, where, f"refused by the scenario: {err.key}: {err.problem}") from None
         digest = scenario_hash(resolved)
         if digest in seen:
             raise SweepError(spec.source, f"point {index}",

@@ -154,7 +154,7 @@ def parse_sweep(raw: dict, source: str | Path) -> SweepSpec:
              + (f", found {', '.join(modes)}" if modes else ""))
     mode = modes[0]
 
-    fixed = _flatten(raw.get("fixed", {}), "fixed", fail)
+    fixed = flatten(raw.get("fixed", {}), "fixed", fail)
     spec: dict[str, Any] = {}
     if mode == "grid":
         spec["grid"] = _parse_grid(raw["grid"], fail)
@@ -180,8 +180,9 @@ def _is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
-def _flatten(table: Any, where: str, fail, leaf=lambda v: not isinstance(v, dict)):
-    """{dotted key: leaf value}; nested tables become dotted names."""
+def flatten(table: Any, where: str = "", fail=None, leaf=lambda v: not isinstance(v, dict)):
+    """{dotted key: leaf value}; nested tables become dotted names (lists are leaves).
+    ``fail(where, problem)`` is called when ``table`` is not a table."""
     if not isinstance(table, dict):
         fail(where, "must be a table")
     flat: dict[str, Any] = {}
@@ -189,13 +190,13 @@ def _flatten(table: Any, where: str, fail, leaf=lambda v: not isinstance(v, dict
         if leaf(value):
             flat[key] = value
         else:
-            for sub, v in _flatten(value, f"{where}.{key}", fail, leaf).items():
+            for sub, v in flatten(value, f"{where}.{key}", fail, leaf).items():
                 flat[f"{key}.{sub}"] = v
     return flat
 
 
 def _parse_grid(table: Any, fail) -> dict[str, list | Range]:
-    flat = _flatten(table, "grid", fail, leaf=lambda v: not isinstance(v, dict) or _is_range(v))
+    flat = flatten(table, "grid", fail, leaf=lambda v: not isinstance(v, dict) or _is_range(v))
     if not flat:
         fail("grid", "empty grid: give at least one key with its values")
     axes: dict[str, list | Range] = {}
@@ -246,7 +247,7 @@ def _parse_points(items: Any, fail) -> list[dict[str, Any]]:
         fail("points", "must be an array of tables [[points]]")
     if not items:
         fail("points", "empty list of points")
-    points = [_flatten(p, f"points[{i}]", fail) for i, p in enumerate(items)]
+    points = [flatten(p, f"points[{i}]", fail) for i, p in enumerate(items)]
     for i, point in enumerate(points):
         if not point:
             fail(f"points[{i}]", "empty point: give at least one key")
@@ -265,7 +266,7 @@ def _parse_random(table: Any, fail) -> dict[str, Any]:
     seed = table.get("seed")
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
         fail("random.seed", "must be a non-negative integer (so that the points can be drawn again)")
-    ranges = _flatten(table.get("ranges", {}), "random.ranges", fail)
+    ranges = flatten(table.get("ranges", {}), "random.ranges", fail)
     if not ranges:
         fail("random.ranges", "empty: give at least one key with [low, high]")
     parsed: dict[str, tuple[float, float]] = {}
