@@ -2,15 +2,17 @@
 
     python benchmarks/bench_sweep.py [--points 32] [--repeats 5] [--duration 2.0] [--fmu PATH]
 
-Two LocalClusters (1 and 2 single-threaded worker processes) are started and warmed up once
-(not timed). Each repeat then measures, one after the other so that a change of machine
-load hits all alike: a point's own run time (``run_scenario`` of the same scenario in this
-process, without Dask or the sweep; median of 5 after a warm-up run), and the same sweep of
-``--points`` distinct alpha values on each cluster, into fresh folders, timed from the call
-of ``run_sweep`` to its return (resolving the points, shipping the FMU, running, journaling,
-writing the tables). Overhead per point with one worker = sweep time / points - own run
-time; the target is under 5 % of the own run time, and >= 1.8x points per minute from 1 to
-2 workers. Medians over the repeats."""
+Set up once, not timed: the local clusters that run-sweep starts (1 and 2 single-threaded
+worker processes, ``controller.sweep.cluster.sweep_client``) and plain process pools of 1
+and 2 processes (no Dask, no sweep), each warmed up. Each repeat then runs the same
+``--points`` points (distinct alpha values) on all four, one after the other so that a
+change of machine load hits all alike: on a pool, ``run_scenario`` of each point (the
+point's own run time, and what the machine allows with 2 processes); on a cluster, a sweep
+into a fresh folder timed from the call of ``run_sweep`` to its return (resolving the
+points, shipping the FMU, running, journaling, writing the tables).
+Overhead per point = sweep time / points (1 worker) - own run time (1-process pool); target
+under 5 % of the own run time, and >= 1.8x points per minute from 1 to 2 workers. Medians
+over the repeats."""
 
 from __future__ import annotations
 
@@ -34,20 +36,6 @@ def _sweep_file(folder: Path, points: int, duration: float) -> Path:
     path.write_text(f'base = "{FIG11}"\n[fixed]\n"run.duration" = {duration}\n'
                     f'"run.settling_time" = {duration / 2}\n[grid]\n"controller.alpha" = [{alphas}]\n')
     return path
-
-
-def own_run_times(duration: float, fmu: Path, runs: int) -> list[float]:
-    """Wall times of one point run directly in this process (the same call a worker makes,
-    without Dask or the sweep), after one warm-up run (numba's cache, the FMU's first load)."""
-    from controller.cosim import run_scenario
-
-    scenario = _scenario(duration, 50.0)
-    times = []
-    for _ in range(runs + 1):
-        start = time.perf_counter()
-        run_scenario(scenario, None, fmu_path=fmu, logs=False)
-        times.append(time.perf_counter() - start)
-    return times[1:]
 
 
 def _scenario(duration: float, alpha: float):
@@ -79,10 +67,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--fmu", type=Path, default=None, help="default: fmu_src.build.ensure_fmu(2)")
     args = parser.parse_args(argv)
 
-    import logging
-
-    from distributed import Client, LocalCluster
-
+    from controller.sweep.cluster import sweep_client
     from controller.sweep.runner import run_sweep
 
     if args.fmu is None:
@@ -91,53 +76,51 @@ def main(argv: list[str] | None = None) -> int:
 
     sweep_s = {1: [], 2: []}
     plain_s = {1: [], 2: []}
-    own_s, overhead_s, outside_s = [], [], []
+    outside_s = []
     with tempfile.TemporaryDirectory(prefix="bench-sweep-") as tmp, ExitStack() as stack:
         scratch = Path(tmp)
         sweep = _sweep_file(scratch, args.points, args.duration)
-        clients = {}
-        for workers in (1, 2):  # both kept up; idle workers cost nothing
-            cluster = stack.enter_context(LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                                       dashboard_address=":0", silence_logs=logging.ERROR))
-            clients[workers] = stack.enter_context(Client(cluster))
+        clients, pools = {}, {}
+        for workers in (1, 2):  # all kept up; idle workers cost nothing
+            clients[workers] = stack.enter_context(sweep_client(workers=workers))
             # warm-up: imports, numba's cache and the FMU in every worker
             run_sweep(sweep, scratch / f"warm{workers}", client=clients[workers], fmu_path=args.fmu, progress=False)
-        pools = {}
-        for workers in (1, 2):
             pools[workers] = stack.enter_context(ProcessPoolExecutor(workers, mp_context=get_context("spawn")))
             list(pools[workers].map(_plain_run, [args.duration] * workers * 2, [50.0] * workers * 2,
-                                    [str(args.fmu)] * workers * 2))  # warm-up of every process
-        for r in range(args.repeats):  # interleaved, so that a change of machine load hits all alike
-            for workers, pool in pools.items():
-                plain_s[workers].append(plain_pool_seconds(workers, args.duration, args.points, args.fmu, pool))
-            own = statistics.median(own_run_times(args.duration, args.fmu, 5))
-            own_s.append(own)
-            for workers, client in clients.items():
+                                    [str(args.fmu)] * workers * 2))
+        for r in range(args.repeats):
+            for workers in (1, 2):
+                plain_s[workers].append(plain_pool_seconds(workers, args.duration, args.points, args.fmu,
+                                                           pools[workers]))
                 start = time.perf_counter()
-                outcome = run_sweep(sweep, scratch / f"w{workers}r{r}", client=client, fmu_path=args.fmu,
-                                    progress=False)
+                outcome = run_sweep(sweep, scratch / f"w{workers}r{r}", client=clients[workers],
+                                    fmu_path=args.fmu, progress=False)
                 sweep_s[workers].append(time.perf_counter() - start)
                 assert outcome.counts.get("ok", 0) == outcome.points, outcome.counts
                 if workers == 1:  # time of the sweep outside the tasks, per point
                     outside_s.append((sweep_s[1][-1] - outcome.table["task_time_s"].sum()) / args.points)
-            overhead_s.append(sweep_s[1][-1] / args.points - own)
 
-    own = statistics.median(own_s)
-    rate = {w: args.points / statistics.median(t) * 60.0 for w, t in sweep_s.items()}
-    overhead = statistics.median(overhead_s)
-    print(f"Fig. 11 at {args.duration:g} s, {args.points} points per sweep, median of {args.repeats} repeats")
-    print(f"{'':38s}{'value':>10s}")
-    print(f"{'own run time of a point (s)':38s}{own:10.3f}   (run_scenario in this process, median of 5 per repeat)")
-    for w in (1, 2):
-        print(f"{f'points per minute, {w} worker(s)':38s}{rate[w]:10.1f}")
-    print(f"{'speed-up 1 -> 2 workers':38s}{rate[2] / rate[1]:10.2f}x  (target >= 1.8x)")
-    plain = {w: args.points / statistics.median(t) * 60.0 for w, t in plain_s.items()}
-    print(f"{'baseline: plain process pool, 1 | 2':38s}{plain[1]:10.1f} | {plain[2]:.1f} points/min "
-          f"= {plain[2] / plain[1]:.2f}x  (no Dask: what this machine allows)")
-    print(f"{'sweep time per point, 1 worker (s)':38s}{statistics.median(sweep_s[1]) / args.points:10.3f}")
-    print(f"{'overhead per point (s)':38s}{overhead:10.4f}   ({100 * overhead / own:.1f} % of the own run, target < 5 %)")
+    def per_minute(seconds: list[float]) -> float:
+        return args.points / statistics.median(seconds) * 60.0
+
+    own = statistics.median(plain_s[1]) / args.points
+    per_point = statistics.median(sweep_s[1]) / args.points
+    overhead = per_point - own
     outside = statistics.median(outside_s)
-    print(f"{'  of it outside the tasks (s)':38s}{outside:10.4f}   ({100 * outside / own:.1f} %: client, scheduler, journal)")
+    rate = {w: per_minute(t) for w, t in sweep_s.items()}
+    plain = {w: per_minute(t) for w, t in plain_s.items()}
+    print(f"Fig. 11 at {args.duration:g} s, {args.points} points per sweep, median of {args.repeats} repeats")
+    print(f"{'':40s}{'1 worker':>10s}{'2 workers':>11s}{'speed-up':>10s}")
+    print(f"{'run-sweep, points per minute':40s}{rate[1]:10.1f}{rate[2]:11.1f}{rate[2] / rate[1]:9.2f}x  (target >= 1.8x)")
+    print(f"{'baseline: plain process pool, points/min':40s}{plain[1]:10.1f}{plain[2]:11.1f}{plain[2] / plain[1]:9.2f}x  (no Dask)")
+    print(f"{'own run time of a point (s)':40s}{own:10.4f}   (1-process pool)")
+    print(f"{'sweep time per point, 1 worker (s)':40s}{per_point:10.4f}")
+    print(f"{'overhead per point (s)':40s}{overhead:10.4f}   ({100 * overhead / own:.1f} % of the own run, target < 5 %)")
+    print(f"{'  of it outside the tasks (s)':40s}{outside:10.4f}   ({100 * outside / own:.1f} %: client, scheduler, journal)")
+    print("per repeat, s per point:", "; ".join(
+        f"{name} " + " ".join(f"{t / args.points:.3f}" for t in times)
+        for name, times in (("sweep1", sweep_s[1]), ("pool1", plain_s[1]),
+                            ("sweep2", sweep_s[2]), ("pool2", plain_s[2]))))
     return 0
 
 
