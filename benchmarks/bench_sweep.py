@@ -10,7 +10,8 @@ change of machine load hits all alike: on a pool, ``run_scenario`` of each point
 point's own run time, and what the machine allows with 2 processes); on a cluster, a sweep
 into a fresh folder timed from the call of ``run_sweep`` to its return (resolving the
 points, shipping the FMU, running, journaling, writing the tables).
-Overhead per point = sweep time / points (1 worker) - own run time (1-process pool); target
+Overhead per point = sweep time / points (1 worker) - own run time (1-process pool), the
+median of that difference over the repeats; target
 under 5 % of the own run time, and >= 1.8x points per minute from 1 to 2 workers. Medians
 over the repeats."""
 
@@ -105,7 +106,9 @@ def main(argv: list[str] | None = None) -> int:
 
     own = statistics.median(plain_s[1]) / args.points
     per_point = statistics.median(sweep_s[1]) / args.points
-    overhead = per_point - own
+    # paired by repeat (sweep and pool ran back to back), so that load bursts of other
+    # processes on the machine cancel as far as they can
+    overhead = statistics.median((a - b) / args.points for a, b in zip(sweep_s[1], plain_s[1]))
     outside = statistics.median(outside_s)
     rate = {w: per_minute(t) for w, t in sweep_s.items()}
     plain = {w: per_minute(t) for w, t in plain_s.items()}
@@ -115,7 +118,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'baseline: plain process pool, points/min':40s}{plain[1]:10.1f}{plain[2]:11.1f}{plain[2] / plain[1]:9.2f}x  (no Dask)")
     print(f"{'own run time of a point (s)':40s}{own:10.4f}   (1-process pool)")
     print(f"{'sweep time per point, 1 worker (s)':40s}{per_point:10.4f}")
-    print(f"{'overhead per point (s)':40s}{overhead:10.4f}   ({100 * overhead / own:.1f} % of the own run, target < 5 %)")
+    print(f"{'overhead per point (s)':40s}{overhead:10.4f}   ({100 * overhead / own:.1f} % of the own run, target < 5 %;"
+          " median of the paired differences)")
     print(f"{'  of it outside the tasks (s)':40s}{outside:10.4f}   ({100 * outside / own:.1f} %: client, scheduler, journal)")
     print("per repeat, s per point:", "; ".join(
         f"{name} " + " ".join(f"{t / args.points:.3f}" for t in times)
