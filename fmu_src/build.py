@@ -23,7 +23,9 @@ MODEL_IDENTIFIER = "TwoLinkArm"
 VERSIONS = (2, 3)
 
 COMMON_SOURCES = ("model.c", "integrator.c")
-HEADERS = ("config.h", "model.h", "integrator.h")
+# instance.h holds the instance logic both wrappers share, as static functions each wrapper compiles in:
+# a wrapper stays one translation unit, so the FMI 2 SourceFiles and the FMI 3 build description need no new file.
+HEADERS = ("config.h", "model.h", "integrator.h", "instance.h")
 CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-fPIC", "-shared", "-fvisibility=hidden")
 # Fixed timestamp inside the archives, so the same sources give the same FMU bytes.
 ZIP_DATE = (2020, 1, 1, 0, 0, 0)

@@ -1,40 +1,25 @@
-/* FMI 2.0 Co-Simulation entry points of TwoLinkArm: state machine, logging and the
- * translation to the model / integrator API. No physics here. */
+/* FMI 2.0 Co-Simulation entry points of TwoLinkArm: thin shells over the shared instance logic
+ * (instance.h) with FMI 2's signatures, status type, callbacks and value-reference arrays. No physics here. */
 #include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
-#include <math.h>
 
 #include "fmi2Functions.h"
 #include "config.h"
-#include "model.h"
-#include "integrator.h"
-
-typedef enum {
-    Instantiated = 1 << 0,
-    InitializationMode = 1 << 1,
-    StepComplete = 1 << 2,
-    Terminated = 1 << 3,
-    Error = 1 << 4
-} State;
-
-#define ANY_STATE (Instantiated | InitializationMode | StepComplete | Terminated | Error)
+#include "instance.h"
 
 typedef struct {
-    Model model;
-    State state;
-    fmi2Boolean logging_on;
+    Instance core;  /* first, so that the fmi2Component points to both */
     char *name;
     fmi2CallbackFunctions callbacks;
-    double start_time;
-} Instance;
+} Fmi2Instance;
 
-static void log_message(const Instance *inst, fmi2Status status, const char *category, const char *fmt, ...) {
+static void log_message(const Fmi2Instance *inst, fmi2Status status, const char *category, const char *fmt, ...) {
     char text[512], message[1024];
     size_t i, j;
     va_list args;
     if (!inst || !inst->callbacks.logger) return;
-    if (status == fmi2OK && !inst->logging_on) return;
+    if (status == fmi2OK && !inst->core.logging_on) return;
     va_start(args, fmt);
     vsnprintf(text, sizeof(text), fmt, args);
     va_end(args);
@@ -48,23 +33,36 @@ static void log_message(const Instance *inst, fmi2Status status, const char *cat
     inst->callbacks.logger(inst->callbacks.componentEnvironment, inst->name, status, category, message);
 }
 
+static void log_error(const Instance *inst, const char *message) {
+    log_message((const Fmi2Instance *)inst, fmi2Error, "logStatusError", "%s", message);
+}
+
+static void *allocate(const Instance *inst, size_t size) {
+    return ((const Fmi2Instance *)inst)->callbacks.allocateMemory(1, size);
+}
+
+static void deallocate(const Instance *inst, void *p) {
+    ((const Fmi2Instance *)inst)->callbacks.freeMemory(p);
+}
+
+static const InstanceHooks hooks = { log_error, allocate, deallocate };
+
 /* The one error path: log the reason and leave the function with fmi2Error. */
 #define FAIL(inst, ...) do { \
-        log_message((inst), fmi2Error, "logStatusError", __VA_ARGS__); \
+        instance_fail((inst), __VA_ARGS__); \
         return fmi2Error; \
     } while (0)
 
 #define CHECK(cond, inst, ...) do { if (!(cond)) FAIL(inst, __VA_ARGS__); } while (0)
 
+/* A shared function's result: it has logged any error already. */
+#define STATUS(result) ((result) == 0 ? fmi2OK : fmi2Error)
+
 /* Every function first checks that the instance may be called in its current state. */
 #define ENTER(c, f, allowed) \
     Instance *inst = (Instance *)(c); \
     if (!inst) return fmi2Error; \
-    CHECK(inst->state & (allowed), inst, "%s must not be called in the current state", f)
-
-static void *allocate(const Instance *inst, size_t size) {
-    return inst->callbacks.allocateMemory(1, size);
-}
+    if (instance_enter(inst, f, allowed) != 0) return fmi2Error
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
@@ -79,16 +77,17 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
 fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
                               fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
                               fmi2Boolean visible, fmi2Boolean loggingOn) {
-    Instance *inst;
+    Fmi2Instance *inst;
     (void)fmuResourceLocation; (void)visible;
     if (!functions || !functions->allocateMemory || !functions->freeMemory) return NULL;
     if (!instanceName) instanceName = "";
-    inst = (Instance *)functions->allocateMemory(1, sizeof(Instance));
+    inst = (Fmi2Instance *)functions->allocateMemory(1, sizeof(Fmi2Instance));
     if (!inst) return NULL;
     memset(inst, 0, sizeof(*inst));
     inst->callbacks = *functions;
-    inst->logging_on = loggingOn;
-    inst->name = (char *)allocate(inst, strlen(instanceName) + 1);
+    inst->core.hooks = &hooks;
+    inst->core.logging_on = loggingOn;
+    inst->name = (char *)allocate(&inst->core, strlen(instanceName) + 1);
     if (!inst->name) { functions->freeMemory(inst); return NULL; }
     strcpy(inst->name, instanceName);
     if (fmuType != fmi2CoSimulation) {
@@ -102,13 +101,12 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         fmi2FreeInstance(inst);
         return NULL;
     }
-    model_set_defaults(&inst->model);
-    inst->state = Instantiated;
+    instance_reset(&inst->core);
     return inst;
 }
 
 void fmi2FreeInstance(fmi2Component c) {
-    Instance *inst = (Instance *)c;
+    Fmi2Instance *inst = (Fmi2Instance *)c;
     fmi2CallbackFreeMemory free_memory;
     if (!inst) return;
     free_memory = inst->callbacks.freeMemory;
@@ -120,9 +118,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
                                fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
     ENTER(c, "fmi2SetupExperiment", Instantiated);
     (void)toleranceDefined; (void)tolerance; (void)stopTimeDefined; (void)stopTime;
-    CHECK(isfinite(startTime), inst, "fmi2SetupExperiment: startTime = %g is not finite", startTime);
-    inst->start_time = startTime;
-    return fmi2OK;
+    return STATUS(instance_set_start_time(inst, "fmi2SetupExperiment", startTime));
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
@@ -132,28 +128,19 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
-    char msg[256];
     ENTER(c, "fmi2ExitInitializationMode", InitializationMode);
-    if (model_check_parameters(&inst->model, msg, sizeof(msg)) != 0) {
-        inst->state = Error;
-        FAIL(inst, "%s", msg);
-    }
-    model_initialize(&inst->model, inst->start_time);
-    inst->state = StepComplete;
-    return fmi2OK;
+    return STATUS(instance_exit_initialization(inst));
 }
 
 fmi2Status fmi2Terminate(fmi2Component c) {
-    ENTER(c, "fmi2Terminate", StepComplete | Error);
+    ENTER(c, "fmi2Terminate", StepMode | Error);
     inst->state = Terminated;
     return fmi2OK;
 }
 
 fmi2Status fmi2Reset(fmi2Component c) {
     ENTER(c, "fmi2Reset", ANY_STATE);
-    model_set_defaults(&inst->model);
-    inst->start_time = 0;
-    inst->state = Instantiated;
+    instance_reset(inst);
     return fmi2OK;
 }
 
@@ -162,26 +149,18 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     ENTER(c, "fmi2GetReal", ANY_STATE);
     CHECK(nvr == 0 || (vr && value), inst, "fmi2GetReal: vr or value is NULL");
     for (i = 0; i < nvr; i++)
-        CHECK(model_get(&inst->model, vr[i], &value[i]) == 0, inst,
-              "fmi2GetReal: unknown value reference %u", (unsigned)vr[i]);
+        if (instance_get(inst, "fmi2GetReal", vr[i], &value[i]) != 0) return fmi2Error;
     return fmi2OK;
 }
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
     size_t i;
-    ENTER(c, "fmi2SetReal", Instantiated | InitializationMode | StepComplete);
+    ENTER(c, "fmi2SetReal", Instantiated | InitializationMode | StepMode);
     CHECK(nvr == 0 || (vr && value), inst, "fmi2SetReal: vr or value is NULL");
-    for (i = 0; i < nvr; i++) {
-        const int kind = model_variable_kind(vr[i]);
-        CHECK(kind == VAR_INPUT || kind == VAR_PARAMETER, inst,
-              "fmi2SetReal: value reference %u is not an input or a parameter", (unsigned)vr[i]);
-        CHECK(kind == VAR_INPUT || inst->state != StepComplete, inst,
-              "fmi2SetReal: parameter %s is fixed after initialisation", model_variable_name(vr[i]));
-        model_set(&inst->model, vr[i], value[i]);
-    }
+    for (i = 0; i < nvr; i++)
+        if (instance_set(inst, "fmi2SetReal", vr[i], value[i]) != 0) return fmi2Error;
     return fmi2OK;
 }
-
 /* No integer, boolean or string variables: only empty requests succeed. */
 #define NO_VARIABLES(f, T) \
     fmi2Status f(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, T value[]) { \
@@ -196,76 +175,36 @@ NO_VARIABLES(fmi2SetInteger, const fmi2Integer)
 NO_VARIABLES(fmi2SetBoolean, const fmi2Boolean)
 NO_VARIABLES(fmi2SetString, const fmi2String)
 
-/* FMU state: a copy of the model and the instance state; plain data, so serialisation is a copy of bytes. */
-typedef struct {
-    Model model;
-    State state;
-    double start_time;
-} Snapshot;
-
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
-    Snapshot *s;
     ENTER(c, "fmi2GetFMUstate", ANY_STATE);
-    CHECK(FMUstate, inst, "fmi2GetFMUstate: FMUstate is NULL");
-    s = (Snapshot *)*FMUstate;
-    if (!s) {
-        s = (Snapshot *)allocate(inst, sizeof(Snapshot));
-        CHECK(s, inst, "fmi2GetFMUstate: out of memory");
-        *FMUstate = s;
-    }
-    s->model = inst->model;
-    s->state = inst->state;
-    s->start_time = inst->start_time;
-    return fmi2OK;
+    return STATUS(instance_get_fmu_state(inst, "fmi2GetFMUstate", "FMUstate", FMUstate));
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
-    const Snapshot *s = (const Snapshot *)FMUstate;
     ENTER(c, "fmi2SetFMUstate", ANY_STATE);
-    CHECK(s, inst, "fmi2SetFMUstate: FMUstate is NULL");
-    inst->model = s->model;
-    inst->state = s->state;
-    inst->start_time = s->start_time;
-    return fmi2OK;
+    return STATUS(instance_set_fmu_state(inst, "fmi2SetFMUstate", "FMUstate", FMUstate));
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     ENTER(c, "fmi2FreeFMUstate", ANY_STATE);
-    if (FMUstate && *FMUstate) {
-        inst->callbacks.freeMemory(*FMUstate);
-        *FMUstate = NULL;
-    }
+    instance_free_fmu_state(inst, FMUstate);
     return fmi2OK;
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
     ENTER(c, "fmi2SerializedFMUstateSize", ANY_STATE);
     (void)FMUstate;
-    CHECK(size, inst, "fmi2SerializedFMUstateSize: size is NULL");
-    *size = sizeof(Snapshot);
-    return fmi2OK;
+    return STATUS(instance_serialized_size(inst, "fmi2SerializedFMUstateSize", size));
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
     ENTER(c, "fmi2SerializeFMUstate", ANY_STATE);
-    CHECK(FMUstate && serializedState, inst, "fmi2SerializeFMUstate: NULL argument");
-    CHECK(size == sizeof(Snapshot), inst, "fmi2SerializeFMUstate: size %lu, expected %lu",
-          (unsigned long)size, (unsigned long)sizeof(Snapshot));
-    memcpy(serializedState, FMUstate, sizeof(Snapshot));
-    return fmi2OK;
+    return STATUS(instance_serialize(inst, "fmi2SerializeFMUstate", FMUstate, serializedState, size));
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size, fmi2FMUstate *FMUstate) {
-    Snapshot *s;
     ENTER(c, "fmi2DeSerializeFMUstate", ANY_STATE);
-    CHECK(serializedState && FMUstate, inst, "fmi2DeSerializeFMUstate: NULL argument");
-    CHECK(size == sizeof(Snapshot), inst, "fmi2DeSerializeFMUstate: size %lu, expected %lu",
-          (unsigned long)size, (unsigned long)sizeof(Snapshot));
-    s = (Snapshot *)allocate(inst, sizeof(Snapshot));
-    CHECK(s, inst, "fmi2DeSerializeFMUstate: out of memory");
-    memcpy(s, serializedState, sizeof(Snapshot));
-    *FMUstate = s;
-    return fmi2OK;
+    return STATUS(instance_deserialize(inst, "fmi2DeSerializeFMUstate", serializedState, size, FMUstate));
 }
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
@@ -292,20 +231,10 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
                       fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
-    char msg[512];
-    const double t = currentCommunicationPoint, h = communicationStepSize;
-    ENTER(c, "fmi2DoStep", StepComplete);
+    ENTER(c, "fmi2DoStep", StepMode);
     (void)noSetFMUStatePriorToCurrentPoint;
-    CHECK(isfinite(h) && h >= 0, inst, "fmi2DoStep: communicationStepSize = %g must be >= 0", h);
-    CHECK(isfinite(t) && fabs(t - inst->model.time) <= 1e-9 * (1.0 + fabs(t)), inst,
-          "fmi2DoStep: currentCommunicationPoint = %.17g differs from the FMU's time %.17g",
-          t, inst->model.time);
-    if (h == 0) return fmi2OK;
-    if (integrator_advance(&inst->model, t, h, msg, sizeof(msg)) != 0) {
-        inst->state = Error;
-        FAIL(inst, "%s", msg);
-    }
-    return fmi2OK;
+    return instance_do_step(inst, "fmi2DoStep", currentCommunicationPoint, communicationStepSize) == STEP_DONE
+           ? fmi2OK : fmi2Error;
 }
 
 fmi2Status fmi2CancelStep(fmi2Component c) {

@@ -1,64 +1,68 @@
-/* FMI 3.0 Co-Simulation entry points of TwoLinkArm: state machine, logging and the
- * translation to the model / integrator API. No physics here.
+/* FMI 3.0 Co-Simulation entry points of TwoLinkArm: thin shells over the shared instance logic
+ * (instance.h) with FMI 3's signatures, status type, callbacks and value-reference arrays. No physics here.
  * The names carry the prefix TwoLinkArm_ unless FMI3_OVERRIDE_FUNCTION_PREFIX is defined
  * (build.py and sources/buildDescription.xml define it, so the shared library exports plain names). */
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <math.h>
 
 #include "config.h"
 #ifndef FMI3_FUNCTION_PREFIX
 #define FMI3_FUNCTION_PREFIX TwoLinkArm_
 #endif
 #include "fmi3Functions.h"
-#include "model.h"
-#include "integrator.h"
-
-typedef enum {
-    Instantiated = 1 << 0,
-    InitializationMode = 1 << 1,
-    StepMode = 1 << 2,
-    Terminated = 1 << 3,
-    Error = 1 << 4
-} State;
-
-#define ANY_STATE (Instantiated | InitializationMode | StepMode | Terminated | Error)
+#include "instance.h"
 
 typedef struct {
-    Model model;
-    State state;
-    fmi3Boolean logging_on;
+    Instance core;  /* first, so that the fmi3Instance points to both */
     fmi3InstanceEnvironment environment;
     fmi3LogMessageCallback log;
-    double start_time;
-} Instance;
+} Fmi3Instance;
 
-static void log_message(const Instance *inst, fmi3Status status, const char *category, const char *fmt, ...) {
+static void log_message(const Fmi3Instance *inst, fmi3Status status, const char *category, const char *fmt, ...) {
     char buffer[1024];
     va_list args;
     if (!inst || !inst->log) return;
-    if (status == fmi3OK && !inst->logging_on) return;
+    if (status == fmi3OK && !inst->core.logging_on) return;
     va_start(args, fmt);
     vsnprintf(buffer, sizeof(buffer), fmt, args);
     va_end(args);
     inst->log(inst->environment, status, category, buffer);
 }
 
+static void log_error(const Instance *inst, const char *message) {
+    log_message((const Fmi3Instance *)inst, fmi3Error, "logStatusError", "%s", message);
+}
+
+static void *allocate(const Instance *inst, size_t size) {
+    (void)inst;
+    return malloc(size);
+}
+
+static void deallocate(const Instance *inst, void *p) {
+    (void)inst;
+    free(p);
+}
+
+static const InstanceHooks hooks = { log_error, allocate, deallocate };
+
 /* The one error path: log the reason and leave the function with fmi3Error. */
 #define FAIL(inst, ...) do { \
-        log_message((inst), fmi3Error, "logStatusError", __VA_ARGS__); \
+        instance_fail((inst), __VA_ARGS__); \
         return fmi3Error; \
     } while (0)
 
 #define CHECK(cond, inst, ...) do { if (!(cond)) FAIL(inst, __VA_ARGS__); } while (0)
 
+/* A shared function's result: it has logged any error already. */
+#define STATUS(result) ((result) == 0 ? fmi3OK : fmi3Error)
+
 /* Every function first checks that the instance may be called in its current state. */
 #define ENTER(c, f, allowed) \
     Instance *inst = (Instance *)(c); \
     if (!inst) return fmi3Error; \
-    CHECK(inst->state & (allowed), inst, "%s must not be called in the current state", f)
+    if (instance_enter(inst, f, allowed) != 0) return fmi3Error
 
 const char *fmi3GetVersion(void) { return fmi3Version; }
 
@@ -74,22 +78,22 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
                                          fmi3Boolean earlyReturnAllowed, const fmi3ValueReference requiredIntermediateVariables[],
                                          size_t nRequiredIntermediateVariables, fmi3InstanceEnvironment instanceEnvironment,
                                          fmi3LogMessageCallback logMessage, fmi3IntermediateUpdateCallback intermediateUpdate) {
-    Instance *inst;
+    Fmi3Instance *inst;
     (void)instanceName; (void)resourcePath; (void)visible; (void)eventModeUsed; (void)earlyReturnAllowed;
     (void)requiredIntermediateVariables; (void)nRequiredIntermediateVariables; (void)intermediateUpdate;
-    inst = (Instance *)calloc(1, sizeof(Instance));
+    inst = (Fmi3Instance *)calloc(1, sizeof(Fmi3Instance));
     if (!inst) return NULL;
+    inst->core.hooks = &hooks;
     inst->environment = instanceEnvironment;
     inst->log = logMessage;
-    inst->logging_on = loggingOn;
+    inst->core.logging_on = loggingOn;
     if (!instantiationToken || strcmp(instantiationToken, INSTANTIATION_TOKEN) != 0) {
         log_message(inst, fmi3Error, "logStatusError", "wrong instantiationToken %s, expected %s",
                     instantiationToken ? instantiationToken : "(null)", INSTANTIATION_TOKEN);
         free(inst);
         return NULL;
     }
-    model_set_defaults(&inst->model);
-    inst->state = Instantiated;
+    instance_reset(&inst->core);
     return inst;
 }
 
@@ -119,22 +123,14 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
                                        fmi3Float64 startTime, fmi3Boolean stopTimeDefined, fmi3Float64 stopTime) {
     ENTER(instance, "fmi3EnterInitializationMode", Instantiated);
     (void)toleranceDefined; (void)tolerance; (void)stopTimeDefined; (void)stopTime;
-    CHECK(isfinite(startTime), inst, "fmi3EnterInitializationMode: startTime = %g is not finite", startTime);
-    inst->start_time = startTime;
+    if (instance_set_start_time(inst, "fmi3EnterInitializationMode", startTime) != 0) return fmi3Error;
     inst->state = InitializationMode;
     return fmi3OK;
 }
 
 fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
-    char msg[256];
     ENTER(instance, "fmi3ExitInitializationMode", InitializationMode);
-    if (model_check_parameters(&inst->model, msg, sizeof(msg)) != 0) {
-        inst->state = Error;
-        FAIL(inst, "%s", msg);
-    }
-    model_initialize(&inst->model, inst->start_time);
-    inst->state = StepMode;
-    return fmi3OK;
+    return STATUS(instance_exit_initialization(inst));
 }
 
 fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
@@ -150,9 +146,7 @@ fmi3Status fmi3Terminate(fmi3Instance instance) {
 
 fmi3Status fmi3Reset(fmi3Instance instance) {
     ENTER(instance, "fmi3Reset", ANY_STATE);
-    model_set_defaults(&inst->model);
-    inst->start_time = 0;
-    inst->state = Instantiated;
+    instance_reset(inst);
     return fmi3OK;
 }
 
@@ -164,8 +158,7 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
           (unsigned long)nValues, (unsigned long)nValueReferences);
     CHECK(nValueReferences == 0 || (valueReferences && values), inst, "fmi3GetFloat64: NULL argument");
     for (i = 0; i < nValueReferences; i++)
-        CHECK(model_get(&inst->model, valueReferences[i], &values[i]) == 0, inst,
-              "fmi3GetFloat64: unknown value reference %u", (unsigned)valueReferences[i]);
+        if (instance_get(inst, "fmi3GetFloat64", valueReferences[i], &values[i]) != 0) return fmi3Error;
     return fmi3OK;
 }
 
@@ -176,14 +169,8 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
     CHECK(nValues == nValueReferences, inst, "fmi3SetFloat64: nValues = %lu, expected %lu (all scalars)",
           (unsigned long)nValues, (unsigned long)nValueReferences);
     CHECK(nValueReferences == 0 || (valueReferences && values), inst, "fmi3SetFloat64: NULL argument");
-    for (i = 0; i < nValueReferences; i++) {
-        const int kind = model_variable_kind(valueReferences[i]);
-        CHECK(kind == VAR_INPUT || kind == VAR_PARAMETER, inst,
-              "fmi3SetFloat64: value reference %u is not an input or a parameter", (unsigned)valueReferences[i]);
-        CHECK(kind == VAR_INPUT || inst->state != StepMode, inst,
-              "fmi3SetFloat64: parameter %s is fixed after initialisation", model_variable_name(valueReferences[i]));
-        model_set(&inst->model, valueReferences[i], values[i]);
-    }
+    for (i = 0; i < nValueReferences; i++)
+        if (instance_set(inst, "fmi3SetFloat64", valueReferences[i], values[i]) != 0) return fmi3Error;
     return fmi3OK;
 }
 
@@ -268,76 +255,36 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference
     FAIL(inst, "fmi3GetVariableDependencies is not supported");
 }
 
-/* FMU state: a copy of the model and the instance state; plain data, so serialisation is a copy of bytes. */
-typedef struct {
-    Model model;
-    State state;
-    double start_time;
-} Snapshot;
-
 fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
-    Snapshot *s;
     ENTER(instance, "fmi3GetFMUState", ANY_STATE);
-    CHECK(FMUState, inst, "fmi3GetFMUState: FMUState is NULL");
-    s = (Snapshot *)*FMUState;
-    if (!s) {
-        s = (Snapshot *)malloc(sizeof(Snapshot));
-        CHECK(s, inst, "fmi3GetFMUState: out of memory");
-        *FMUState = s;
-    }
-    s->model = inst->model;
-    s->state = inst->state;
-    s->start_time = inst->start_time;
-    return fmi3OK;
+    return STATUS(instance_get_fmu_state(inst, "fmi3GetFMUState", "FMUState", FMUState));
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
-    const Snapshot *s = (const Snapshot *)FMUState;
     ENTER(instance, "fmi3SetFMUState", ANY_STATE);
-    CHECK(s, inst, "fmi3SetFMUState: FMUState is NULL");
-    inst->model = s->model;
-    inst->state = s->state;
-    inst->start_time = s->start_time;
-    return fmi3OK;
+    return STATUS(instance_set_fmu_state(inst, "fmi3SetFMUState", "FMUState", FMUState));
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
     ENTER(instance, "fmi3FreeFMUState", ANY_STATE);
-    if (FMUState && *FMUState) {
-        free(*FMUState);
-        *FMUState = NULL;
-    }
+    instance_free_fmu_state(inst, FMUState);
     return fmi3OK;
 }
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size) {
     ENTER(instance, "fmi3SerializedFMUStateSize", ANY_STATE);
     (void)FMUState;
-    CHECK(size, inst, "fmi3SerializedFMUStateSize: size is NULL");
-    *size = sizeof(Snapshot);
-    return fmi3OK;
+    return STATUS(instance_serialized_size(inst, "fmi3SerializedFMUStateSize", size));
 }
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[], size_t size) {
     ENTER(instance, "fmi3SerializeFMUState", ANY_STATE);
-    CHECK(FMUState && serializedState, inst, "fmi3SerializeFMUState: NULL argument");
-    CHECK(size == sizeof(Snapshot), inst, "fmi3SerializeFMUState: size %lu, expected %lu",
-          (unsigned long)size, (unsigned long)sizeof(Snapshot));
-    memcpy(serializedState, FMUState, sizeof(Snapshot));
-    return fmi3OK;
+    return STATUS(instance_serialize(inst, "fmi3SerializeFMUState", FMUState, serializedState, size));
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size, fmi3FMUState *FMUState) {
-    Snapshot *s;
     ENTER(instance, "fmi3DeserializeFMUState", ANY_STATE);
-    CHECK(serializedState && FMUState, inst, "fmi3DeserializeFMUState: NULL argument");
-    CHECK(size == sizeof(Snapshot), inst, "fmi3DeserializeFMUState: size %lu, expected %lu",
-          (unsigned long)size, (unsigned long)sizeof(Snapshot));
-    s = (Snapshot *)malloc(sizeof(Snapshot));
-    CHECK(s, inst, "fmi3DeserializeFMUState: out of memory");
-    memcpy(s, serializedState, sizeof(Snapshot));
-    *FMUState = s;
-    return fmi3OK;
+    return STATUS(instance_deserialize(inst, "fmi3DeserializeFMUState", serializedState, size, FMUState));
 }
 
 #define PARTIAL_DERIVATIVE(f) \
@@ -409,23 +356,15 @@ fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueRefere
 fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoint, fmi3Float64 communicationStepSize,
                       fmi3Boolean noSetFMUStatePriorToCurrentPoint, fmi3Boolean *eventHandlingNeeded,
                       fmi3Boolean *terminateSimulation, fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime) {
-    char msg[512];
-    const double t = currentCommunicationPoint, h = communicationStepSize;
-    int failed = 0;
+    StepResult result;
     ENTER(instance, "fmi3DoStep", StepMode);
     (void)noSetFMUStatePriorToCurrentPoint;
-    CHECK(isfinite(h) && h >= 0, inst, "fmi3DoStep: communicationStepSize = %g must be >= 0", h);
-    CHECK(isfinite(t) && fabs(t - inst->model.time) <= 1e-9 * (1.0 + fabs(t)), inst,
-          "fmi3DoStep: currentCommunicationPoint = %.17g differs from the FMU's time %.17g",
-          t, inst->model.time);
-    if (h > 0) failed = integrator_advance(&inst->model, t, h, msg, sizeof(msg)) != 0;
+    result = instance_do_step(inst, "fmi3DoStep", currentCommunicationPoint, communicationStepSize);
+    if (result == STEP_REFUSED) return fmi3Error;
+    /* also after a failed step: the time reached is that of the last finite sub-step */
     if (eventHandlingNeeded) *eventHandlingNeeded = fmi3False;
     if (terminateSimulation) *terminateSimulation = fmi3False;
     if (earlyReturn) *earlyReturn = fmi3False;
     if (lastSuccessfulTime) *lastSuccessfulTime = inst->model.time;
-    if (failed) {
-        inst->state = Error;
-        FAIL(inst, "%s", msg);
-    }
-    return fmi3OK;
+    return result == STEP_DONE ? fmi3OK : fmi3Error;
 }

@@ -1,0 +1,204 @@
+/* The part of a TwoLinkArm instance that does not depend on the FMI version: state machine,
+ * initialisation, variable checks, FMU state snapshots, the communication step and reset.
+ * Both wrappers are thin shells over these functions; nothing here knows which FMI version called.
+ *
+ * The functions are static and defined here, so each wrapper carries its own copy: a wrapper is
+ * then one translation unit, which the FMI 2 SourceFiles list and any build that links both
+ * wrappers together (tests/fmu/test_fmu_sanitizers.py) rely on.
+ *
+ * Functions returning int give 0, or -1 after reporting the reason through hooks->log_error.
+ * `f` is the calling FMI function's name, the prefix of every message. */
+#ifndef TWOLINKARM_INSTANCE_H
+#define TWOLINKARM_INSTANCE_H
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "model.h"
+#include "integrator.h"
+
+typedef enum {
+    Instantiated = 1 << 0,
+    InitializationMode = 1 << 1,
+    StepMode = 1 << 2,          /* FMI 2: stepComplete */
+    Terminated = 1 << 3,
+    Error = 1 << 4
+} State;
+
+#define ANY_STATE (Instantiated | InitializationMode | StepMode | Terminated | Error)
+
+typedef struct Instance Instance;
+
+/* What differs between the FMI versions: how an error reaches the importer, and where memory comes from. */
+typedef struct {
+    void (*log_error)(const Instance *inst, const char *message);
+    void *(*allocate)(const Instance *inst, size_t size);
+    void (*deallocate)(const Instance *inst, void *p);
+} InstanceHooks;
+
+/* The first member of each wrapper's instance, so that a pointer to one is a pointer to the other. */
+struct Instance {
+    Model model;
+    State state;
+    int logging_on;
+    double start_time;
+    const InstanceHooks *hooks;
+};
+
+/* FMU state: a copy of the model and the instance state; plain data, so serialisation is a copy of bytes. */
+typedef struct {
+    Model model;
+    State state;
+    double start_time;
+} Snapshot;
+
+#if defined(__GNUC__)
+__attribute__((format(printf, 2, 3)))
+#endif
+static int instance_fail(const Instance *inst, const char *fmt, ...) {
+    char message[1024];
+    va_list args;
+    va_start(args, fmt);
+    vsnprintf(message, sizeof(message), fmt, args);
+    va_end(args);
+    inst->hooks->log_error(inst, message);
+    return -1;
+}
+
+/* After instantiation and in reset: defaults, start time 0, Instantiated. */
+static void instance_reset(Instance *inst) {
+    model_set_defaults(&inst->model);
+    inst->start_time = 0;
+    inst->state = Instantiated;
+}
+
+/* Every FMI function first checks that the instance may be called in its current state. */
+static int instance_enter(const Instance *inst, const char *f, int allowed) {
+    if (!(inst->state & allowed)) return instance_fail(inst, "%s must not be called in the current state", f);
+    return 0;
+}
+
+static int instance_set_start_time(Instance *inst, const char *f, double start_time) {
+    if (!isfinite(start_time)) return instance_fail(inst, "%s: startTime = %g is not finite", f, start_time);
+    inst->start_time = start_time;
+    return 0;
+}
+
+static int instance_exit_initialization(Instance *inst) {
+    char msg[256];
+    if (model_check_parameters(&inst->model, msg, sizeof(msg)) != 0) {
+        inst->state = Error;
+        return instance_fail(inst, "%s", msg);
+    }
+    model_initialize(&inst->model, inst->start_time);
+    inst->state = StepMode;
+    return 0;
+}
+
+static int instance_get(Instance *inst, const char *f, unsigned int vr, double *value) {
+    if (model_get(&inst->model, vr, value) != 0) return instance_fail(inst, "%s: unknown value reference %u", f, vr);
+    return 0;
+}
+
+/* Inputs may be set in any state that allows setting; parameters only before initialisation ends. */
+static int instance_set(Instance *inst, const char *f, unsigned int vr, double value) {
+    const int kind = model_variable_kind(vr);
+    if (kind != VAR_INPUT && kind != VAR_PARAMETER)
+        return instance_fail(inst, "%s: value reference %u is not an input or a parameter", f, vr);
+    if (kind != VAR_INPUT && inst->state == StepMode)
+        return instance_fail(inst, "%s: parameter %s is fixed after initialisation", f, model_variable_name(vr));
+    model_set(&inst->model, vr, value);
+    return 0;
+}
+
+/* `name` is the FMU state argument's name, which the FMI versions spell differently. */
+static int instance_get_fmu_state(Instance *inst, const char *f, const char *name, void **fmu_state) {
+    Snapshot *s;
+    if (!fmu_state) return instance_fail(inst, "%s: %s is NULL", f, name);
+    s = (Snapshot *)*fmu_state;
+    if (!s) {
+        s = (Snapshot *)inst->hooks->allocate(inst, sizeof(Snapshot));
+        if (!s) return instance_fail(inst, "%s: out of memory", f);
+        *fmu_state = s;
+    }
+    s->model = inst->model;
+    s->state = inst->state;
+    s->start_time = inst->start_time;
+    return 0;
+}
+
+static int instance_set_fmu_state(Instance *inst, const char *f, const char *name, const void *fmu_state) {
+    const Snapshot *s = (const Snapshot *)fmu_state;
+    if (!s) return instance_fail(inst, "%s: %s is NULL", f, name);
+    inst->model = s->model;
+    inst->state = s->state;
+    inst->start_time = s->start_time;
+    return 0;
+}
+
+static void instance_free_fmu_state(const Instance *inst, void **fmu_state) {
+    if (fmu_state && *fmu_state) {
+        inst->hooks->deallocate(inst, *fmu_state);
+        *fmu_state = NULL;
+    }
+}
+
+static int instance_serialized_size(const Instance *inst, const char *f, size_t *size) {
+    if (!size) return instance_fail(inst, "%s: size is NULL", f);
+    *size = sizeof(Snapshot);
+    return 0;
+}
+
+static int instance_check_serialized_size(const Instance *inst, const char *f, size_t size) {
+    if (size != sizeof(Snapshot))
+        return instance_fail(inst, "%s: size %lu, expected %lu", f, (unsigned long)size, (unsigned long)sizeof(Snapshot));
+    return 0;
+}
+
+static int instance_serialize(const Instance *inst, const char *f, const void *fmu_state, void *bytes, size_t size) {
+    if (!fmu_state || !bytes) return instance_fail(inst, "%s: NULL argument", f);
+    if (instance_check_serialized_size(inst, f, size) != 0) return -1;
+    memcpy(bytes, fmu_state, sizeof(Snapshot));
+    return 0;
+}
+
+static int instance_deserialize(const Instance *inst, const char *f, const void *bytes, size_t size, void **fmu_state) {
+    Snapshot *s;
+    if (!bytes || !fmu_state) return instance_fail(inst, "%s: NULL argument", f);
+    if (instance_check_serialized_size(inst, f, size) != 0) return -1;
+    s = (Snapshot *)inst->hooks->allocate(inst, sizeof(Snapshot));
+    if (!s) return instance_fail(inst, "%s: out of memory", f);
+    memcpy(s, bytes, sizeof(Snapshot));
+    *fmu_state = s;
+    return 0;
+}
+
+typedef enum {
+    STEP_DONE,      /* the step was taken (or h = 0) */
+    STEP_REFUSED,   /* bad arguments: nothing changed */
+    STEP_FAILED     /* the state diverged: it is left at the last finite sub-step, the instance in Error */
+} StepResult;
+
+static StepResult instance_do_step(Instance *inst, const char *f, double t, double h) {
+    char msg[512];
+    if (!(isfinite(h) && h >= 0)) {
+        instance_fail(inst, "%s: communicationStepSize = %g must be >= 0", f, h);
+        return STEP_REFUSED;
+    }
+    if (!(isfinite(t) && fabs(t - inst->model.time) <= 1e-9 * (1.0 + fabs(t)))) {
+        instance_fail(inst, "%s: currentCommunicationPoint = %.17g differs from the FMU's time %.17g",
+                      f, t, inst->model.time);
+        return STEP_REFUSED;
+    }
+    if (h == 0) return STEP_DONE;
+    if (integrator_advance(&inst->model, t, h, msg, sizeof(msg)) != 0) {
+        inst->state = Error;
+        instance_fail(inst, "%s", msg);
+        return STEP_FAILED;
+    }
+    return STEP_DONE;
+}
+
+#endif
