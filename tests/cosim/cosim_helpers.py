@@ -3,6 +3,7 @@ the three result files that use other code than the writers (pandas, mcap's read
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import sys
@@ -60,7 +61,11 @@ def read_mcap(path: Path) -> dict[str, list[tuple[int, dict]]]:
 def read_mcap_unfinished(path: Path) -> dict[str, list[tuple[int, dict]]]:
     """The same for a file still being written (shared/pitfalls.md: NonSeekingReader)."""
     out: dict[str, list] = {}
+    # Read the bytes there are now, then parse them: a reader on the live file would follow the
+    # writer as it appends and could still be reading when the run ends.
     with open(path, "rb") as f:
+        snapshot = io.BytesIO(f.read())
+    with snapshot as f:
         try:
             for schema, channel, message in NonSeekingReader(f).iter_messages(log_time_order=False):
                 out.setdefault(channel.topic, []).append((message.log_time, _decode(message)))
