@@ -99,8 +99,12 @@ class _Outcome:
 
 
 def _simulate(law, step_plant, y, steps, h, bound, log_every, emit_rows, emit_stats, stop, progress, outcome):
-    """The loop; fills `outcome` (status, reason, steps done)."""
-    law_step, signals = law.step, law.signals
+    """The loop; fills `outcome` (status, reason, steps done).
+
+    The law's signals are read only for the rows that are logged; the statistics and the
+    divergence check need only (e1, e2), which `step_errors` returns with the torque.
+    """
+    law_step, signals = law.step_errors, law.signals
     rows, stats = [], []
     rows_append, stats_append = rows.append, stats.append
     next_log, next_block = 0, STAT_BLOCK
@@ -109,13 +113,11 @@ def _simulate(law, step_plant, y, steps, h, bound, log_every, emit_rows, emit_st
     try:
         while k < steps:
             t = k * h
-            tau1, tau2 = law_step(t, y[0], y[1], y[2], y[3])
-            sig = signals()
-            e1, e2 = sig[2], sig[3]
+            tau1, tau2, e1, e2 = law_step(t, y[0], y[1], y[2], y[3])
             stats_append((e1, e2, tau1, tau2))
             logged = k == next_log
             if logged:
-                rows_append((t, y, sig, tau1, tau2))
+                rows_append((t, y, signals(), tau1, tau2))
                 next_log += log_every
                 if len(rows) >= ROW_BLOCK:
                     emit_rows(rows)
@@ -123,7 +125,7 @@ def _simulate(law, step_plant, y, steps, h, bound, log_every, emit_rows, emit_st
             if check - check != 0.0 or not (abs(e1) <= bound and abs(e2) <= bound):
                 status, reason = "diverged", _divergence_reason(t, y, tau1, tau2, e1, e2, bound)
                 if not logged:
-                    rows_append((t, y, sig, tau1, tau2))
+                    rows_append((t, y, signals(), tau1, tau2))
                 break
             try:
                 y = step_plant(t, h, tau1, tau2)
@@ -131,7 +133,7 @@ def _simulate(law, step_plant, y, steps, h, bound, log_every, emit_rows, emit_st
                 message = getattr(exc, "fmu_message", "")
                 status, reason = "diverged", f"fmu_error: {exc} at t = {t:.6g} s ({message})"
                 if not logged:
-                    rows_append((t, y, sig, tau1, tau2))
+                    rows_append((t, y, signals(), tau1, tau2))
                 break
             k += 1
             if stop.signum is not None:

@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from controller.dynamics import PI0, RHO
-from controller.trajectory import Trajectory
+from controller.trajectory import CosineTrajectory, Trajectory
 
 from . import _kernels as k
 from .base import SIGNAL_NAMES, ControlLaw
@@ -76,6 +76,11 @@ class KernelLaw(ControlLaw):
         p[k.P_G] = finite("g", g)
         p[k.P_PERIOD] = self.period
         p[k.P_ELEMENTWISE] = 1.0 if form == "elementwise" else 0.0
+        # A CosineTrajectory (frozen) is evaluated inside the kernels (k.*_step_cosine).
+        self._cosine = type(trajectory) is CosineTrajectory
+        if self._cosine:
+            p[k.P_COSINE:k.P_COSINE + 6] = (*trajectory.amplitude, *trajectory.frequency,
+                                            *trajectory.offset)
         self._p = p
         self._sig = np.full(len(SIGNAL_NAMES), np.nan)
         self._scratch = np.full(len(SIGNAL_NAMES), np.nan)  # continuous() leaves signals() alone

@@ -30,10 +30,30 @@ P_G = 24
 P_PERIOD = 25
 P_ELEMENTWISE = 26  # 1.0: element-wise robust term, 0.0: norm form
 P_GAIN_SQUARED = 27  # 1.0: friction gain beta^2 alpha^2 (eq. 21), 0.0: beta^2 alpha (eq. 13)
-P_SIZE = 28
+P_COSINE = 28     # a CosineTrajectory's amplitude (2), frequency (2), offset (2), for *_cosine
+P_SIZE = 34
 
 # Indices into the signals array (SIGNAL_NAMES order).
 S_QD, S_E, S_GAINS, S_OMEGA, S_FHAT, S_DHAT = 0, 2, 4, 8, 9, 11
+
+
+@njit(cache=True, inline="always")
+def cosine_desired(t, p):
+    """(qd1, qd2, qd1', qd2', qd1'', qd2'') of the CosineTrajectory packed at P_COSINE: the same
+    expressions as CosineTrajectory.at, so the same doubles."""
+    a1 = p[P_COSINE]
+    a2 = p[P_COSINE + 1]
+    w1 = p[P_COSINE + 2]
+    w2 = p[P_COSINE + 3]
+    c1 = p[P_COSINE + 4]
+    c2 = p[P_COSINE + 5]
+    cos1 = math.cos(w1 * t)
+    sin1 = math.sin(w1 * t)
+    cos2 = math.cos(w2 * t)
+    sin2 = math.sin(w2 * t)
+    return (a1 * cos1 + c1, a2 * cos2 + c2,
+            -a1 * w1 * sin1, -a2 * w2 * sin2,
+            -a1 * w1 * w1 * cos1, -a2 * w2 * w2 * cos2)
 
 
 @njit(cache=True)
@@ -181,3 +201,29 @@ def fuzzy_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2, evaluate, g
         gains[3] = g3
     return adaptive_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2,
                          gains[0], gains[1], gains[2], gains[3], p, x, sig)
+
+
+# The laws on a CosineTrajectory: qd(t) evaluated here rather than in Python (about a third of a
+# step's time), and (tau1, tau2, e1, e2) returned, so that the master needs no signals() per step.
+
+@njit(cache=True)
+def robust_step_cosine(t, q1, q2, dq1, dq2, p, sig):
+    qd1, qd2, dqd1, dqd2, ddqd1, ddqd2 = cosine_desired(t, p)
+    tau1, tau2 = robust_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2, p, sig)
+    return tau1, tau2, sig[S_E], sig[S_E + 1]
+
+
+@njit(cache=True)
+def adaptive_step_cosine(t, q1, q2, dq1, dq2, alpha, beta, lam, b1, p, x, sig):
+    qd1, qd2, dqd1, dqd2, ddqd1, ddqd2 = cosine_desired(t, p)
+    tau1, tau2 = adaptive_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2,
+                               alpha, beta, lam, b1, p, x, sig)
+    return tau1, tau2, sig[S_E], sig[S_E + 1]
+
+
+@njit(cache=True)
+def fuzzy_step_cosine(t, q1, q2, dq1, dq2, evaluate, gains, p, x, sig, table, scale, cells):
+    qd1, qd2, dqd1, dqd2, ddqd1, ddqd2 = cosine_desired(t, p)
+    tau1, tau2 = fuzzy_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2, evaluate,
+                            gains, p, x, sig, table, scale, cells)
+    return tau1, tau2, sig[S_E], sig[S_E + 1]

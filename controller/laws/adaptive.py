@@ -41,7 +41,17 @@ class AdaptiveLaw(AdaptiveTerms):
         return self._core(t, q, dq, x, self.gains)
 
     def step(self, t, q1, q2, dq1, dq2):
+        if self._cosine:
+            tau1, tau2, _, _ = self.step_errors(t, q1, q2, dq1, dq2)
+            return tau1, tau2
         (qd1, qd2), (dqd1, dqd2), (ddqd1, ddqd2) = self.trajectory.at(t)
         alpha, beta, lam, b1 = self.gains
         return k.adaptive_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2,
                                alpha, beta, lam, b1, self._p, self._x, self._sig)
+
+    def step_errors(self, t, q1, q2, dq1, dq2):
+        if self._cosine:
+            alpha, beta, lam, b1 = self.gains
+            return k.adaptive_step_cosine(t, q1, q2, dq1, dq2, alpha, beta, lam, b1,
+                                          self._p, self._x, self._sig)
+        return super().step_errors(t, q1, q2, dq1, dq2)

@@ -50,3 +50,13 @@ class ControlLaw(ABC):
     @abstractmethod
     def signals(self) -> tuple[float, ...]:
         """The internal signals of the last `step`, in SIGNAL_NAMES order (NaN where none)."""
+
+    def step_errors(self, t: float, q1: float, q2: float, dq1: float, dq2: float) -> tuple[float, float, float, float]:
+        """`step`, and the errors (e1, e2) of its `signals()`: (tau1, tau2, e1, e2).
+
+        What the master needs at every step (it reads the other signals only on logged steps);
+        a law may do it in one call.
+        """
+        tau1, tau2 = self.step(t, q1, q2, dq1, dq2)
+        sig = self.signals()
+        return tau1, tau2, sig[2], sig[3]

@@ -53,6 +53,9 @@ class FuzzyAdaptiveLaw(AdaptiveTerms):
         return self._core(t, q, dq, x, tuple(float(g) for g in gains))
 
     def step(self, t, q1, q2, dq1, dq2):
+        if self._compiled and self._cosine:
+            tau1, tau2, _, _ = self.step_errors(t, q1, q2, dq1, dq2)
+            return tau1, tau2
         (qd1, qd2), (dqd1, dqd2), (ddqd1, ddqd2) = self.trajectory.at(t)
         evaluate = self._step_index % self.steps_per_schedule == 0
         self._step_index += 1
@@ -64,3 +67,11 @@ class FuzzyAdaptiveLaw(AdaptiveTerms):
         g = self._gains
         return k.adaptive_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2,
                                g[0], g[1], g[2], g[3], self._p, self._x, self._sig)
+
+    def step_errors(self, t, q1, q2, dq1, dq2):
+        if self._compiled and self._cosine:
+            evaluate = self._step_index % self.steps_per_schedule == 0
+            self._step_index += 1
+            return k.fuzzy_step_cosine(t, q1, q2, dq1, dq2, evaluate, self._gains, self._p,
+                                       self._x, self._sig, *self._fuzzy_args)
+        return super().step_errors(t, q1, q2, dq1, dq2)

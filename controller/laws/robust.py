@@ -40,6 +40,14 @@ class RobustLaw(KernelLaw):
         return tau, np.zeros(0)
 
     def step(self, t, q1, q2, dq1, dq2):
+        if self._cosine:
+            tau1, tau2, _, _ = k.robust_step_cosine(t, q1, q2, dq1, dq2, self._p, self._sig)
+            return tau1, tau2
         (qd1, qd2), (dqd1, dqd2), (ddqd1, ddqd2) = self.trajectory.at(t)
         return k.robust_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2,
                              self._p, self._sig)
+
+    def step_errors(self, t, q1, q2, dq1, dq2):
+        if self._cosine:
+            return k.robust_step_cosine(t, q1, q2, dq1, dq2, self._p, self._sig)
+        return super().step_errors(t, q1, q2, dq1, dq2)
