@@ -100,3 +100,42 @@ def test_hard_killed_master_still_leaves_a_finished_mcap(scenario_copy, fmu2_pat
     for topic, rows in before.items():
         assert rows == after[topic][: len(rows)], topic
     assert not out.exists() and not (partial / "summary.json").exists()
+
+
+class _LawThatFailsAt:
+    """The scenario's own law, raising after `fail_at` steps: a bug in a user's law."""
+
+    def __init__(self, law, fail_at: int):
+        self._law, self._left = law, fail_at
+
+    def __getattr__(self, name):
+        return getattr(self._law, name)
+
+    def step_errors(self, *args):
+        self._left -= 1
+        if self._left < 0:
+            raise RuntimeError("law bug for the test")
+        return self._law.step_errors(*args)
+
+
+def test_exception_in_the_loop_still_finishes_every_file_as_interrupted(monkeypatch, scenario_copy,
+                                                                         fmu2_path, tmp_path):
+    from controller.cosim import load_scenario, master, run_scenario
+
+    real_build_law = master.build_law
+    monkeypatch.setattr(master, "build_law", lambda s: _LawThatFailsAt(real_build_law(s), 2500))
+    scenario = load_scenario(scenario_copy("fig5", {"run.duration": 1.0, "run.log_every": 10}))
+    out = tmp_path / "results" / "fig5"
+    with pytest.raises(RuntimeError, match="law bug for the test"):
+        run_scenario(scenario, out, fmu_path=fmu2_path, logs=True, quiet=True)
+
+    assert not out.exists()  # no complete result was ever made
+    done = out.with_name("fig5.interrupted")
+    summary = read_summary(done)
+    assert summary["status"] == "interrupted" and "law bug for the test" in summary["reason"]
+    assert summary["steps"] == 2500
+    df = read_csv(done)
+    assert len(df) == summary["logged_rows"] == 250  # steps 0, 10, ..., 2490
+    after = read_mcap(done / "run.mcap")  # make_reader: the file was finished
+    assert all(len(rows) == len(df) for rows in after.values())
+    assert df["t"].iloc[-1] == pytest.approx(2490 * 1e-4)
