@@ -99,10 +99,28 @@ def test_wrong_instantiation_token_is_refused(fmu2_path, fmu3_path, version):
     from fmpy.fmi2 import FMU2Slave
     from fmpy.fmi3 import FMU3Slave
 
+    from fmpy.fmi1 import calloc, free
+    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+
     path = fmu2_path if version == 2 else fmu3_path
     cls = FMU2Slave if version == 2 else FMU3Slave
-    fmu = cls(guid="{00000000-0000-0000-0000-000000000000}", unzipDirectory=extract(path),
+    wrong = "{00000000-0000-0000-0000-000000000000}"
+    fmu = cls(guid=wrong, unzipDirectory=extract(path),
               modelIdentifier=read_model_description(path).coSimulation.modelIdentifier)
+    messages = []
+    # Our own logger, not FMPy's default callbacks: those go through FMPy's native logger proxy,
+    # which crashed this process once in six full-suite runs inside fmi2Instantiate (the same
+    # FMU logs errors through the callbacks below in every other test without a crash).
+    if version == 2:
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(lambda env, name, status, cat, msg: messages.append(msg.decode()))
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        instantiate = lambda: fmu.instantiate(callbacks=callbacks)
+    else:
+        instantiate = lambda: fmu.instantiate(logMessage=lambda env, status, cat, msg: messages.append(msg.decode()))
     with pytest.raises(Exception, match="nstantiate"):
-        fmu.instantiate()
+        instantiate()
+    assert any(wrong in m for m in messages), messages
     fmu.freeLibrary()
