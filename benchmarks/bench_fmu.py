@@ -185,20 +185,16 @@ def _arrays(arm: Instance):
     return vr_in, vr_out, (ctypes.c_double * 2)(), (ctypes.c_double * 4)()
 
 
-def fmpy_bound_loop(arm: Instance):
-    """FMPy's own bound FMI functions (FMPy checks the status) with prebuilt ctypes arrays."""
-    fmu, component = arm.fmu, arm.fmu.component
-    vr_in, vr_out, values_in, values_out = _arrays(arm)
-    if arm.version == 2:
-        set_real, do_step, get_real = fmu.fmi2SetReal, fmu.fmi2DoStep, fmu.fmi2GetReal
-
+def _prebuilt_array_step(version: int, component, set_real, do_step, get_real, arrays):
+    """One communication step through the given FMI functions, on arrays made once."""
+    vr_in, vr_out, values_in, values_out = arrays
+    if version == 2:
         def one(t):
             values_in[0], values_in[1] = 1.0, -0.5
             set_real(component, vr_in, 2, values_in)
             do_step(component, t, H, 1)
             get_real(component, vr_out, 4, values_out)
         return one
-    set_real, do_step, get_real = fmu.fmi3SetFloat64, fmu.fmi3DoStep, fmu.fmi3GetFloat64
     refs = [ctypes.byref(ctypes.c_bool()) for _ in range(3)] + [ctypes.byref(ctypes.c_double())]
 
     def one(t):
@@ -207,38 +203,36 @@ def fmpy_bound_loop(arm: Instance):
         do_step(component, t, H, True, *refs)
         get_real(component, vr_out, 4, values_out, 4)
     return one
+
+
+def fmpy_bound_loop(arm: Instance):
+    """FMPy's own bound FMI functions (FMPy checks the status) with prebuilt ctypes arrays."""
+    fmu = arm.fmu
+    if arm.version == 2:
+        functions = fmu.fmi2SetReal, fmu.fmi2DoStep, fmu.fmi2GetReal
+    else:
+        functions = fmu.fmi3SetFloat64, fmu.fmi3DoStep, fmu.fmi3GetFloat64
+    return _prebuilt_array_step(arm.version, fmu.component, *functions, _arrays(arm))
 
 
 def raw_ctypes_loop(arm: Instance):
     """The library's functions called directly with prebuilt arrays: the floor of any Python importer."""
     lib = ctypes.CDLL(str(arm.fmu.dll._name))  # the same, already loaded library: fresh function objects
     component = ctypes.c_void_p(arm.fmu.component)
-    vr_in, vr_out, values_in, values_out = _arrays(arm)
+    arrays = _arrays(arm)
+    vr_in, vr_out, values_in, values_out = arrays
     c_double, c_size, c_void_p = ctypes.c_double, ctypes.c_size_t, ctypes.c_void_p
     if arm.version == 2:
         set_real, do_step, get_real = lib.fmi2SetReal, lib.fmi2DoStep, lib.fmi2GetReal
         set_real.argtypes = [c_void_p, type(vr_in), c_size, type(values_in)]
         get_real.argtypes = [c_void_p, type(vr_out), c_size, type(values_out)]
         do_step.argtypes = [c_void_p, c_double, c_double, ctypes.c_int]
-
-        def one(t):
-            values_in[0], values_in[1] = 1.0, -0.5
-            set_real(component, vr_in, 2, values_in)
-            do_step(component, t, H, 1)
-            get_real(component, vr_out, 4, values_out)
-        return one
-    set_real, do_step, get_real = lib.fmi3SetFloat64, lib.fmi3DoStep, lib.fmi3GetFloat64
-    set_real.argtypes = [c_void_p, type(vr_in), c_size, type(values_in), c_size]
-    get_real.argtypes = [c_void_p, type(vr_out), c_size, type(values_out), c_size]
-    do_step.argtypes = [c_void_p, c_double, c_double, ctypes.c_bool] + [c_void_p] * 4
-    refs = [ctypes.byref(ctypes.c_bool()) for _ in range(3)] + [ctypes.byref(ctypes.c_double())]
-
-    def one(t):
-        values_in[0], values_in[1] = 1.0, -0.5
-        set_real(component, vr_in, 2, values_in, 2)
-        do_step(component, t, H, True, *refs)
-        get_real(component, vr_out, 4, values_out, 4)
-    return one
+    else:
+        set_real, do_step, get_real = lib.fmi3SetFloat64, lib.fmi3DoStep, lib.fmi3GetFloat64
+        set_real.argtypes = [c_void_p, type(vr_in), c_size, type(values_in), c_size]
+        get_real.argtypes = [c_void_p, type(vr_out), c_size, type(values_out), c_size]
+        do_step.argtypes = [c_void_p, c_double, c_double, ctypes.c_bool] + [c_void_p] * 4
+    return _prebuilt_array_step(arm.version, component, set_real, do_step, get_real, arrays)
 
 
 LOOPS = {"FMPy API": fmpy_api_loop, "FMPy bound fns": fmpy_bound_loop, "raw ctypes": raw_ctypes_loop}
