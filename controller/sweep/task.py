@@ -8,6 +8,7 @@ An exception in the run becomes a ``failed`` result, so one bad point never stop
 
 from __future__ import annotations
 
+import gc
 import hashlib
 import os
 import socket
@@ -20,6 +21,23 @@ from controller.cosim.plant import sha256 as file_sha256
 
 FMU_CACHE = Path(tempfile.gettempdir()) / "twolink-sweep-fmu"
 _checked: dict[tuple[str, str], bool] = {}  # (path, sha256) -> that file has that content
+_heap_frozen = False
+
+
+def _freeze_long_lived_heap() -> None:
+    """Once per worker process, after its first run: collect, then move every object alive
+    (the worker's own state, our modules, numba, FMPy) out of reach of the cyclic collector.
+
+    A Dask worker's heap is larger than a bare process's, and every full (generation 2)
+    collection walks all of it: about 60 ms, once every ~10 runs of 0.1 s, which made a run
+    ~8 % slower in a worker than alone (benchmarks/bench_sweep.py). After the freeze a full
+    collection walks only what later runs left alive. What is frozen is never freed, so the
+    freeze happens once, on a heap that has just been collected."""
+    global _heap_frozen
+    if not _heap_frozen:
+        gc.collect()
+        gc.freeze()
+        _heap_frozen = True
 
 
 def _same_content(path: Path, sha256: str) -> bool:
@@ -83,4 +101,5 @@ def run_point(scenario: dict, source: str, fmu: bytes, fmu_sha256: str, fmu_clie
         result["reason"] = (f"{type(err).__name__}: {err} "
                             f"({Path(last.filename).name}:{last.lineno})").replace("\n", " ")
     result["task_time_s"] = time.perf_counter() - start
+    _freeze_long_lived_heap()  # after the clock: task_time_s stays the run's own time
     return result
