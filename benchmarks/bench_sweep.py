@@ -82,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
         scratch = Path(tmp)
         sweep = _sweep_file(scratch, args.points, args.duration)
         clients, pools = {}, {}
-        for workers in (1, 2):  # all kept up; idle workers cost nothing
+        for workers in (1, 2):  # all kept up: what idle ones cost hits every measurement alike
             clients[workers] = stack.enter_context(sweep_client(workers=workers))
             # warm-up: imports, numba's cache and the FMU in every worker
             run_sweep(sweep, scratch / f"warm{workers}", client=clients[workers], fmu_path=args.fmu, progress=False)

@@ -10,6 +10,22 @@ from typing import Iterator
 import dask
 from distributed import Client, LocalCluster
 
+# Dask's housekeeping, tuned for a cluster whose only job is long CPU-bound tasks. The
+# nannies and the scheduler live in this process and every worker in its own; at the
+# defaults they burn ~35 ms/s here and ~24 ms/s per worker while idle, CPU that a 2-core
+# machine takes from the runs (benchmarks/bench_sweep.py).
+LOCAL_CLUSTER_CONFIG = {
+    # the statistical profiler samples the running task every 10 ms, ~5 % of a run's time;
+    # nobody reads it here
+    "distributed.worker.profile.enabled": False,
+    # the event-loop watchdog: 20 ms is half of the idle cost; it warns only after 3 s
+    "distributed.admin.tick.interval": "200ms",
+    # feeds the dashboard's resource graphs only
+    "distributed.admin.system-monitor.interval": "2s",
+    # process memory as seen by the pause/kill limits: a run holds a few MB
+    "distributed.worker.memory.monitor-interval": "1s",
+}
+
 
 def scheduler_address(explicit: str | None = None) -> str | None:
     """``--scheduler``, else Dask's own setting (env var DASK_SCHEDULER_ADDRESS), else None."""
@@ -34,9 +50,7 @@ def sweep_client(scheduler: str | None = None, workers: int | None = None,
             yield client
         return
     n = workers or os.cpu_count() or 1
-    # The workers' statistical profiler samples the running task every 10 ms, about 5 % of a
-    # run's time (benchmarks/bench_sweep.py); nobody looks at it here (no dashboard).
-    with dask.config.set({"distributed.worker.profile.enabled": False}), \
+    with dask.config.set(LOCAL_CLUSTER_CONFIG), \
             LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                          dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as client:
