@@ -5,6 +5,7 @@ they arrive, and the tables are rebuilt from the journal (see :mod:`controller.s
 from __future__ import annotations
 
 import hashlib
+import itertools
 import sys
 import time
 from collections import Counter
@@ -116,13 +117,19 @@ def _run_points(client: Client, spec: SweepSpec, todo: list[Point],
         return max(8, 4 * sum(client.nthreads().values()))
 
     def submit_more(limit: int) -> None:
-        while running.count() < limit:
-            point = next(queue, None)
-            if point is None:
-                return
-            fmu, sha, path = shipped[point.fmi]
-            future = client.submit(run_point, point.scenario, source, fmu, sha, path, point.logs,
-                                   key=f"run_point-{point.hash}", retries=0)
+        # Refill in batches, not one task per finished one: each submission is one graph
+        # update on the scheduler (~2 ms of CPU in this process, which the workers need on a
+        # small machine), whatever the number of tasks in it.
+        if running.count() > limit // 2:
+            return
+        batch = list(itertools.islice(queue, limit - running.count()))
+        if not batch:
+            return
+        fmu, sha, path = zip(*(shipped[point.fmi] for point in batch))
+        futures = client.map(run_point, [point.scenario for point in batch], [source] * len(batch),
+                             fmu, sha, path, [point.logs for point in batch],
+                             key=[f"run_point-{point.hash}" for point in batch], retries=0)
+        for point, future in zip(batch, futures):
             by_key[future.key] = point
             running.add(future)
 
