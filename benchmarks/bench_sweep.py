@@ -2,18 +2,19 @@
 
     python benchmarks/bench_sweep.py [--points 32] [--repeats 5] [--duration 2.0] [--fmu PATH]
 
-Set up once, not timed: the local clusters that run-sweep starts (1 and 2 single-threaded
-worker processes, ``controller.sweep.cluster.sweep_client``) and plain process pools of 1
-and 2 processes (no Dask, no sweep), each warmed up. Each repeat then runs the same
-``--points`` points (distinct alpha values) on all four, one after the other so that a
-change of machine load hits all alike: on a pool, ``run_scenario`` of each point (the
-point's own run time, and what the machine allows with 2 processes); on a cluster, a sweep
-into a fresh folder timed from the call of ``run_sweep`` to its return (resolving the
-points, shipping the FMU, running, journaling, writing the tables).
+Set up, not timed: plain process pools of 1 and 2 processes (no Dask, no sweep) and, one at
+a time, the local cluster that run-sweep starts (1, then 2 single-threaded worker
+processes, ``controller.sweep.cluster.sweep_client``), each warmed up. With a cluster up,
+each repeat runs the same ``--points`` points (distinct alpha values) first on the pool of
+as many processes, then as a sweep, back to back so that a change of machine load hits
+both alike: on the pool, ``run_scenario`` of each point (the point's own run time, and what
+the machine allows with 2 processes); as a sweep, into a fresh folder, timed from the call
+of ``run_sweep`` to its return (resolving the points, shipping the FMU, running,
+journaling, writing the tables).
 Overhead per point = sweep time / points (1 worker) - own run time (1-process pool), the
-median of that difference over the repeats; target
-under 5 % of the own run time, and >= 1.8x points per minute from 1 to 2 workers. Medians
-over the repeats."""
+median of that difference over the repeats (paired), split into the part outside the
+tasks (sweep time - the tasks' own clocks) and inside them; target under 5 % of the own run
+time, and >= 1.8x points per minute from 1 to 2 workers. Medians over the repeats."""
 
 from __future__ import annotations
 
@@ -78,28 +79,30 @@ def main(argv: list[str] | None = None) -> int:
     sweep_s = {1: [], 2: []}
     plain_s = {1: [], 2: []}
     outside_s = []
-    with tempfile.TemporaryDirectory(prefix="bench-sweep-") as tmp, ExitStack() as stack:
+    with tempfile.TemporaryDirectory(prefix="bench-sweep-") as tmp, ExitStack() as pools_up:
         scratch = Path(tmp)
         sweep = _sweep_file(scratch, args.points, args.duration)
-        clients, pools = {}, {}
-        for workers in (1, 2):  # all kept up: what idle ones cost hits every measurement alike
-            clients[workers] = stack.enter_context(sweep_client(workers=workers))
-            # warm-up: imports, numba's cache and the FMU in every worker
-            run_sweep(sweep, scratch / f"warm{workers}", client=clients[workers], fmu_path=args.fmu, progress=False)
-            pools[workers] = stack.enter_context(ProcessPoolExecutor(workers, mp_context=get_context("spawn")))
+        pools = {}
+        for workers in (1, 2):  # idle pool processes block on a queue: they cost nothing
+            pools[workers] = pools_up.enter_context(ProcessPoolExecutor(workers, mp_context=get_context("spawn")))
             list(pools[workers].map(_plain_run, [args.duration] * workers * 2, [50.0] * workers * 2,
                                     [str(args.fmu)] * workers * 2))
-        for r in range(args.repeats):
-            for workers in (1, 2):
-                plain_s[workers].append(plain_pool_seconds(workers, args.duration, args.points, args.fmu,
-                                                           pools[workers]))
-                start = time.perf_counter()
-                outcome = run_sweep(sweep, scratch / f"w{workers}r{r}", client=clients[workers],
-                                    fmu_path=args.fmu, progress=False)
-                sweep_s[workers].append(time.perf_counter() - start)
-                assert outcome.counts.get("ok", 0) == outcome.points, outcome.counts
-                if workers == 1:  # time of the sweep outside the tasks, per point
-                    outside_s.append((sweep_s[1][-1] - outcome.table["task_time_s"].sum()) / args.points)
+        # One cluster up at a time: an idle Dask cluster is not free (heartbeats, monitors),
+        # and the one under test should not pay for the other.
+        for workers in (1, 2):
+            with sweep_client(workers=workers) as client:
+                # warm-up: imports, numba's cache and the FMU in every worker
+                run_sweep(sweep, scratch / f"warm{workers}", client=client, fmu_path=args.fmu, progress=False)
+                for r in range(args.repeats):
+                    plain_s[workers].append(plain_pool_seconds(workers, args.duration, args.points, args.fmu,
+                                                               pools[workers]))
+                    start = time.perf_counter()
+                    outcome = run_sweep(sweep, scratch / f"w{workers}r{r}", client=client,
+                                        fmu_path=args.fmu, progress=False)
+                    sweep_s[workers].append(time.perf_counter() - start)
+                    assert outcome.counts.get("ok", 0) == outcome.points, outcome.counts
+                    if workers == 1:  # time of the sweep outside the tasks, per point
+                        outside_s.append((sweep_s[1][-1] - outcome.table["task_time_s"].sum()) / args.points)
 
     def per_minute(seconds: list[float]) -> float:
         return args.points / statistics.median(seconds) * 60.0
@@ -120,7 +123,12 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'sweep time per point, 1 worker (s)':40s}{per_point:10.4f}")
     print(f"{'overhead per point (s)':40s}{overhead:10.4f}   ({100 * overhead / own:.1f} % of the own run, target < 5 %;"
           " median of the paired differences)")
-    print(f"{'  of it outside the tasks (s)':40s}{outside:10.4f}   ({100 * outside / own:.1f} %: client, scheduler, journal)")
+    print(f"{'  of it outside the tasks (s)':40s}{outside:10.4f}   ({100 * outside / own:.1f} %: worker between tasks, client,"
+          " scheduler, journal)")
+    print(f"{'  of it inside the tasks (s)':40s}{overhead - outside:10.4f}   ({100 * (overhead - outside) / own:.1f} %: "
+          "a run in a worker process vs alone)")
+    spread = statistics.quantiles([(a - b) / args.points / own * 100 for a, b in zip(sweep_s[1], plain_s[1])], n=4)
+    print(f"{'  paired overhead, quartiles (%)':40s}{spread[0]:10.1f}{spread[2]:11.1f}")
     print("per repeat, s per point:", "; ".join(
         f"{name} " + " ".join(f"{t / args.points:.3f}" for t in times)
         for name, times in (("sweep1", sweep_s[1]), ("pool1", plain_s[1]),
