@@ -2,15 +2,15 @@
 
     python benchmarks/bench_sweep.py [--points 32] [--repeats 5] [--duration 2.0] [--fmu PATH]
 
-Set up, not timed: plain process pools of 1 and 2 processes (no Dask, no sweep) and, one at
-a time, the local cluster that run-sweep starts (1, then 2 single-threaded worker
-processes, ``controller.sweep.cluster.sweep_client``), each warmed up. With a cluster up,
-each repeat runs the same ``--points`` points (distinct alpha values) first on the pool of
-as many processes, then as a sweep, back to back so that a change of machine load hits
-both alike: on the pool, ``run_scenario`` of each point (the point's own run time, and what
-the machine allows with 2 processes); as a sweep, into a fresh folder, timed from the call
-of ``run_sweep`` to its return (resolving the points, shipping the FMU, running,
-journaling, writing the tables).
+Each repeat, for 1 and then 2 workers, starts fresh (not timed, and warmed up): a plain
+process pool of that many processes (no Dask, no sweep) and the local cluster that
+run-sweep starts (``controller.sweep.cluster.sweep_client``, single-threaded worker
+processes). It runs the same ``--points`` points (distinct alpha values) first on the pool,
+then as a sweep, back to back so that a change of machine load hits both alike: on the
+pool, ``run_scenario`` of each point (the point's own run time, and what the machine allows
+with 2 processes); as a sweep, into a fresh folder, timed from the call of ``run_sweep`` to
+its return (resolving the points, shipping the FMU, running, journaling, writing the
+tables).
 Overhead per point = sweep time / points (1 worker) - own run time (1-process pool), the
 median of that difference over the repeats (paired), split into the part outside the
 tasks (sweep time - the tasks' own clocks) and inside them; target under 5 % of the own run
@@ -24,7 +24,6 @@ import sys
 import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
-from contextlib import ExitStack
 from multiprocessing import get_context
 from pathlib import Path
 
@@ -79,30 +78,30 @@ def main(argv: list[str] | None = None) -> int:
     sweep_s = {1: [], 2: []}
     plain_s = {1: [], 2: []}
     outside_s = []
-    with tempfile.TemporaryDirectory(prefix="bench-sweep-") as tmp, ExitStack() as pools_up:
+    with tempfile.TemporaryDirectory(prefix="bench-sweep-") as tmp:
         scratch = Path(tmp)
         sweep = _sweep_file(scratch, args.points, args.duration)
-        pools = {}
-        for workers in (1, 2):  # idle pool processes block on a queue: they cost nothing
-            pools[workers] = pools_up.enter_context(ProcessPoolExecutor(workers, mp_context=get_context("spawn")))
-            list(pools[workers].map(_plain_run, [args.duration] * workers * 2, [50.0] * workers * 2,
-                                    [str(args.fmu)] * workers * 2))
-        # One cluster up at a time: an idle Dask cluster is not free (heartbeats, monitors),
-        # and the one under test should not pay for the other.
-        for workers in (1, 2):
-            with sweep_client(workers=workers) as client:
-                # warm-up: imports, numba's cache and the FMU in every worker
-                run_sweep(sweep, scratch / f"warm{workers}", client=client, fmu_path=args.fmu, progress=False)
-                for r in range(args.repeats):
-                    plain_s[workers].append(plain_pool_seconds(workers, args.duration, args.points, args.fmu,
-                                                               pools[workers]))
+        for r in range(args.repeats):
+            for workers in (1, 2):
+                # Fresh processes every repeat: two identical Python processes can differ by
+                # ~5 % for good (memory layout, hash seed), so one pool and one cluster kept
+                # for all repeats would compare two lottery tickets. One cluster up at a
+                # time: an idle one costs CPU (heartbeats, monitors) that the other would pay.
+                with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool, \
+                        sweep_client(workers=workers) as client:
+                    # warm-up, not timed: imports, numba's cache and the FMU in every process
+                    list(pool.map(_plain_run, [args.duration] * workers * 2, [50.0] * workers * 2,
+                                  [str(args.fmu)] * workers * 2))
+                    run_sweep(sweep, scratch / f"warm{workers}r{r}", client=client, fmu_path=args.fmu,
+                              progress=False)
+                    plain_s[workers].append(plain_pool_seconds(workers, args.duration, args.points, args.fmu, pool))
                     start = time.perf_counter()
                     outcome = run_sweep(sweep, scratch / f"w{workers}r{r}", client=client,
                                         fmu_path=args.fmu, progress=False)
                     sweep_s[workers].append(time.perf_counter() - start)
-                    assert outcome.counts.get("ok", 0) == outcome.points, outcome.counts
-                    if workers == 1:  # time of the sweep outside the tasks, per point
-                        outside_s.append((sweep_s[1][-1] - outcome.table["task_time_s"].sum()) / args.points)
+                assert outcome.counts.get("ok", 0) == outcome.points, outcome.counts
+                if workers == 1:  # time of the sweep outside the tasks, per point
+                    outside_s.append((sweep_s[1][-1] - outcome.table["task_time_s"].sum()) / args.points)
 
     def per_minute(seconds: list[float]) -> float:
         return args.points / statistics.median(seconds) * 60.0
