@@ -101,6 +101,8 @@ class FmuPlant:
 
     def _log(self, status: int, category: bytes | None, message: bytes | None) -> None:
         text = (message or b"").decode("utf-8", "replace")
+        if self.fmi_version == 2:  # a printf format: our FMU passes it formatted, '%' doubled
+            text = text.replace("%%", "%")
         self.messages.append(text)
         del self.messages[:-50]
 
@@ -108,14 +110,17 @@ class FmuPlant:
         from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                                fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
         from fmpy import calloc, free
-        from fmpy.logging import addLoggerProxy
 
+        # Our own Python logger, without FMPy's native proxy (fmpy.logging.addLoggerProxy): the
+        # proxy formats the variadic arguments but keeps ONE logger for the whole process, so it
+        # would send every FMU's messages to the last plant made, and to a freed callback once
+        # that plant is gone (a crash, tests/cosim/test_cosim_plant_logging.py). ctypes cannot
+        # read the variadic arguments: the message is the format as the FMU passed it.
         self._callbacks = fmi2CallbackFunctions()
         self._callbacks.logger = fmi2CallbackLoggerTYPE(
             lambda env, instance, status, category, message: self._log(status, category, message))
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(ctypes.byref(self._callbacks))
 
         fmu = self._fmu = FMU2Slave(**args)
         fmu.instantiate(callbacks=self._callbacks, loggingOn=False)

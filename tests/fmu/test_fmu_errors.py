@@ -109,9 +109,9 @@ def test_wrong_instantiation_token_is_refused(fmu2_path, fmu3_path, version):
     fmu = cls(guid=wrong, unzipDirectory=extract(path),
               modelIdentifier=read_model_description(path).coSimulation.modelIdentifier)
     messages = []
-    # Our own logger, not FMPy's default callbacks: those go through FMPy's native logger proxy,
-    # which crashed this process once in six full-suite runs inside fmi2Instantiate (the same
-    # FMU logs errors through the callbacks below in every other test without a crash).
+    # Our own logger, to read the message back (FMPy's default one prints it). The crash once
+    # seen here with FMPy's defaults was FmuPlant taking over FMPy's process-wide logger proxy
+    # and freeing it (fixed; tests/cosim/test_cosim_plant_logging.py).
     if version == 2:
         callbacks = fmi2CallbackFunctions()
         callbacks.logger = fmi2CallbackLoggerTYPE(lambda env, name, status, cat, msg: messages.append(msg.decode()))
