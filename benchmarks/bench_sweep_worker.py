@@ -3,7 +3,7 @@
     python benchmarks/bench_sweep_worker.py [--processes 4] [--runs 24] [--duration 2.0] [--fmu PATH]
 
 No sweep machinery: the same ``run_point`` (controller.sweep.task) of the same points, one call
-at a time, timed inside the call, in three kinds of process:
+at a time, timed inside the call, in four settings:
   * a plain spawned process, the call in its main thread (the baseline);
   * a plain spawned process, the call in a second thread (the main thread waits);
   * a plain spawned process, the call in a second thread beside an asyncio loop in the main
@@ -53,8 +53,9 @@ def calls_in_a_thread(calls: list[tuple]) -> list[float]:
 
 def calls_beside_an_event_loop(calls: list[tuple]) -> list[float]:
     async def main():
-        loop, executor = asyncio.get_running_loop(), ThreadPoolExecutor(1)
-        return [await loop.run_in_executor(executor, timed_run_point, *call) for call in calls]
+        loop = asyncio.get_running_loop()
+        with ThreadPoolExecutor(1) as executor:
+            return [await loop.run_in_executor(executor, timed_run_point, *call) for call in calls]
     return asyncio.run(main())
 
 
@@ -81,14 +82,16 @@ def main(argv: list[str] | None = None) -> int:
     calls = [(p.scenario, str(spec.base), content, sha, str(args.fmu)) for p in points]
     calls = (calls * (args.runs // len(calls) + 1))[:args.runs]
 
-    kinds = {"plain process, main thread": [], "plain process, a second thread": [],
-             "plain process, thread beside asyncio": [],
-             "run-sweep worker, one task per run": []}
+    # kind -> the body a plain process runs, or None for a run-sweep worker
+    bodies = {"plain process, main thread": calls_in_main_thread,
+              "plain process, a second thread": calls_in_a_thread,
+              "plain process, thread beside asyncio": calls_beside_an_event_loop,
+              "run-sweep worker, one task per run": None}
+    kinds = {kind: [] for kind in bodies}
     for _ in range(args.processes):
         for kind, medians in kinds.items():
-            if kind.startswith("plain"):
-                body = (calls_in_main_thread if "main thread" in kind else
-                        calls_in_a_thread if "second thread" in kind else calls_beside_an_event_loop)
+            body = bodies[kind]
+            if body is not None:
                 with ProcessPoolExecutor(1, mp_context=get_context("spawn")) as pool:
                     pool.submit(body, calls[:2]).result()  # warm-up: imports, numba's cache, the FMU
                     medians.append(statistics.median(pool.submit(body, calls).result()))
