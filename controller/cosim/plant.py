@@ -43,6 +43,19 @@ def sha256(path: Path) -> str:
     return digest.hexdigest()
 
 
+def _holding_the_gil(function):
+    """The same C function, called without releasing the GIL (ctypes.PYFUNCTYPE).
+
+    ctypes releases and retakes the GIL around every call of a CDLL function, FMPy's kind. At
+    three calls per step of a few microseconds each, that costs ~5 % of a run alone; in a
+    thread beside an event loop (a Dask worker) every release also lets the loop cut in, and
+    the run waits for the GIL back (benchmarks/bench_sweep.py). The calls are short and do
+    not block, so holding the GIL is what a C extension would do; the FMU's logger callback
+    still works (ctypes callbacks re-enter a thread that holds the GIL)."""
+    prototype = ctypes.PYFUNCTYPE(function.restype, *function.argtypes)
+    return prototype(ctypes.cast(function, ctypes.c_void_p).value)
+
+
 class FmuPlant:
     """One instance of the plant FMU for one run, from t = 0.
 
@@ -131,7 +144,8 @@ class FmuPlant:
         fmu.enterInitializationMode()
         fmu.exitInitializationMode()
         comp = fmu.component
-        f_set, f_do, f_get = (fmu._functions[n] for n in ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal"))
+        f_set, f_do, f_get = (_holding_the_gil(fmu._functions[n])
+                              for n in ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal"))
         vr_in, vin, n_in = self._vr_in, self._in, len(self._in)
         vr_out, out, n_out = self._vr_out, self._out, len(self._out)
         self._set = lambda: f_set(comp, vr_in, n_in, vin)
@@ -152,7 +166,8 @@ class FmuPlant:
         fmu.enterInitializationMode(startTime=0.0, stopTime=stop_time)
         fmu.exitInitializationMode()
         inst = fmu.component
-        f_set, f_do, f_get = (fmu._functions[n] for n in ("fmi3SetFloat64", "fmi3DoStep", "fmi3GetFloat64"))
+        f_set, f_do, f_get = (_holding_the_gil(fmu._functions[n])
+                              for n in ("fmi3SetFloat64", "fmi3DoStep", "fmi3GetFloat64"))
         event, terminate, early = fmi3Boolean(), fmi3Boolean(), fmi3Boolean()
         last = fmi3Float64()
         flags = (ctypes.byref(event), ctypes.byref(terminate), ctypes.byref(early), ctypes.byref(last))

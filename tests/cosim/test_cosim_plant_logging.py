@@ -64,3 +64,20 @@ def test_a_percent_sign_in_a_message_reads_as_one(fmu2_path):
     with FmuPlant(fmu2_path, {}, stop_time=1.0, fmi=2) as plant:
         plant._log(3, b"logStatusError", b"step of 100%% refused")
         assert plant.messages[-1] == "step of 100% refused"
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_a_step_refused_inside_the_c_call_still_logs_its_reason(fmu2_path, fmu3_path, version):
+    """The stepper calls the FMU without releasing the GIL (ctypes.PYFUNCTYPE); the FMU's
+    logger callback, run from inside that call, still reaches the plant, and nothing is
+    left raised behind the call (ctypes checks the Python error state after it)."""
+    import ctypes
+
+    path = fmu2_path if version == 2 else fmu3_path
+    with FmuPlant(path, {}, stop_time=1.0, fmi=version) as plant:
+        assert all(f._flags_ & ctypes._FUNCFLAG_PYTHONAPI for f in plant._raw[:3])
+        step = plant.stepper()
+        assert len(step(0.0, 1e-3, 0.0, 0.0)) == len(plant.read_outputs())
+        with pytest.raises(FMICallException):
+            step(0.5, 1e-3, 0.0, 0.0)  # not the communication point the FMU is at
+        assert "Step" in plant.last_message, plant.messages
