@@ -10,6 +10,8 @@ from typing import Iterator
 import dask
 from distributed import Client, LocalCluster
 
+from controller.sweep.executor import LoopWaitsForShortRuns
+
 # Dask's housekeeping, tuned for a cluster whose only job is long CPU-bound tasks. The
 # nannies and the scheduler live in this process and every worker in its own; at the
 # defaults they burn ~35 ms/s here and ~24 ms/s per worker while idle, CPU that a 2-core
@@ -24,6 +26,12 @@ LOCAL_CLUSTER_CONFIG = {
     "distributed.admin.system-monitor.interval": "2s",
     # process memory as seen by the pause/kill limits: a run holds a few MB
     "distributed.worker.memory.monitor-interval": "1s",
+    # a worker holds its running point and two more (Dask: one more than its threads). Its
+    # event loop waits during short runs (controller.sweep.executor), so a finished point is
+    # reported up to one point late: with one spare it sometimes ran dry, and with every
+    # task sent at once (inf) one worker got a whole batch that stealing, which needs the
+    # busy worker's loop, moved ~0.3 s later (~15 % of the time idle with 2 workers)
+    "distributed.scheduler.worker-saturation": 3.0,
 }
 
 
@@ -40,7 +48,8 @@ def sweep_client(scheduler: str | None = None, workers: int | None = None,
     With a scheduler address: connect to that cluster and start nothing (``workers`` = wait
     until that many workers have joined). Without: a LocalCluster of ``workers`` (default: one
     per core) single-threaded worker processes, stopped on exit. One thread per process
-    because a run is pure-Python CPU work that the GIL would serialise.
+    because a run is pure-Python CPU work that the GIL would serialise; the worker's event
+    loop waits while a short run goes on (:mod:`controller.sweep.executor`).
     """
     address = scheduler_address(scheduler)
     if address:
@@ -54,4 +63,5 @@ def sweep_client(scheduler: str | None = None, workers: int | None = None,
             LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                          dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as client:
+        client.register_plugin(LoopWaitsForShortRuns())
         yield client

@@ -1,0 +1,60 @@
+"""How a worker of the local cluster runs a point: in its task thread, with the event loop
+waiting for it (up to a budget) instead of running beside it.
+
+Dask runs a task in a thread while the worker's event loop goes on in the main thread. Each
+task costs the loop ~5 ms of Python here (messages to the scheduler and the client), and done
+beside the run that work contends for the GIL with it: a Fig. 11 run of 0.1 s took 8-13 %
+longer in a worker than alone, against 1-3 % when the loop waits (benchmarks/bench_sweep.py).
+Waiting moves the loop's work into the gap between two points instead, where it costs its
+own time only.
+
+A waiting loop answers nobody: not the scheduler's heartbeat check, not a client asking for a
+result. So it waits at most ``budget`` seconds per point; a longer run goes on beside the loop
+as Dask would run it, and the worker stays as responsive as Dask expects.
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import wait
+
+from distributed import WorkerPlugin
+from distributed.threadpoolexecutor import ThreadPoolExecutor
+
+LOOP_WAIT_BUDGET_S = 2.0  # well inside Dask's timeouts (connect 30 s, worker TTL 5 min)
+
+
+class LoopWaitsThreadPoolExecutor(ThreadPoolExecutor):
+    """Dask's own task thread pool, whose ``submit`` returns once the call is done or
+    ``budget`` seconds have passed, whichever comes first. ``submit`` is called from the
+    worker's event loop, which therefore waits (without the GIL) while a short run goes on.
+
+    The class name must contain "ThreadPoolExecutor": that is how a Dask worker decides to
+    run a task with its thread state and context (``get_worker()`` inside the task)."""
+
+    def __init__(self, *args, budget: float = LOOP_WAIT_BUDGET_S, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.budget = budget
+
+    def submit(self, fn, /, *args, **kwargs):
+        future = super().submit(fn, *args, **kwargs)
+        wait([future], timeout=self.budget)
+        return future
+
+
+class LoopWaitsForShortRuns(WorkerPlugin):
+    """Replace each worker's default executor by a :class:`LoopWaitsThreadPoolExecutor` of as many
+    threads (registered with the scheduler, so a restarted worker gets it too)."""
+
+    name = "twolink-loop-waits-for-short-runs"
+
+    def __init__(self, budget: float = LOOP_WAIT_BUDGET_S):
+        self.budget = budget
+
+    def setup(self, worker) -> None:
+        old = worker.executors["default"]
+        if isinstance(old, LoopWaitsThreadPoolExecutor):  # registered again: a new budget
+            old.budget = self.budget
+            return
+        worker.executors["default"] = LoopWaitsThreadPoolExecutor(
+            worker.state.nthreads, thread_name_prefix="Dask-Default-Threads", budget=self.budget)
+        old.shutdown(wait=False)
