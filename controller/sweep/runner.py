@@ -113,8 +113,9 @@ def _run_points(client: Client, spec: SweepSpec, todo: list[Point],
     by_key: dict[str, Point] = {}
 
     def window() -> int:
-        # Bound what sits in the scheduler: enough to keep every thread busy, not a million.
-        return max(8, 4 * sum(client.nthreads().values()))
+        # Bound what sits in the scheduler: enough to keep every thread busy, not a million;
+        # refilled at half, so that a worker still has several points queued meanwhile
+        return max(16, 8 * sum(client.nthreads().values()))
 
     def submit_more(limit: int) -> None:
         # Refill in batches, not one task per finished one: each submission is one graph
