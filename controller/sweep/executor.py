@@ -2,11 +2,11 @@
 waiting for it (up to a budget) instead of running beside it.
 
 Dask runs a task in a thread while the worker's event loop goes on in the main thread. Each
-task costs the loop ~5 ms of Python here (messages to the scheduler and the client), and done
-beside the run that work contends for the GIL with it: a Fig. 11 run of 0.1 s took 8-13 %
-longer in a worker than alone, against 1-3 % when the loop waits (benchmarks/bench_sweep.py).
-Waiting moves the loop's work into the gap between two points instead, where it costs its
-own time only.
+task costs the loop ~3 ms of Python here (messages to the scheduler and the client), and done
+beside the run that work contends with it for the GIL: a Fig. 11 run of 0.1 s took 5-8 %
+longer beside the loop than with the loop stopped, in the same worker process, and -0.3 to
++3.3 % when the loop waits (benchmarks/bench_sweep_worker.py). Waiting moves the loop's work
+into the gap between two points instead, where it costs its own time only.
 
 A waiting loop answers nobody: not the scheduler's heartbeat check, not a client asking for a
 result. So it waits at most ``budget`` seconds per point; a longer run goes on beside the loop
@@ -58,3 +58,9 @@ class LoopWaitsForShortRuns(WorkerPlugin):
         worker.executors["default"] = LoopWaitsThreadPoolExecutor(
             worker.state.nthreads, thread_name_prefix="Dask-Default-Threads", budget=self.budget)
         old.shutdown(wait=False)
+
+
+def dask_setup(worker) -> None:
+    """Dask's preload hook, for workers started elsewhere:
+    ``dask worker ADDRESS --nthreads 1 --preload controller.sweep.executor``."""
+    LoopWaitsForShortRuns().setup(worker)

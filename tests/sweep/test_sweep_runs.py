@@ -120,14 +120,15 @@ def _free_port() -> int:
 
 @pytest.fixture()
 def external_cluster(tmp_path):
-    """A scheduler and one single-threaded worker, started as `dask` subprocesses."""
+    """A scheduler and one single-threaded worker, started as `dask` subprocesses, the worker
+    with the preload that the README gives (controller.sweep.executor)."""
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
     procs = [subprocess.Popen([str(BIN / "dask"), "scheduler", "--host", "127.0.0.1", "--port", str(port),
                                "--no-dashboard"], stdout=subprocess.DEVNULL,
                               stderr=open(tmp_path / "scheduler.log", "w"))]
     procs.append(subprocess.Popen([str(BIN / "dask"), "worker", address, "--nworkers", "1", "--nthreads", "1",
-                                   "--no-dashboard", "--listen-address", f"tcp://127.0.0.1:{_free_port()}",
+                                   "--preload", "controller.sweep.executor", "--no-dashboard", "--listen-address", f"tcp://127.0.0.1:{_free_port()}",
                                    "--local-directory", str(tmp_path / "worker")],
                                   stdout=subprocess.DEVNULL, stderr=open(tmp_path / "worker.log", "w")))
     try:
@@ -158,11 +159,13 @@ def test_sweep_runs_on_a_cluster_started_elsewhere_and_its_scheduler_sees_the_ta
 
     with Client(external_cluster, timeout=60) as client:
         workers = list(client.scheduler_info()["workers"])
+        executors = client.run(lambda dask_worker: type(dask_worker.executors["default"]).__name__)
         seen = client.run_on_scheduler(
             lambda dask_scheduler: sorted({str(t[0]) for t in dask_scheduler.transition_log}))
     hashes = [p.hash for p in resolve_points(load_sweep_file(SMOKE))]
     assert sorted(f"run_point-{h}" for h in hashes) == [k for k in seen if k.startswith("run_point-")]
     assert set(table["worker"]) == set(workers)  # all ran on the one worker we started
+    assert list(executors.values()) == ["LoopWaitsThreadPoolExecutor"]  # the preload took
 
 
 def _journal_lines(path: Path) -> list[dict]:
