@@ -1,31 +1,31 @@
-"""Where a sweep's in-task overhead comes from: one run in a Dask worker against one run alone.
+"""Where a sweep's per-point overhead sits in a worker: the same runs in the same worker process,
+run three ways.
 
-    python benchmarks/bench_sweep_worker.py [--processes 4] [--runs 24] [--duration 2.0] [--fmu PATH]
+    python benchmarks/bench_sweep_worker.py [--clusters 4] [--rounds 2] [--points 32] [--duration 2.0] [--fmu PATH]
 
-No sweep machinery: the same ``run_point`` (controller.sweep.task) of the same points, one call
-at a time, timed inside the call, in four settings:
-  * a plain spawned process, the call in its main thread (the baseline);
-  * a plain spawned process, the call in a second thread (the main thread waits);
-  * a plain spawned process, the call in a second thread beside an asyncio loop in the main
-    thread (how a Dask worker runs a task, without Dask);
-  * a worker of the local cluster that run-sweep starts (``sweep_client(workers=1)``), one
-    task per call, submitted one after the other (nothing else runs meanwhile).
-Two identical Python processes can differ by ~5 % for good (memory layout, hash seed), so each
-kind is started ``--processes`` times afresh, warmed up, and timed over ``--runs`` calls; the
-kinds take turns. Prints, per kind, the median over its processes of each process's median.
+Each of ``--clusters`` fresh local clusters (``sweep_client(workers=1)``, as run-sweep starts
+it) gets, ``--rounds`` times and in turn:
+  * **loop stopped** (the baseline): ``client.run`` calls ``run_point`` for each point in the
+    worker's main thread, so its event loop does nothing meanwhile;
+  * **Dask's thread pool**: one task per point on a stock ``ThreadPoolExecutor`` of the
+    worker (how Dask runs tasks: the event loop goes on beside the run);
+  * **run-sweep's executor**: one task per point on the worker's default executor, which
+    run-sweep replaces (``controller.sweep.executor``: the loop waits for a short run).
+The tasks are submitted and collected as ``run-sweep`` does: a window of futures, each result
+fetched when it finishes. Comparing within one process removes the ~5 % by which two identical
+processes can differ. Printed, per way: the median of the runs' own clocks, and the median
+cycle from the start of one run to the start of the next on the worker (the run plus the
+worker's work between two points), each against the baseline's run.
 """
 
 from __future__ import annotations
 
 import argparse
-import asyncio
 import hashlib
 import statistics
 import sys
 import tempfile
 import time
-from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
-from multiprocessing import get_context
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -33,36 +33,59 @@ sys.path.insert(0, str(REPO / "benchmarks"))
 from bench_sweep import _sweep_file  # noqa: E402  (the same points as bench_sweep.py)
 
 
-def timed_run_point(scenario, source, fmu, sha, path) -> float:
+def timed_point(*call) -> tuple[float, float]:
+    """(wall-clock start, own run time) of one run_point call."""
     from controller.sweep.task import run_point
 
-    start = time.perf_counter()
-    result = run_point(scenario, source, fmu, sha, path, False)
+    start = time.time()
+    result = run_point(*call)
     assert result["status"] == "ok", result
-    return time.perf_counter() - start
+    return start, result["task_time_s"]
 
 
-def calls_in_main_thread(calls: list[tuple]) -> list[float]:
-    return [timed_run_point(*call) for call in calls]
+def in_main_thread(calls: list[tuple], dask_worker=None) -> list[tuple[float, float]]:
+    fmu_key = calls[0][2]
+    return [timed_point(c[0], c[1], dask_worker.data[fmu_key], *c[3:]) for c in calls]
 
 
-def calls_in_a_thread(calls: list[tuple]) -> list[float]:
-    with ThreadPoolExecutor(1) as executor:
-        return [executor.submit(timed_run_point, *call).result() for call in calls]
+def add_stock_executor(dask_worker) -> None:
+    from distributed.threadpoolexecutor import ThreadPoolExecutor
+    dask_worker.executors["stock"] = ThreadPoolExecutor(1, thread_name_prefix="stock")
 
 
-def calls_beside_an_event_loop(calls: list[tuple]) -> list[float]:
-    async def main():
-        loop = asyncio.get_running_loop()
-        with ThreadPoolExecutor(1) as executor:
-            return [await loop.run_in_executor(executor, timed_run_point, *call) for call in calls]
-    return asyncio.run(main())
+def as_tasks(client, calls: list[tuple], executor: str | None) -> list[tuple[float, float]]:
+    import dask
+    from distributed import as_completed
+
+    window, queue, done = 16, iter(calls), []
+    running = as_completed()
+
+    def submit_more():
+        batch = [c for _, c in zip(range(window - running.count()), queue)]
+        if batch:
+            with dask.annotate(**({"executor": executor} if executor else {})):
+                for future in client.map(timed_point, *zip(*batch), pure=False):
+                    running.add(future)
+
+    submit_more()
+    for future in running:
+        done.append(future.result())
+        future.release()
+        if running.count() <= window // 2:
+            submit_more()
+    return done
+
+
+def cycles(timings: list[tuple[float, float]]) -> list[float]:
+    starts = sorted(start for start, _ in timings)
+    return [b - a for a, b in zip(starts, starts[1:])]
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--processes", type=int, default=4)
-    parser.add_argument("--runs", type=int, default=24)
+    parser.add_argument("--clusters", type=int, default=4)
+    parser.add_argument("--rounds", type=int, default=2)
+    parser.add_argument("--points", type=int, default=32)
     parser.add_argument("--duration", type=float, default=2.0)
     parser.add_argument("--fmu", type=Path, default=None, help="default: fmu_src.build.ensure_fmu(2)")
     args = parser.parse_args(argv)
@@ -77,40 +100,38 @@ def main(argv: list[str] | None = None) -> int:
     content = args.fmu.read_bytes()
     sha = hashlib.sha256(content).hexdigest()
     with tempfile.TemporaryDirectory(prefix="bench-worker-") as tmp:
-        spec = load_sweep_file(_sweep_file(Path(tmp), 8, args.duration))
+        spec = load_sweep_file(_sweep_file(Path(tmp), args.points, args.duration))
     points = resolve_points(spec)
-    calls = [(p.scenario, str(spec.base), content, sha, str(args.fmu)) for p in points]
-    calls = (calls * (args.runs // len(calls) + 1))[:args.runs]
 
-    # kind -> the body a plain process runs, or None for a run-sweep worker
-    bodies = {"plain process, main thread": calls_in_main_thread,
-              "plain process, a second thread": calls_in_a_thread,
-              "plain process, thread beside asyncio": calls_beside_an_event_loop,
-              "run-sweep worker, one task per run": None}
-    kinds = {kind: [] for kind in bodies}
-    for _ in range(args.processes):
-        for kind, medians in kinds.items():
-            body = bodies[kind]
-            if body is not None:
-                with ProcessPoolExecutor(1, mp_context=get_context("spawn")) as pool:
-                    pool.submit(body, calls[:2]).result()  # warm-up: imports, numba's cache, the FMU
-                    medians.append(statistics.median(pool.submit(body, calls).result()))
-            else:
-                with sweep_client(workers=1) as client:
-                    shipped = client.scatter(content, broadcast=True, hash=True)
-                    def run(call):
-                        return client.submit(timed_run_point, call[0], call[1], shipped, *call[3:],
-                                             pure=False).result()
-                    [run(call) for call in calls[:2]]
-                    medians.append(statistics.median(run(call) for call in calls))
+    ways = {"loop stopped (worker's main thread)": None,
+            "Dask's thread pool, loop beside the run": "stock",
+            "run-sweep's executor, loop waits": "default"}
+    runs = {way: [] for way in ways}
+    cycle = {way: [] for way in ways}
+    for _ in range(args.clusters):
+        with sweep_client(workers=1) as client:
+            client.run(add_stock_executor)
+            fmu = client.scatter(content, broadcast=True, hash=True)
+            calls = [(p.scenario, str(spec.base), fmu, sha, str(args.fmu), False) for p in points]
+            for executor in ("stock", "default"):  # warm-up: imports, numba's cache, the FMU
+                as_tasks(client, calls[:2], executor)
+            for _ in range(args.rounds):
+                for way, executor in ways.items():
+                    if executor is None:
+                        timings = next(iter(client.run(in_main_thread, [(c[0], c[1], fmu.key, *c[3:])
+                                                                        for c in calls]).values()))
+                    else:
+                        timings = as_tasks(client, calls, executor)
+                    runs[way] += [own for _, own in timings]
+                    cycle[way] += cycles(timings)
 
-    base = statistics.median(kinds["plain process, main thread"])
-    print(f"Fig. 11 at {args.duration:g} s: run_point, median over {args.processes} fresh processes "
-          f"of each one's median of {args.runs} runs")
-    for kind, medians in kinds.items():
-        mid = statistics.median(medians)
-        print(f"{kind:38s}{mid:9.4f} s  ({100 * (mid / base - 1):+5.1f} %)   per process: "
-              + " ".join(f"{m:.4f}" for m in medians))
+    base = statistics.median(runs["loop stopped (worker's main thread)"])
+    print(f"Fig. 11 at {args.duration:g} s, {args.points} points, {args.clusters} clusters x {args.rounds} rounds;"
+          f" medians, against the run with the loop stopped ({base:.4f} s)")
+    print(f"{'':42s}{'run':>10s}{'':9s}{'cycle':>10s}")
+    for way in ways:
+        run, cyc = statistics.median(runs[way]), statistics.median(cycle[way])
+        print(f"{way:42s}{run:10.4f} ({100 * (run / base - 1):+5.1f} %){cyc:10.4f} ({100 * (cyc / base - 1):+5.1f} %)")
     return 0
 
 
