@@ -5,20 +5,23 @@
 Each repeat, for 1 and then 2 workers, starts fresh (not timed, and warmed up): a plain
 process pool of that many processes (no Dask, no sweep) and the local cluster that
 run-sweep starts (``controller.sweep.cluster.sweep_client``, single-threaded worker
-processes). It runs the same ``--points`` points (distinct alpha values) first on the pool,
-then as a sweep, back to back so that a change of machine load hits both alike: on the
-pool, ``run_scenario`` of each point (the point's own run time, and what the machine allows
-with 2 processes); as a sweep, into a fresh folder, timed from the call of ``run_sweep`` to
-its return (resolving the points, shipping the FMU, running, journaling, writing the
-tables).
-Overhead per point = sweep time / points (1 worker) - own run time (1-process pool), the
-median of that difference over the repeats (paired), split into the part outside the
-tasks (sweep time - the tasks' own clocks) and inside them; target under 5 % of the own run
-time, and >= 1.8x points per minute from 1 to 2 workers. Medians over the repeats."""
+processes). It runs the same ``--points`` points (distinct alpha values, resolved as the
+sweep resolves them) first on the pool, then as a sweep, back to back so that a change of
+machine load hits both alike: on the pool, ``run_point`` of each point, the function a sweep
+task runs, whose own clock is the point's own run time (and the pool's wall time what the
+machine allows with 2 processes); as a sweep, into a fresh folder, timed from the call of
+``run_sweep`` to its return (resolving the points, shipping the FMU, running, journaling,
+writing the tables).
+Overhead per point = sweep time / points (1 worker) - the points' own run time (1-process
+pool), the median of that difference over the repeats (paired), split into the part outside
+the tasks (sweep time - the tasks' own clocks) and inside them (a run in a worker against the
+same run in the pool's process); target under 5 % of the own run time, and >= 1.8x points per
+minute from 1 to 2 workers. Medians over the repeats."""
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import statistics
 import sys
 import tempfile
@@ -39,25 +42,30 @@ def _sweep_file(folder: Path, points: int, duration: float) -> Path:
     return path
 
 
-def _scenario(duration: float, alpha: float):
-    from controller.cosim import load_scenario, override
+def _points(folder: Path, points: int, duration: float) -> tuple[Path, list[tuple]]:
+    """The sweep file, and its points as the arguments of run_point (minus the FMU)."""
+    from controller.sweep.points import resolve_points
+    from controller.sweep.spec import load_sweep_file
 
-    return override(load_scenario(FIG11), {"run.duration": duration, "run.settling_time": duration / 2,
-                                           "controller.alpha": alpha})
-
-
-def _plain_run(duration: float, alpha: float, fmu: str) -> None:
-    from controller.cosim import run_scenario
-
-    run_scenario(_scenario(duration, alpha), None, fmu_path=fmu, logs=False)
+    sweep = _sweep_file(folder, points, duration)
+    spec = load_sweep_file(sweep)
+    return sweep, [(p.scenario, str(spec.base)) for p in resolve_points(spec)]
 
 
-def plain_pool_seconds(workers: int, duration: float, points: int, fmu: Path, pool) -> float:
-    """The same points on a plain process pool (no Dask, no sweep): what the machine allows."""
+def own_run(scenario: dict, source: str, fmu: str, sha: str) -> float:
+    """One point as a sweep task runs it (controller.sweep.task.run_point); its own clock."""
+    from controller.sweep.task import run_point
+
+    result = run_point(scenario, source, b"", sha, fmu, False)
+    assert result["status"] == "ok", result
+    return result["task_time_s"]
+
+
+def plain_pool(pool, calls: list[tuple], fmu: Path, sha: str) -> tuple[float, float]:
+    """The points on a plain process pool (no Dask, no sweep): (wall time, sum of own clocks)."""
     start = time.perf_counter()
-    list(pool.map(_plain_run, [duration] * points, [50.0 + 10.0 * i for i in range(points)],
-                  [str(fmu)] * points))
-    return time.perf_counter() - start
+    own = list(pool.map(own_run, *zip(*calls), [str(fmu)] * len(calls), [sha] * len(calls)))
+    return time.perf_counter() - start, sum(own)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -75,12 +83,13 @@ def main(argv: list[str] | None = None) -> int:
         from fmu_src.build import ensure_fmu
         args.fmu = ensure_fmu(2, build_dir=REPO / "build")
 
+    sha = hashlib.sha256(args.fmu.read_bytes()).hexdigest()
     sweep_s = {1: [], 2: []}
     plain_s = {1: [], 2: []}
-    outside_s = []
+    own_s, outside_s = [], []
     with tempfile.TemporaryDirectory(prefix="bench-sweep-") as tmp:
         scratch = Path(tmp)
-        sweep = _sweep_file(scratch, args.points, args.duration)
+        sweep, calls = _points(scratch, args.points, args.duration)
         for r in range(args.repeats):
             for workers in (1, 2):
                 # Fresh processes every repeat: two identical Python processes can differ by
@@ -90,27 +99,29 @@ def main(argv: list[str] | None = None) -> int:
                 with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool, \
                         sweep_client(workers=workers) as client:
                     # warm-up, not timed: imports, numba's cache and the FMU in every process
-                    list(pool.map(_plain_run, [args.duration] * workers * 2, [50.0] * workers * 2,
-                                  [str(args.fmu)] * workers * 2))
+                    plain_pool(pool, calls[:1] * workers * 2, args.fmu, sha)
                     run_sweep(sweep, scratch / f"warm{workers}r{r}", client=client, fmu_path=args.fmu,
                               progress=False)
-                    plain_s[workers].append(plain_pool_seconds(workers, args.duration, args.points, args.fmu, pool))
+                    wall, own = plain_pool(pool, calls, args.fmu, sha)
+                    plain_s[workers].append(wall)
                     start = time.perf_counter()
                     outcome = run_sweep(sweep, scratch / f"w{workers}r{r}", client=client,
                                         fmu_path=args.fmu, progress=False)
                     sweep_s[workers].append(time.perf_counter() - start)
                 assert outcome.counts.get("ok", 0) == outcome.points, outcome.counts
-                if workers == 1:  # time of the sweep outside the tasks, per point
+                if workers == 1:  # the points' own run time, and the sweep's time outside the tasks
+                    own_s.append(own)
                     outside_s.append((sweep_s[1][-1] - outcome.table["task_time_s"].sum()) / args.points)
 
     def per_minute(seconds: list[float]) -> float:
         return args.points / statistics.median(seconds) * 60.0
 
-    own = statistics.median(plain_s[1]) / args.points
+    own = statistics.median(own_s) / args.points
     per_point = statistics.median(sweep_s[1]) / args.points
     # paired by repeat (sweep and pool ran back to back), so that load bursts of other
     # processes on the machine cancel as far as they can
-    overhead = statistics.median((a - b) / args.points for a, b in zip(sweep_s[1], plain_s[1]))
+    paired = [(a - b) / args.points for a, b in zip(sweep_s[1], own_s)]
+    overhead = statistics.median(paired)
     outside = statistics.median(outside_s)
     rate = {w: per_minute(t) for w, t in sweep_s.items()}
     plain = {w: per_minute(t) for w, t in plain_s.items()}
@@ -118,20 +129,20 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'':40s}{'1 worker':>10s}{'2 workers':>11s}{'speed-up':>10s}")
     print(f"{'run-sweep, points per minute':40s}{rate[1]:10.1f}{rate[2]:11.1f}{rate[2] / rate[1]:9.2f}x  (target >= 1.8x)")
     print(f"{'baseline: plain process pool, points/min':40s}{plain[1]:10.1f}{plain[2]:11.1f}{plain[2] / plain[1]:9.2f}x  (no Dask)")
-    print(f"{'own run time of a point (s)':40s}{own:10.4f}   (1-process pool)")
+    print(f"{'own run time of a point (s)':40s}{own:10.4f}   (run_point's own clock, 1-process pool)")
     print(f"{'sweep time per point, 1 worker (s)':40s}{per_point:10.4f}")
     print(f"{'overhead per point (s)':40s}{overhead:10.4f}   ({100 * overhead / own:.1f} % of the own run, target < 5 %;"
           " median of the paired differences)")
     print(f"{'  of it outside the tasks (s)':40s}{outside:10.4f}   ({100 * outside / own:.1f} %: worker between tasks, client,"
           " scheduler, journal)")
     print(f"{'  of it inside the tasks (s)':40s}{overhead - outside:10.4f}   ({100 * (overhead - outside) / own:.1f} %: "
-          "a run in a worker process vs alone)")
-    spread = statistics.quantiles([(a - b) / args.points / own * 100 for a, b in zip(sweep_s[1], plain_s[1])], n=4)
+          "a run in a worker vs in the pool's process)")
+    spread = statistics.quantiles([d / own * 100 for d in paired], n=4)
     print(f"{'  paired overhead, quartiles (%)':40s}{spread[0]:10.1f}{spread[2]:11.1f}")
     print("per repeat, s per point:", "; ".join(
         f"{name} " + " ".join(f"{t / args.points:.3f}" for t in times)
         for name, times in (("sweep1", sweep_s[1]), ("pool1", plain_s[1]),
-                            ("sweep2", sweep_s[2]), ("pool2", plain_s[2]))))
+                            ("sweep2", sweep_s[2]), ("pool2", plain_s[2]), ("own1", own_s))))
     return 0
 
 
