@@ -1,8 +1,9 @@
 """Sweeps: many variants of one scenario, one Dask task per run (``run-sweep``).
 
 ``spec`` reads and checks the sweep file, ``points`` generates, resolves and hashes its points,
-``store`` journals results and writes the tables, ``task`` is what a worker runs, ``cluster``
-picks the Dask cluster, ``runner`` ties them together, ``cli`` is the command.
+``store`` journals results and writes the tables, ``task`` is what a worker runs, ``executor``
+how a local worker runs it (its event loop waits), ``cluster`` picks the Dask cluster,
+``runner`` ties them together, ``cli`` is the command.
 """
 
 from controller.sweep.spec import SweepError, SweepSpec, load_sweep_file, parse_sweep
