@@ -30,22 +30,16 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "benchmarks"))
-from bench_sweep import _sweep_file  # noqa: E402  (the same points as bench_sweep.py)
+from bench_sweep import _points, own_run  # noqa: E402  (the same points and call as bench_sweep.py)
 
 
 def timed_point(*call) -> tuple[float, float]:
     """(wall-clock start, own run time) of one run_point call."""
-    from controller.sweep.task import run_point
-
-    start = time.time()
-    result = run_point(*call)
-    assert result["status"] == "ok", result
-    return start, result["task_time_s"]
+    return time.time(), own_run(*call)
 
 
-def in_main_thread(calls: list[tuple], dask_worker=None) -> list[tuple[float, float]]:
-    fmu_key = calls[0][2]
-    return [timed_point(c[0], c[1], dask_worker.data[fmu_key], *c[3:]) for c in calls]
+def in_main_thread(calls: list[tuple]) -> list[tuple[float, float]]:
+    return [timed_point(*call) for call in calls]
 
 
 def add_stock_executor(dask_worker) -> None:
@@ -91,17 +85,14 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     from controller.sweep.cluster import sweep_client
-    from controller.sweep.points import resolve_points
-    from controller.sweep.spec import load_sweep_file
 
     if args.fmu is None:
         from fmu_src.build import ensure_fmu
         args.fmu = ensure_fmu(2, build_dir=REPO / "build")
-    content = args.fmu.read_bytes()
-    sha = hashlib.sha256(content).hexdigest()
+    sha = hashlib.sha256(args.fmu.read_bytes()).hexdigest()
     with tempfile.TemporaryDirectory(prefix="bench-worker-") as tmp:
-        spec = load_sweep_file(_sweep_file(Path(tmp), args.points, args.duration))
-    points = resolve_points(spec)
+        _, points = _points(Path(tmp), args.points, args.duration)
+    calls = [(scenario, source, str(args.fmu), sha) for scenario, source in points]
 
     ways = {"loop stopped (worker's main thread)": None,
             "Dask's thread pool, loop beside the run": "stock",
@@ -111,15 +102,12 @@ def main(argv: list[str] | None = None) -> int:
     for _ in range(args.clusters):
         with sweep_client(workers=1) as client:
             client.run(add_stock_executor)
-            fmu = client.scatter(content, broadcast=True, hash=True)
-            calls = [(p.scenario, str(spec.base), fmu, sha, str(args.fmu), False) for p in points]
             for executor in ("stock", "default"):  # warm-up: imports, numba's cache, the FMU
                 as_tasks(client, calls[:2], executor)
             for _ in range(args.rounds):
                 for way, executor in ways.items():
                     if executor is None:
-                        timings = next(iter(client.run(in_main_thread, [(c[0], c[1], fmu.key, *c[3:])
-                                                                        for c in calls]).values()))
+                        timings = next(iter(client.run(in_main_thread, calls).values()))
                     else:
                         timings = as_tasks(client, calls, executor)
                     runs[way] += [own for _, own in timings]
