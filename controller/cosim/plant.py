@@ -47,11 +47,12 @@ def _holding_the_gil(function):
     """The same C function, called without releasing the GIL (ctypes.PYFUNCTYPE).
 
     ctypes releases and retakes the GIL around every call of a CDLL function, FMPy's kind. At
-    three calls per step of a few microseconds each, that costs ~5 % of a run alone; in a
-    thread beside an event loop (a Dask worker) every release also lets the loop cut in, and
-    the run waits for the GIL back (benchmarks/bench_sweep.py). The calls are short and do
-    not block, so holding the GIL is what a C extension would do; the FMU's logger callback
-    still works (ctypes callbacks re-enter a thread that holds the GIL)."""
+    three calls per step of a few microseconds each, that cost ~5 % of a Fig. 11 run here
+    (the bare FMU loop of benchmarks/bench_scenario.py went from 2.95 to 2.64 us per step); in
+    a thread beside an event loop (a Dask worker) every release also lets the loop cut in, and
+    the run waits for the GIL back. The calls are short and do not block, so holding the GIL
+    is what a C extension would do; the FMU's logger callback still works (ctypes callbacks
+    re-enter a thread that holds the GIL)."""
     prototype = ctypes.PYFUNCTYPE(function.restype, *function.argtypes)
     return prototype(ctypes.cast(function, ctypes.c_void_p).value)
 

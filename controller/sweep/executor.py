@@ -8,9 +8,10 @@ longer beside the loop than with the loop stopped, in the same worker process, a
 +3.3 % when the loop waits (benchmarks/bench_sweep_worker.py). Waiting moves the loop's work
 into the gap between two points instead, where it costs its own time only.
 
-A waiting loop answers nobody: not the scheduler's heartbeat check, not a client asking for a
-result. So it waits at most ``budget`` seconds per point; a longer run goes on beside the loop
-as Dask would run it, and the worker stays as responsive as Dask expects.
+A waiting loop does nothing else: no heartbeat to the scheduler, no answer to a client asking
+for a result. So it waits at most ``budget`` seconds per point; a longer run goes on beside the
+loop as Dask would run it, and the worker stays as responsive as Dask expects. Only workers of
+one thread take it: with more, the loop would wait on one thread's run before starting the next.
 """
 
 from __future__ import annotations
@@ -51,6 +52,8 @@ class LoopWaitsForShortRuns(WorkerPlugin):
         self.budget = budget
 
     def setup(self, worker) -> None:
+        if worker.state.nthreads != 1:  # Dask's pool keeps its threads running side by side
+            return
         old = worker.executors["default"]
         if isinstance(old, LoopWaitsThreadPoolExecutor):  # registered again: a new budget
             old.budget = self.budget

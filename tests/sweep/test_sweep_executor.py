@@ -59,6 +59,16 @@ def test_the_worker_loop_waits_during_a_short_run_and_not_past_the_budget():
         assert ran < end - 1.0  # long run: the loop went on after ~0.3 s, beside it
 
 
+def test_a_worker_of_several_threads_keeps_dasks_pool():
+    from distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=":0") as cluster, \
+            Client(cluster) as client:
+        client.register_plugin(LoopWaitsForShortRuns())
+        kinds = client.run(lambda dask_worker: type(dask_worker.executors["default"]).__name__)
+    assert list(kinds.values()) == ["ThreadPoolExecutor"]
+
+
 def test_a_sweep_on_the_local_cluster_survives_a_killed_worker(tmp_path, fmu2_path):
     from controller.sweep.cluster import sweep_client
     from controller.sweep.runner import run_sweep
