@@ -139,25 +139,23 @@ def _run_points(client: Client, spec: SweepSpec, todo: list[Point],
     tables_at, table_every = time.monotonic(), TABLE_EVERY_S
     try:
         submit_more(limit)
-        for future in running:
-            point = by_key.pop(future.key)
-            try:
-                result = future.result()
-            except FutureCancelledError:
-                raise  # the client lost the cluster: not a result of this point
-            except Exception as err:  # e.g. KilledWorker: the task killed workers too often
-                result = {"status": "failed", "reason": f"{type(err).__name__}: {err}".replace("\n", " "),
-                          "summary": {}, "files": {}, "worker": "", "task_time_s": float("nan")}
-            future.release()
-            files = result.pop("files", {})
-            if files:
-                store.write_point_files(point, files)
-            store.append({"hash": point.hash, "index": point.index, "values": point.values,
-                          **result, "finished_at": time.time()})
-            outcome.counts[result["status"]] += 1
-            if bar is not None:
-                bar.set_postfix(_postfix(outcome.counts), refresh=False)
-                bar.update(1)
+        # Every result finished by now, fetched in one request per worker: a worker answers
+        # only between two runs, so a client that fell behind (an fsync, a table written)
+        # would otherwise catch up by one result per run. With 2 workers on 2 cores, 2 or 3
+        # results come together more often than one alone.
+        for batch in running.batches():
+            for future, result in zip(batch, _results(client, batch)):
+                point = by_key.pop(future.key)
+                future.release()
+                files = result.pop("files", {})
+                if files:
+                    store.write_point_files(point, files)
+                store.append({"hash": point.hash, "index": point.index, "values": point.values,
+                              **result, "finished_at": time.time()})
+                outcome.counts[result["status"]] += 1
+                if bar is not None:
+                    bar.set_postfix(_postfix(outcome.counts), refresh=False)
+                    bar.update(1)
             now = time.monotonic()
             if now - limit_at > 10.0:
                 limit, limit_at = window(), now
@@ -171,6 +169,27 @@ def _run_points(client: Client, spec: SweepSpec, todo: list[Point],
         if bar is not None:
             bar.close()
         running.clear()
+
+
+def _results(client: Client, futures: list) -> list[dict]:
+    """The results of finished futures, fetched together; a task that ended in an error (e.g.
+    KilledWorker: it killed workers too often) becomes a ``failed`` result of its point."""
+    try:
+        return client.gather(futures)
+    except FutureCancelledError:
+        raise  # the client lost the cluster: not a result of these points
+    except Exception:
+        pass  # one of them failed: take each on its own
+    results = []
+    for future in futures:
+        try:
+            results.append(future.result())
+        except FutureCancelledError:
+            raise
+        except Exception as err:
+            results.append({"status": "failed", "reason": f"{type(err).__name__}: {err}".replace("\n", " "),
+                            "summary": {}, "files": {}, "worker": "", "task_time_s": float("nan")})
+    return results
 
 
 def _postfix(counts: Counter) -> dict:

@@ -69,16 +69,21 @@ def test_a_worker_of_several_threads_keeps_dasks_pool():
     assert list(kinds.values()) == ["ThreadPoolExecutor"]
 
 
-def test_a_sweep_on_the_local_cluster_survives_a_killed_worker(tmp_path, fmu2_path):
+def _sweep_with_a_worker_killed_midway(tmp_path: Path, fmu2_path: Path, config: dict) -> tuple[Path, dict]:
+    """Twelve points of about 0.6 s on a 2-worker local cluster; once the first is journaled,
+    one worker process is killed. A waiting worker reports up to two points late, so the first
+    result may arrive after ~1.8 s; each worker still has points to run then."""
+    import dask
+
     from controller.sweep.cluster import sweep_client
     from controller.sweep.runner import run_sweep
 
     base = Path(__file__).resolve().parents[2] / "scenarios" / "fig11.toml"
     sweep = tmp_path / "kill.toml"
     sweep.write_text(f'base = "{base}"\n[fixed]\n"run.duration" = 6.0\n"run.settling_time" = 3.0\n'
-                     '[grid]\n"controller.alpha" = [50.0, 60.0, 70.0, 80.0, 90.0, 100.0]\n')
+                     '[grid]\n"controller.alpha" = [50.0, 55.0, 60.0, 65.0, 70.0, 75.0, 80.0, 85.0, 90.0, 95.0, 100.0, 105.0]\n')
     out = tmp_path / "out"
-    with sweep_client(workers=2) as client:
+    with dask.config.set(config), sweep_client(workers=2) as client:
         pids = client.run(os.getpid)
         outcome = {}
         runner = threading.Thread(target=lambda: outcome.update(
@@ -89,13 +94,27 @@ def test_a_sweep_on_the_local_cluster_survives_a_killed_worker(tmp_path, fmu2_pa
         while time.monotonic() < deadline and runner.is_alive() and not (
                 journal.is_file() and journal.read_text().count("\n") >= 1):
             time.sleep(0.02)
-        # one point done, four left for two workers: both are inside a run
-        victim = sorted(pids)[0]
-        os.kill(pids[victim], signal.SIGKILL)
+        os.kill(pids[sorted(pids)[0]], signal.SIGKILL)
         runner.join(timeout=TIMEOUT)
         assert not runner.is_alive()
+    assert journal.read_text().count("\n") == 12  # each point exactly once
+    return out, outcome["r"].counts
 
+
+def test_a_sweep_on_the_local_cluster_survives_a_killed_worker(tmp_path, fmu2_path):
+    out, counts = _sweep_with_a_worker_killed_midway(tmp_path, fmu2_path, {})
     table = pd.read_parquet(out / "sweep.parquet")
-    assert sorted(table["point"]) == list(range(6)) and set(table["status"]) == {"ok"}
-    assert journal.read_text().count("\n") == 6  # each point exactly once
-    assert outcome["r"].counts == {"ok": 6}
+    assert sorted(table["point"]) == list(range(12)) and set(table["status"]) == {"ok"}
+    assert counts == {"ok": 12}
+
+
+def test_tasks_that_killed_their_worker_are_failed_points_and_the_others_complete(tmp_path, fmu2_path):
+    # no retry: the tasks on the worker that dies end as KilledWorker errors on the client
+    out, counts = _sweep_with_a_worker_killed_midway(tmp_path, fmu2_path,
+                                                     {"distributed.scheduler.allowed-failures": 0})
+    table = pd.read_parquet(out / "sweep.parquet")
+    assert sorted(table["point"]) == list(range(12))
+    failed = table[table["status"] == "failed"]
+    assert len(failed) >= 1 and all("KilledWorker" in reason for reason in failed["reason"])
+    assert set(table["status"]) <= {"ok", "failed"} and (table["status"] == "ok").sum() >= 1
+    assert counts["failed"] == len(failed)
