@@ -63,5 +63,5 @@ def sweep_client(scheduler: str | None = None, workers: int | None = None,
             LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                          dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as client:
-        client.register_plugin(LoopWaitsForShortRuns())
+        client.register_plugin(LoopWaitsForShortRuns(pin=True))
         yield client

@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 import pandas as pd
+import pytest
 
 from controller.sweep.executor import LoopWaitsThreadPoolExecutor, LoopWaitsForShortRuns
 
@@ -57,6 +58,21 @@ def test_the_worker_loop_waits_during_a_short_run_and_not_past_the_budget():
         client.register_plugin(LoopWaitsForShortRuns(budget=0.3))  # the same plugin, replaced
         start, end, ran = client.submit(_when_the_loop_ran, 3.0, pure=False).result(timeout=TIMEOUT)
         assert ran < end - 1.0  # long run: the loop went on after ~0.3 s, beside it
+
+
+def _cores_of_all_threads(dask_worker) -> tuple[int, list[int]]:
+    return dask_worker.name, sorted({core for tid in os.listdir("/proc/self/task")
+                                     for core in os.sched_getaffinity(int(tid))})
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="thread affinity is Linux-only")
+def test_each_local_worker_keeps_its_threads_on_a_core_of_its_own():
+    from controller.sweep.cluster import sweep_client
+
+    usable = sorted(os.sched_getaffinity(0))
+    with sweep_client(workers=2) as client:
+        by_name = dict(client.run(_cores_of_all_threads).values())
+    assert by_name == {0: [usable[0]], 1: [usable[1 % len(usable)]]}
 
 
 def test_a_worker_of_several_threads_keeps_dasks_pool():
