@@ -64,7 +64,8 @@ class LoopWaitsForShortRuns(WorkerPlugin):
         if worker.state.nthreads != 1:  # Dask's pool keeps its threads running side by side
             return
         if self.pin and isinstance(worker.name, int) and hasattr(os, "sched_setaffinity"):
-            _pin_threads(sorted(os.sched_getaffinity(0))[worker.name % len(os.sched_getaffinity(0))])
+            usable = sorted(os.sched_getaffinity(0))
+            _pin_threads(usable[worker.name % len(usable)])
         old = worker.executors["default"]
         if isinstance(old, LoopWaitsThreadPoolExecutor):  # registered again: a new budget
             old.budget = self.budget
