@@ -68,22 +68,31 @@ def plain_pool(pool, calls: list[tuple], fmu: Path, sha: str) -> tuple[float, fl
     return time.perf_counter() - start, sum(own)
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def add_point_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options both sweep benchmarks share: which points, and which FMU."""
     parser.add_argument("--points", type=int, default=32)
-    parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--duration", type=float, default=2.0)
     parser.add_argument("--fmu", type=Path, default=None, help="default: fmu_src.build.ensure_fmu(2)")
+
+
+def fmu_and_sha256(path: Path | None) -> tuple[Path, str]:
+    """``--fmu``, or the FMI 2 FMU built here, and its SHA-256."""
+    if path is None:
+        from fmu_src.build import ensure_fmu
+        path = ensure_fmu(2, build_dir=REPO / "build")
+    return path, hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_point_arguments(parser)
+    parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args(argv)
 
     from controller.sweep.cluster import sweep_client
     from controller.sweep.runner import run_sweep
 
-    if args.fmu is None:
-        from fmu_src.build import ensure_fmu
-        args.fmu = ensure_fmu(2, build_dir=REPO / "build")
-
-    sha = hashlib.sha256(args.fmu.read_bytes()).hexdigest()
+    args.fmu, sha = fmu_and_sha256(args.fmu)
     sweep_s = {1: [], 2: []}
     plain_s = {1: [], 2: []}
     own_s, outside_s = [], []

@@ -21,7 +21,6 @@ worker's work between two points), each against the baseline's run.
 from __future__ import annotations
 
 import argparse
-import hashlib
 import statistics
 import sys
 import tempfile
@@ -30,7 +29,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "benchmarks"))
-from bench_sweep import _points, own_run  # noqa: E402  (the same points and call as bench_sweep.py)
+from bench_sweep import _points, add_point_arguments, fmu_and_sha256, own_run  # noqa: E402  (as bench_sweep.py)
 
 
 def timed_point(*call) -> tuple[float, float]:
@@ -77,19 +76,14 @@ def cycles(timings: list[tuple[float, float]]) -> list[float]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_point_arguments(parser)
     parser.add_argument("--clusters", type=int, default=4)
     parser.add_argument("--rounds", type=int, default=2)
-    parser.add_argument("--points", type=int, default=32)
-    parser.add_argument("--duration", type=float, default=2.0)
-    parser.add_argument("--fmu", type=Path, default=None, help="default: fmu_src.build.ensure_fmu(2)")
     args = parser.parse_args(argv)
 
     from controller.sweep.cluster import sweep_client
 
-    if args.fmu is None:
-        from fmu_src.build import ensure_fmu
-        args.fmu = ensure_fmu(2, build_dir=REPO / "build")
-    sha = hashlib.sha256(args.fmu.read_bytes()).hexdigest()
+    args.fmu, sha = fmu_and_sha256(args.fmu)
     with tempfile.TemporaryDirectory(prefix="bench-worker-") as tmp:
         _, points = _points(Path(tmp), args.points, args.duration)
     calls = [(scenario, source, str(args.fmu), sha) for scenario, source in points]
