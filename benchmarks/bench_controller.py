@@ -10,7 +10,6 @@ baseline. Inputs are distinct on every call (scikit-fuzzy caches repeated inputs
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import statistics
 import subprocess

@@ -1,5 +1,9 @@
 """Run a sweep: each point without a result becomes one Dask task, results are journaled as
 they arrive, and the tables are rebuilt from the journal (see :mod:`controller.sweep.store`).
+
+A task reports its result as an event on a topic of this sweep's own
+(:func:`controller.sweep.task.run_point_and_report`); the client reads it when Dask says the
+task finished, and fetches a task's value only for the files of a point with logs.
 """
 
 from __future__ import annotations
@@ -8,6 +12,7 @@ import hashlib
 import itertools
 import sys
 import time
+import uuid
 from collections import Counter
 from dataclasses import dataclass, field
 from functools import partial
@@ -22,7 +27,7 @@ from controller.sweep.cluster import sweep_client
 from controller.sweep.points import Point, resolve_points
 from controller.sweep.spec import SweepError, SweepSpec, load_sweep_file
 from controller.sweep.store import ResultStore, write_atomically
-from controller.sweep.task import run_point
+from controller.sweep.task import run_point_and_report
 
 TABLE_EVERY_S = 10.0  # rewrite the tables at most this often while running (and at the end)
 
@@ -111,6 +116,12 @@ def _run_points(client: Client, spec: SweepSpec, todo: list[Point],
     queue = iter(todo)
     running = as_completed()
     by_key: dict[str, Point] = {}
+    # The client's event loop handles the event before the task-finished report that follows it,
+    # so a result is here by the time its future is done (a task rerun after its worker died
+    # reports again, under the same key).
+    topic = f"twolink-sweep-{uuid.uuid4().hex}"
+    reports: dict[str, dict] = {}
+    client.subscribe_topic(topic, lambda event: reports.__setitem__(event[1]["key"], event[1]["result"]))
 
     def window() -> int:
         # Bound what sits in the scheduler: enough to keep every thread busy, not a million;
@@ -127,7 +138,8 @@ def _run_points(client: Client, spec: SweepSpec, todo: list[Point],
         if not batch:
             return
         fmu, sha, path = zip(*(shipped[point.fmi] for point in batch))
-        futures = client.map(run_point, [point.scenario for point in batch], [source] * len(batch),
+        futures = client.map(run_point_and_report, [topic] * len(batch),
+                             [point.scenario for point in batch], [source] * len(batch),
                              fmu, sha, path, [point.logs for point in batch],
                              key=[f"run_point-{point.hash}" for point in batch], retries=0)
         for point, future in zip(batch, futures):
@@ -139,12 +151,10 @@ def _run_points(client: Client, spec: SweepSpec, todo: list[Point],
     tables_at, table_every = time.monotonic(), TABLE_EVERY_S
     try:
         submit_more(limit)
-        # Every result finished by now, fetched in one request per worker: a worker answers
-        # only between two runs, so a client that fell behind (an fsync, a table written)
-        # would otherwise catch up by one result per run. With 2 workers on 2 cores, 2 or 3
-        # results come together more often than one alone.
+        # Every future done by now: with 2 workers on 2 cores, 2 or 3 come together more often
+        # than one alone, and the files of those with logs are fetched in one request per worker
         for batch in running.batches():
-            for future, result in zip(batch, _results(client, batch)):
+            for future, result in zip(batch, _results(client, batch, reports)):
                 point = by_key.pop(future.key)
                 future.release()
                 files = result.pop("files", {})
@@ -169,26 +179,31 @@ def _run_points(client: Client, spec: SweepSpec, todo: list[Point],
         if bar is not None:
             bar.close()
         running.clear()
+        if client.status == "running":  # a closed client can no longer tell the scheduler
+            client.unsubscribe_topic(topic)
 
 
-def _results(client: Client, futures: list) -> list[dict]:
-    """The results of finished futures, fetched together; a task that ended in an error (e.g.
-    KilledWorker: it killed workers too often) becomes a ``failed`` result of its point."""
-    try:
-        return client.gather(futures)
-    except FutureCancelledError:
-        raise  # the client lost the cluster: not a result of these points
-    except Exception:
-        pass  # one of them failed: take each on its own
-    results = []
-    for future in futures:
+def _results(client: Client, futures: list, reports: dict[str, dict]) -> list[dict]:
+    """The results of done futures, as their tasks reported them (``reports``, by key), with the
+    files of those with logs fetched together. A task that ended in an error without a report
+    (e.g. KilledWorker: it killed workers too often) becomes a ``failed`` result of its point."""
+    results = [reports.pop(future.key, None) for future in futures]
+    logged = [future for future, result in zip(futures, results)
+              if result and result["files"] and future.status == "finished"]
+    files = dict(zip([future.key for future in logged], client.gather(logged))) if logged else {}
+    for i, (future, result) in enumerate(zip(futures, results)):
+        if result is not None:
+            result["files"] = files.get(future.key) or {}
+            continue
         try:
-            results.append(future.result())
+            future.result()
+            reason = "the task finished without reporting its result"
         except FutureCancelledError:
-            raise
+            raise  # the client lost the cluster: not a result of these points
         except Exception as err:
-            results.append({"status": "failed", "reason": f"{type(err).__name__}: {err}".replace("\n", " "),
-                            "summary": {}, "files": {}, "worker": "", "task_time_s": float("nan")})
+            reason = f"{type(err).__name__}: {err}".replace("\n", " ")
+        results[i] = {"status": "failed", "reason": reason, "summary": {}, "files": {}, "worker": "",
+                      "task_time_s": float("nan")}
     return results
 
 

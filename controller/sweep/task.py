@@ -4,6 +4,8 @@ Workers need not share a filesystem with the client: the FMU arrives as bytes (s
 per cluster) and is kept per worker host in a temp folder named by its SHA-256; a run writes
 nothing, or, when its logs are wanted, into a private temp folder whose files travel back.
 An exception in the run becomes a ``failed`` result, so one bad point never stops a sweep.
+The result travels to the client as an event on the sweep's topic, with the message that
+reports the task finished; only the files of a point with logs are fetched from the worker.
 """
 
 from __future__ import annotations
@@ -103,3 +105,23 @@ def run_point(scenario: dict, source: str, fmu: bytes, fmu_sha256: str, fmu_clie
     result["task_time_s"] = time.perf_counter() - start
     _freeze_long_lived_heap()  # after the clock: task_time_s stays the run's own time
     return result
+
+
+def run_point_and_report(topic: str, *args) -> dict[str, bytes] | None:
+    """What a sweep task runs: :func:`run_point`, whose result goes to the client as an event
+    on ``topic`` (``{"key": task key, "result": result without its files}``); the task's own
+    value is the files of its logs (None without).
+
+    An event rides the worker's stream to the scheduler, batched with the task-finished
+    message that follows it, and the scheduler passes it on in that order; fetching the value
+    instead costs the worker's event loop a request of its own and a size estimate of the
+    result (~1 ms per point here, benchmarks/bench_sweep.py), which it would spend between
+    two runs."""
+    from distributed import get_worker
+
+    result = run_point(*args)
+    files = result.pop("files")
+    result["files"] = sorted(files)  # names only: msgpack-able, small, kept by the scheduler
+    worker = get_worker()
+    worker.log_event(topic, {"key": worker.get_current_task(), "result": result})
+    return files or None

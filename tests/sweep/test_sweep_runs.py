@@ -162,10 +162,39 @@ def test_sweep_runs_on_a_cluster_started_elsewhere_and_its_scheduler_sees_the_ta
         executors = client.run(lambda dask_worker: type(dask_worker.executors["default"]).__name__)
         seen = client.run_on_scheduler(
             lambda dask_scheduler: sorted({str(t[0]) for t in dask_scheduler.transition_log}))
+        fetched = client.run(lambda dask_worker: dask_worker.transfer_outgoing_count_total)
+        # (the topics are listed on the scheduler: Client.get_events() of all topics fails to
+        # serialise the scheduler's own events, which hold WorkerState objects)
+        topics = client.run_on_scheduler(
+            lambda dask_scheduler: [t for t in dask_scheduler.get_events() if t.startswith("twolink-sweep-")])
+        events = {topic: [msg for _, msg in client.get_events(topic)] for topic in topics}
     hashes = [p.hash for p in resolve_points(load_sweep_file(SMOKE))]
     assert sorted(f"run_point-{h}" for h in hashes) == [k for k in seen if k.startswith("run_point-")]
     assert set(table["worker"]) == set(workers)  # all ran on the one worker we started
     assert list(executors.values()) == ["LoopWaitsThreadPoolExecutor"]  # the preload took
+    # The results came as events through the scheduler, one per point; none was fetched.
+    assert len(events) == 1
+    reported = {m["key"]: m["result"] for m in next(iter(events.values()))}
+    assert sorted(reported) == sorted(f"run_point-{h}" for h in hashes)
+    for _, row in table.iterrows():
+        assert reported[f"run_point-{row['hash']}"]["summary"]["max_abs_e1"] == row["max_abs_e1"]
+    assert list(fetched.values()) == [0]
+
+
+def test_only_the_files_of_points_with_logs_are_fetched_from_the_workers(tmp_path, fmu2_path):
+    from controller.sweep.cluster import sweep_client
+    from controller.sweep.runner import run_sweep
+
+    sweep = _short_sweep(tmp_path, 4, 0.2)
+    sweep.write_text(sweep.read_text() + "[logs]\npoints = [2]\n")
+    with sweep_client(workers=1) as client:
+        outcome = run_sweep(sweep, tmp_path / "out", client=client, fmu_path=fmu2_path, progress=False)
+        fetched = client.run(lambda dask_worker: dask_worker.transfer_outgoing_count_total)
+    assert outcome.counts == {"ok": 4}
+    assert list(fetched.values()) == [1]  # the one point with logs: its files, in one request
+    folders = sorted((tmp_path / "out" / "points").iterdir())
+    assert [f.name.split("-")[0] for f in folders] == ["000002"]
+    assert {f.name for f in folders[0].iterdir()} >= {"run.mcap", "timeseries.csv", "summary.json"}
 
 
 def _journal_lines(path: Path) -> list[dict]:
