@@ -3,9 +3,10 @@
     python benchmarks/bench_sweep.py [--points 32] [--repeats 5] [--duration 2.0] [--fmu PATH]
 
 Each repeat, for 1 and then 2 workers, starts fresh (not timed, and warmed up): a plain
-process pool of that many processes (no Dask, no sweep) and the local cluster that
-run-sweep starts (``controller.sweep.cluster.sweep_client``, single-threaded worker
-processes). It runs the same ``--points`` points (distinct alpha values, resolved as the
+process pool of that many processes (no Dask, no sweep; process i on core i, as the workers)
+and the local cluster that run-sweep starts (``controller.sweep.cluster.sweep_client``,
+single-threaded worker processes, each on a core of its own, this process kept off them
+while there are cores to spare). It runs the same ``--points`` points (distinct alpha values, resolved as the
 sweep resolves them) first on the pool, then as a sweep, back to back so that a change of
 machine load hits both alike: on the pool, ``run_point`` of each point, the function a sweep
 task runs, whose own clock is the point's own run time (and the pool's wall time what the
@@ -50,6 +51,27 @@ def _points(folder: Path, points: int, duration: float) -> tuple[Path, list[tupl
     sweep = _sweep_file(folder, points, duration)
     spec = load_sweep_file(sweep)
     return sweep, [(p.scenario, str(spec.base)) for p in resolve_points(spec)]
+
+
+def _pin_to_next_core(started, cores: list[int]) -> None:
+    """Pool process initializer: the i-th process started onto ``cores[i]``, as the local
+    cluster pins its workers (``controller.sweep.cores``), so that both run on a core of
+    their own with the benchmark's process kept off it."""
+    from controller.sweep.cores import CAN_PIN, pin_threads
+
+    with started.get_lock():
+        index = started.value
+        started.value += 1
+    if CAN_PIN:
+        pin_threads({cores[index % len(cores)]})
+
+
+def pinned_pool(processes: int) -> ProcessPoolExecutor:
+    from controller.sweep.cores import usable_cores
+
+    context = get_context("spawn")
+    return ProcessPoolExecutor(processes, mp_context=context, initializer=_pin_to_next_core,
+                               initargs=(context.Value("i", 0), usable_cores()))
 
 
 def own_run(scenario: dict, source: str, fmu: str, sha: str) -> float:
@@ -105,8 +127,7 @@ def main(argv: list[str] | None = None) -> int:
                 # ~5 % for good (memory layout, hash seed), so one pool and one cluster kept
                 # for all repeats would compare two lottery tickets. One cluster up at a
                 # time: an idle one costs CPU (heartbeats, monitors) that the other would pay.
-                with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool, \
-                        sweep_client(workers=workers) as client:
+                with pinned_pool(workers) as pool, sweep_client(workers=workers) as client:
                     # warm-up, not timed: imports, numba's cache and the FMU in every process
                     plain_pool(pool, calls[:1] * workers * 2, args.fmu, sha)
                     run_sweep(sweep, scratch / f"warm{workers}r{r}", client=client, fmu_path=args.fmu,
@@ -146,8 +167,9 @@ def main(argv: list[str] | None = None) -> int:
           " scheduler, journal)")
     print(f"{'  of it inside the tasks (s)':40s}{overhead - outside:10.4f}   ({100 * (overhead - outside) / own:.1f} %: "
           "a run in a worker vs in the pool's process)")
-    spread = statistics.quantiles([d / own * 100 for d in paired], n=4)
-    print(f"{'  paired overhead, quartiles (%)':40s}{spread[0]:10.1f}{spread[2]:11.1f}")
+    if len(paired) > 1:
+        spread = statistics.quantiles([d / own * 100 for d in paired], n=4)
+        print(f"{'  paired overhead, quartiles (%)':40s}{spread[0]:10.1f}{spread[2]:11.1f}")
     print("per repeat, s per point:", "; ".join(
         f"{name} " + " ".join(f"{t / args.points:.3f}" for t in times)
         for name, times in (("sweep1", sweep_s[1]), ("pool1", plain_s[1]),

@@ -10,6 +10,7 @@ from typing import Iterator
 import dask
 from distributed import Client, LocalCluster
 
+from controller.sweep.cores import kept_off_the_workers, usable_cores
 from controller.sweep.executor import LoopWaitsForShortRuns
 
 # Dask's housekeeping, tuned for a cluster whose only job is long CPU-bound tasks. The
@@ -49,7 +50,9 @@ def sweep_client(scheduler: str | None = None, workers: int | None = None,
     until that many workers have joined). Without: a LocalCluster of ``workers`` (default: one
     per core) single-threaded worker processes, stopped on exit. One thread per process
     because a run is pure-Python CPU work that the GIL would serialise; the worker's event
-    loop waits while a short run goes on (:mod:`controller.sweep.executor`).
+    loop waits while a short run goes on (:mod:`controller.sweep.executor`); each worker has
+    a core of its own, and this process keeps to the others while there are any
+    (:mod:`controller.sweep.cores`).
     """
     address = scheduler_address(scheduler)
     if address:
@@ -59,9 +62,11 @@ def sweep_client(scheduler: str | None = None, workers: int | None = None,
             yield client
         return
     n = workers or os.cpu_count() or 1
+    cores = usable_cores()
     with dask.config.set(LOCAL_CLUSTER_CONFIG), \
             LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                          dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as client:
-        client.register_plugin(LoopWaitsForShortRuns(pin=True))
-        yield client
+        client.register_plugin(LoopWaitsForShortRuns(cores=cores))
+        with kept_off_the_workers(cores, n):
+            yield client

@@ -16,11 +16,12 @@ one thread take it: with more, the loop would wait on one thread's run before st
 
 from __future__ import annotations
 
-import os
 from concurrent.futures import wait
 
 from distributed import WorkerPlugin
 from distributed.threadpoolexecutor import ThreadPoolExecutor
+
+from controller.sweep.cores import CAN_PIN, pin_threads
 
 LOOP_WAIT_BUDGET_S = 2.0  # well inside Dask's timeouts (connect 30 s, worker TTL 5 min)
 
@@ -47,8 +48,10 @@ class LoopWaitsForShortRuns(WorkerPlugin):
     """Replace each worker's default executor by a :class:`LoopWaitsThreadPoolExecutor` of as many
     threads (registered with the scheduler, so a restarted worker gets it too).
 
-    ``pin``: also keep all of the worker's threads on one core, worker ``i`` on the ``i``-th
-    core this process may use (Linux; the local cluster only, whose workers are named 0..n-1).
+    ``cores``: also keep all of the worker's threads on one core, worker ``i`` on ``cores[i]``
+    (Linux; the local cluster only, whose workers are named 0..n-1). The list comes from the
+    client, so that a worker restarted by its nanny in the client's process, whose cores may
+    then be kept apart (:mod:`controller.sweep.cores`), still finds its own.
     The loop and the run take turns, so they lose nothing by sharing a core, and each hand-over
     stays on one core: from the executor's own timestamps, the gap between two points went
     from 4.1-4.5 ms to 2.7-2.8 ms and the loop's CPU in it from 2.8-3.1 ms to 2.4-2.5 ms
@@ -56,16 +59,15 @@ class LoopWaitsForShortRuns(WorkerPlugin):
 
     name = "twolink-loop-waits-for-short-runs"
 
-    def __init__(self, budget: float = LOOP_WAIT_BUDGET_S, pin: bool = False):
+    def __init__(self, budget: float = LOOP_WAIT_BUDGET_S, cores: list[int] | None = None):
         self.budget = budget
-        self.pin = pin
+        self.cores = cores
 
     def setup(self, worker) -> None:
         if worker.state.nthreads != 1:  # Dask's pool keeps its threads running side by side
             return
-        if self.pin and isinstance(worker.name, int) and hasattr(os, "sched_setaffinity"):
-            usable = sorted(os.sched_getaffinity(0))
-            _pin_threads(usable[worker.name % len(usable)])
+        if self.cores and isinstance(worker.name, int) and CAN_PIN:
+            pin_threads({self.cores[worker.name % len(self.cores)]})
         old = worker.executors["default"]
         if isinstance(old, LoopWaitsThreadPoolExecutor):  # registered again: a new budget
             old.budget = self.budget
@@ -73,16 +75,6 @@ class LoopWaitsForShortRuns(WorkerPlugin):
         worker.executors["default"] = LoopWaitsThreadPoolExecutor(
             worker.state.nthreads, thread_name_prefix="Dask-Default-Threads", budget=self.budget)
         old.shutdown(wait=False)
-
-
-def _pin_threads(core: int) -> None:
-    """Every thread of this process onto ``core`` (on Linux an affinity is per thread; threads
-    started later inherit their starter's)."""
-    for tid in os.listdir("/proc/self/task"):
-        try:
-            os.sched_setaffinity(int(tid), {core})
-        except OSError:  # the thread ended meanwhile
-            pass
 
 
 def dask_setup(worker) -> None:

@@ -75,6 +75,30 @@ def test_each_local_worker_keeps_its_threads_on_a_core_of_its_own():
     assert by_name == {0: [usable[0]], 1: [usable[1 % len(usable)]]}
 
 
+def _cores_of_my_threads() -> dict[int, set[int]]:
+    return {int(tid): os.sched_getaffinity(int(tid)) for tid in os.listdir("/proc/self/task")}
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity") or len(os.sched_getaffinity(0)) < 2,
+                    reason="needs thread affinity and two cores")
+def test_the_sweeps_own_process_keeps_off_the_workers_cores_while_the_cluster_is_up():
+    from controller.sweep.cluster import sweep_client
+
+    usable = sorted(os.sched_getaffinity(0))
+    before = _cores_of_my_threads()
+    with sweep_client(workers=1) as client:
+        by_name = dict(client.run(_cores_of_all_threads).values())
+        during = _cores_of_my_threads()
+    after = _cores_of_my_threads()
+    assert by_name == {0: [usable[0]]}
+    assert set().union(*during.values()) == set(usable[1:])  # client, scheduler, nanny: elsewhere
+    assert {tid: after[tid] for tid in before if tid in after} == {tid: before[tid] for tid in before if tid in after}
+    assert set().union(*after.values()) == set(usable)
+
+    with sweep_client(workers=len(usable)) as client:  # no core to spare: this process floats
+        assert set().union(*_cores_of_my_threads().values()) == set(usable)
+
+
 def test_a_worker_of_several_threads_keeps_dasks_pool():
     from distributed import Client, LocalCluster
 
