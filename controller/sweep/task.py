@@ -113,10 +113,9 @@ def run_point_and_report(topic: str, *args) -> dict[str, bytes] | None:
     value is the files of its logs (None without).
 
     An event rides the worker's stream to the scheduler, batched with the task-finished
-    message that follows it, and the scheduler passes it on in that order; fetching the value
-    instead costs the worker's event loop a request of its own and a size estimate of the
-    result (~1 ms per point here, benchmarks/bench_sweep.py), which it would spend between
-    two runs."""
+    message that follows it, and the scheduler passes it on in that order. Fetching the value
+    instead cost the worker's event loop a request of its own and a size estimate of the
+    result, ~1 ms per point on the 2-core machine, spent between two runs."""
     from distributed import get_worker
 
     result = run_point(*args)
