@@ -11,8 +11,9 @@ it) gets, ``--rounds`` times and in turn:
     worker (how Dask runs tasks: the event loop goes on beside the run);
   * **run-sweep's executor**: one task per point on the worker's default executor, which
     run-sweep replaces (``controller.sweep.executor``: the loop waits for a short run).
-The tasks are submitted and collected as ``run-sweep`` does: a window of futures, each result
-fetched when it finishes. Comparing within one process removes the ~5 % by which two identical
+The tasks are submitted in a window of futures, as ``run-sweep`` does, and each result is
+fetched when it finishes (run-sweep takes it as an event instead: the same for both ways of
+running tasks, so it does not change their comparison). Comparing within one process removes the ~5 % by which two identical
 processes can differ. Printed, per way: the median of the runs' own clocks, and the median
 cycle from the start of one run to the start of the next on the worker (the run plus the
 worker's work between two points), each against the baseline's run.
