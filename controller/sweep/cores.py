@@ -2,10 +2,10 @@
 
 Worker ``i`` of the local cluster runs on the ``i``-th usable core, and while the cluster is
 up the sweep's own process (client, scheduler, nannies) keeps off the workers' cores when
-there are cores to spare. That process spends 5-8 ms of CPU per point; left free, Linux often
-woke it on a worker's core, where it cut into the run: with 1 worker on 2 cores the runs took
-2-3 % longer than in a plain process, and 2 % less than that with the client kept off
-(benchmarks/bench_sweep.py)."""
+there are cores to spare. That process spends 4-6 ms of CPU per point; left free, Linux can
+wake it on a worker's core, where it cut into the run: with 1 worker on 2 cores the runs took
+1.9 and 3.1 % longer than in a plain process, and 2.2 and 1.7 % less with the client kept off
+(medians of 8 fresh pairs each, twice; benchmarks/bench_sweep.py shows the whole sweep)."""
 
 from __future__ import annotations
 
@@ -21,24 +21,22 @@ def usable_cores() -> list[int]:
     return sorted(os.sched_getaffinity(0)) if CAN_PIN else list(range(os.cpu_count() or 1))
 
 
+def _thread_ids() -> list[int]:
+    return [int(tid) for tid in os.listdir("/proc/self/task")]
+
+
+def _set_affinity(tid: int, cores: set[int]) -> None:
+    try:
+        os.sched_setaffinity(tid, cores)
+    except OSError:  # the thread ended meanwhile, or the cores are not ours to use
+        pass
+
+
 def pin_threads(cores: set[int]) -> None:
     """Every thread of this process onto ``cores`` (on Linux an affinity is per thread; threads
     started later inherit their starter's)."""
-    for tid in os.listdir("/proc/self/task"):
-        try:
-            os.sched_setaffinity(int(tid), cores)
-        except OSError:  # the thread ended meanwhile, or the cores are not ours to use
-            pass
-
-
-def _affinities() -> dict[int, set[int]]:
-    found = {}
-    for tid in os.listdir("/proc/self/task"):
-        try:
-            found[int(tid)] = os.sched_getaffinity(int(tid))
-        except OSError:
-            pass
-    return found
+    for tid in _thread_ids():
+        _set_affinity(tid, cores)
 
 
 @contextmanager
@@ -49,14 +47,16 @@ def kept_off_the_workers(cores: list[int], workers: int) -> Iterator[None]:
     if not CAN_PIN or not spare:
         yield
         return
-    before = _affinities()
+    before = {}
+    for tid in _thread_ids():
+        try:
+            before[tid] = os.sched_getaffinity(tid)
+        except OSError:  # the thread ended meanwhile
+            pass
     pin_threads(spare)
     try:
         yield
     finally:
         own = before.get(os.getpid(), set(cores))
-        for tid in os.listdir("/proc/self/task"):
-            try:
-                os.sched_setaffinity(int(tid), before.get(int(tid), own))
-            except OSError:
-                pass
+        for tid in _thread_ids():
+            _set_affinity(tid, before.get(tid, own))
