@@ -1,9 +1,10 @@
 """Run a sweep: each point without a result becomes one Dask task, results are journaled as
 they arrive, and the tables are rebuilt from the journal (see :mod:`controller.sweep.store`).
 
-A task reports its result as an event on a topic of this sweep's own
-(:func:`controller.sweep.task.run_point_and_report`); the client reads it when Dask says the
-task finished, and fetches a task's value only for the files of a point with logs.
+A task reports its result as an event (:func:`controller.sweep.task.run_point_and_report`);
+the client reads it when Dask says the task finished, and fetches a task's value only for the
+files of a point with logs. One client runs one sweep at a time: it has one handler for the
+reports.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from controller.sweep.cluster import sweep_client
 from controller.sweep.points import Point, resolve_points
 from controller.sweep.spec import SweepError, SweepSpec, load_sweep_file
 from controller.sweep.store import ResultStore, write_atomically
-from controller.sweep.task import run_point_and_report
+from controller.sweep.task import REPORTS_TOPIC, run_point_and_report
 
 TABLE_EVERY_S = 10.0  # rewrite the tables at most this often while running (and at the end)
 
@@ -74,7 +75,8 @@ def run_sweep(sweep: SweepSpec | str | Path, out_dir: str | Path | None = None, 
               retry_failed: bool = False, progress: bool | None = None) -> SweepOutcome:
     """Run every point of ``sweep`` that has no result in ``out_dir`` yet.
 
-    ``client``: an existing Dask client (kept open); otherwise one from
+    ``client``: an existing Dask client (kept open; one sweep at a time on it, other clients
+    may run theirs on the same cluster); otherwise one from
     :func:`controller.sweep.cluster.sweep_client` (``scheduler``, ``workers``).
     ``progress``: a progress bar on stderr (default: when stderr is a terminal).
     Raises SweepError for a bad sweep file, before anything is written.
@@ -115,13 +117,21 @@ def _run_points(client: Client, spec: SweepSpec, todo: list[Point],
     source = str(spec.base)
     queue = iter(todo)
     running = as_completed()
-    by_key: dict[str, Point] = {}
-    # The client's event loop handles the event before the task-finished report that follows it,
-    # so a result is here by the time its future is done (a task rerun after its worker died
-    # reports again, under the same key).
-    topic = f"twolink-sweep-{uuid.uuid4().hex}"
+    by_key: dict[str, Point] = {}  # task key -> its point, for the tasks in flight
+    # This run's tasks have keys of their own, so that another sweep running the same point on
+    # the same cluster at the same time does not share (and report) it under its own run.
+    run = uuid.uuid4().hex[:12]
+    # The client's event loop handles a report before the task-finished message that follows
+    # it, so a result is here by the time its future is done (a task rerun after its worker
+    # died reports again, under the same key). Other sweeps' reports are dropped.
     reports: dict[str, dict] = {}
-    client.subscribe_topic(topic, lambda event: reports.__setitem__(event[1]["key"], event[1]["result"]))
+
+    def on_report(event) -> None:
+        key, result = event[1]["key"], event[1]["result"]
+        if key in by_key:
+            reports[key] = result
+
+    client.subscribe_topic(REPORTS_TOPIC, on_report)
 
     def window() -> int:
         # Bound what sits in the scheduler: enough to keep every thread busy, not a million;
@@ -138,12 +148,12 @@ def _run_points(client: Client, spec: SweepSpec, todo: list[Point],
         if not batch:
             return
         fmu, sha, path = zip(*(shipped[point.fmi] for point in batch))
-        futures = client.map(run_point_and_report, [topic] * len(batch),
-                             [point.scenario for point in batch], [source] * len(batch),
-                             fmu, sha, path, [point.logs for point in batch],
-                             key=[f"run_point-{point.hash}" for point in batch], retries=0)
-        for point, future in zip(batch, futures):
-            by_key[future.key] = point
+        keys = [f"run_point-{point.hash}-{run}" for point in batch]
+        by_key.update(zip(keys, batch))  # before the tasks can report
+        futures = client.map(run_point_and_report, [point.scenario for point in batch],
+                             [source] * len(batch), fmu, sha, path, [point.logs for point in batch],
+                             key=keys, retries=0)
+        for future in futures:
             running.add(future)
 
     bar = _progress_bar(len(todo) + outcome.skipped, outcome.skipped, progress)
@@ -180,7 +190,7 @@ def _run_points(client: Client, spec: SweepSpec, todo: list[Point],
             bar.close()
         running.clear()
         if client.status == "running":  # a closed client can no longer tell the scheduler
-            client.unsubscribe_topic(topic)
+            client.unsubscribe_topic(REPORTS_TOPIC)
 
 
 def _results(client: Client, futures: list, reports: dict[str, dict]) -> list[dict]:

@@ -24,6 +24,10 @@ from controller.cosim.plant import sha256 as file_sha256
 FMU_CACHE = Path(tempfile.gettempdir()) / "twolink-sweep-fmu"
 _checked: dict[tuple[str, str], bool] = {}  # (path, sha256) -> that file has that content
 _heap_frozen = False
+# One topic for every sweep, whose task keys are their own: the scheduler keeps the last 1000
+# events of a topic (distributed.admin.low-level-log-length), so a long-lived scheduler holds
+# ~1 MB of them however many sweeps it has seen
+REPORTS_TOPIC = "twolink-sweep-results"
 
 
 def _freeze_long_lived_heap() -> None:
@@ -107,10 +111,10 @@ def run_point(scenario: dict, source: str, fmu: bytes, fmu_sha256: str, fmu_clie
     return result
 
 
-def run_point_and_report(topic: str, *args) -> dict[str, bytes] | None:
+def run_point_and_report(*args) -> dict[str, bytes] | None:
     """What a sweep task runs: :func:`run_point`, whose result goes to the client as an event
-    on ``topic`` (``{"key": task key, "result": result without its files}``); the task's own
-    value is the files of its logs (None without).
+    on :data:`REPORTS_TOPIC` (``{"key": task key, "result": result without its files}``); the
+    task's own value is the files of its logs (None without).
 
     An event rides the worker's stream to the scheduler, batched with the task-finished
     message that follows it, and the scheduler passes it on in that order. Fetching the value
@@ -120,7 +124,7 @@ def run_point_and_report(topic: str, *args) -> dict[str, bytes] | None:
 
     result = run_point(*args)
     files = result.pop("files")
-    result["files"] = sorted(files)  # names only: msgpack-able, small, kept by the scheduler
+    result["files"] = sorted(files)  # names only: msgpack-able and small
     worker = get_worker()
-    worker.log_event(topic, {"key": worker.get_current_task(), "result": result})
+    worker.log_event(REPORTS_TOPIC, {"key": worker.get_current_task(), "result": result})
     return files or None

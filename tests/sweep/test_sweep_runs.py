@@ -143,9 +143,18 @@ def external_cluster(tmp_path):
                 p.kill()
 
 
+def _point_hash(key: str) -> str:
+    """The point's hash in a sweep task's key, ``run_point-<hash>-<run>``."""
+    prefix, digest, run = key.split("-")
+    assert prefix == "run_point" and len(run) == 12
+    return digest
+
+
 def test_sweep_runs_on_a_cluster_started_elsewhere_and_its_scheduler_sees_the_tasks(
         tmp_path, fmu2_path, external_cluster):
     from distributed import Client
+
+    from controller.sweep.task import REPORTS_TOPIC
 
     from controller.sweep.points import resolve_points
     from controller.sweep.spec import load_sweep_file
@@ -163,22 +172,45 @@ def test_sweep_runs_on_a_cluster_started_elsewhere_and_its_scheduler_sees_the_ta
         seen = client.run_on_scheduler(
             lambda dask_scheduler: sorted({str(t[0]) for t in dask_scheduler.transition_log}))
         fetched = client.run(lambda dask_worker: dask_worker.transfer_outgoing_count_total)
-        # (the topics are listed on the scheduler: Client.get_events() of all topics fails to
-        # serialise the scheduler's own events, which hold WorkerState objects)
-        topics = client.run_on_scheduler(
-            lambda dask_scheduler: [t for t in dask_scheduler.get_events() if t.startswith("twolink-sweep-")])
-        events = {topic: [msg for _, msg in client.get_events(topic)] for topic in topics}
+        events = [msg for _, msg in client.get_events(REPORTS_TOPIC)]
     hashes = [p.hash for p in resolve_points(load_sweep_file(SMOKE))]
-    assert sorted(f"run_point-{h}" for h in hashes) == [k for k in seen if k.startswith("run_point-")]
+    assert sorted(hashes) == sorted(_point_hash(k) for k in seen if k.startswith("run_point-"))
     assert set(table["worker"]) == set(workers)  # all ran on the one worker we started
     assert list(executors.values()) == ["LoopWaitsThreadPoolExecutor"]  # the preload took
     # The results came as events through the scheduler, one per point; none was fetched.
-    assert len(events) == 1
-    reported = {m["key"]: m["result"] for m in next(iter(events.values()))}
-    assert sorted(reported) == sorted(f"run_point-{h}" for h in hashes)
+    reported = {_point_hash(m["key"]): m["result"] for m in events}
+    assert len(events) == 4 and sorted(reported) == sorted(hashes)
     for _, row in table.iterrows():
-        assert reported[f"run_point-{row['hash']}"]["summary"]["max_abs_e1"] == row["max_abs_e1"]
+        assert reported[row["hash"]]["summary"]["max_abs_e1"] == row["max_abs_e1"]
     assert list(fetched.values()) == [0]
+
+
+def test_two_clients_sweeping_the_same_points_on_one_cluster_at_once_each_get_every_point(tmp_path, fmu2_path):
+    from distributed import Client
+
+    from controller.sweep.cluster import sweep_client
+    from controller.sweep.runner import run_sweep
+
+    sweep = _short_sweep(tmp_path, 6, 2.0)
+    with sweep_client(workers=2) as first, Client(first.scheduler.address, timeout=60) as second:
+        start, outcomes = threading.Barrier(2), {}
+
+        def sweep_with(name, client):
+            start.wait(timeout=60)
+            outcomes[name] = run_sweep(sweep, tmp_path / name, client=client, fmu_path=fmu2_path, progress=False)
+
+        threads = [threading.Thread(target=sweep_with, args=(name, client))
+                   for name, client in (("first", first), ("second", second))]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join(timeout=TIMEOUT)
+    assert {name: o.counts for name, o in outcomes.items()} == {"first": {"ok": 6}, "second": {"ok": 6}}
+    for name in outcomes:
+        lines = _journal_lines(tmp_path / name / "journal.jsonl")
+        assert len(lines) == 6 and len({r["hash"] for r in lines}) == 6
+    assert (pd.read_parquet(tmp_path / "first" / "sweep.parquet")["max_abs_e1"]
+            == pd.read_parquet(tmp_path / "second" / "sweep.parquet")["max_abs_e1"]).all()
 
 
 def test_only_the_files_of_points_with_logs_are_fetched_from_the_workers(tmp_path, fmu2_path):
@@ -275,6 +307,6 @@ def test_worker_killed_during_a_task_has_the_task_retried_elsewhere(tmp_path, fm
 
     table = pd.read_parquet(out / "sweep.parquet")
     assert sorted(table["point"]) == [0, 1, 2, 3] and set(table["status"]) == {"ok"}
-    killed = table[("run_point-" + table["hash"]) == victim[1]]
+    killed = table[table["hash"] == _point_hash(victim[1])]
     assert len(killed) == 1 and killed["worker"].item() != victim[0]  # finished by another worker
     assert len(_journal_lines(out / "journal.jsonl")) == 4
