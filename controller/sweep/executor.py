@@ -2,7 +2,7 @@
 waiting for it (up to a budget) instead of running beside it.
 
 Dask runs a task in a thread while the worker's event loop goes on in the main thread. Each
-task costs the loop ~3 ms of Python here (messages to the scheduler and the client), and done
+task cost the loop ~3 ms of Python here (1.8 ms since results travel as events), and done
 beside the run that work contends with it for the GIL: a Fig. 11 run of 0.1 s took 5-8 %
 longer beside the loop than with the loop stopped, in the same worker process, and -0.3 to
 +3.3 % when the loop waits (benchmarks/bench_sweep_worker.py). Waiting moves the loop's work

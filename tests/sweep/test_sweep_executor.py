@@ -60,9 +60,12 @@ def test_the_worker_loop_waits_during_a_short_run_and_not_past_the_budget():
         assert ran < end - 1.0  # long run: the loop went on after ~0.3 s, beside it
 
 
+def _cores_of_my_threads() -> dict[int, set[int]]:
+    return {int(tid): os.sched_getaffinity(int(tid)) for tid in os.listdir("/proc/self/task")}
+
+
 def _cores_of_all_threads(dask_worker) -> tuple[int, list[int]]:
-    return dask_worker.name, sorted({core for tid in os.listdir("/proc/self/task")
-                                     for core in os.sched_getaffinity(int(tid))})
+    return dask_worker.name, sorted(set().union(*_cores_of_my_threads().values()))
 
 
 @pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="thread affinity is Linux-only")
@@ -73,10 +76,6 @@ def test_each_local_worker_keeps_its_threads_on_a_core_of_its_own():
     with sweep_client(workers=2) as client:
         by_name = dict(client.run(_cores_of_all_threads).values())
     assert by_name == {0: [usable[0]], 1: [usable[1 % len(usable)]]}
-
-
-def _cores_of_my_threads() -> dict[int, set[int]]:
-    return {int(tid): os.sched_getaffinity(int(tid)) for tid in os.listdir("/proc/self/task")}
 
 
 @pytest.mark.skipif(not hasattr(os, "sched_setaffinity") or len(os.sched_getaffinity(0)) < 2,
