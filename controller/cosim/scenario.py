@@ -43,6 +43,8 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from controller.errors import InputError
+
 __all__ = [
     "PLANT_DEFAULTS",
     "Scenario",
@@ -53,14 +55,8 @@ __all__ = [
 ]
 
 
-class ScenarioError(ValueError):
-    """A bad scenario (or bad command-line input): one line, file, dotted key, problem."""
-
-    def __init__(self, source: str | Path, key: str, problem: str):
-        self.source = str(source)
-        self.key = key
-        self.problem = problem
-        super().__init__(f"{self.source}: {key}: {problem}")
+# A bad scenario (or bad command-line input): one line, file, dotted key, problem.
+ScenarioError = InputError
 
 
 # --- field types -------------------------------------------------------------------------

@@ -40,17 +40,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from controller.errors import InputError
+
 TOP_LEVEL_KEYS = ("description", "base", "fixed", "grid", "points", "random", "logs")
 MODES = ("grid", "points", "random")
 RANGE_KEYS = {"start", "stop", "num", "step"}
 
 
-class SweepError(ValueError):
-    """Bad sweep file; ``str()`` is the one line ``"<file>: <key>: <problem>"``."""
-
-    def __init__(self, source: str | Path, key: str, problem: str):
-        self.source, self.key, self.problem = str(source), key, problem
-        super().__init__(f"{source}: {key}: {problem}")
+# Bad sweep file; ``str()`` is the one line ``"<file>: <key>: <problem>"``.
+SweepError = InputError
 
 
 @dataclass(frozen=True)
