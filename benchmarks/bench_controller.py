@@ -63,7 +63,7 @@ def first_call_seconds() -> dict[str, float]:
             "from controller.laws import FuzzyAdaptiveLaw, RobustLaw, AdaptiveLaw;"
             "from controller.trajectory import CosineTrajectory as C;"
             "[L.step(0.0, 0.01, 0.02, 0.0, 0.0) for L in (RobustLaw(C(), 1e-4),"
-            " AdaptiveLaw(C(), 1e-4, 1, 1, 1, 1), FuzzyAdaptiveLaw(C(), 1e-4))];"
+            " AdaptiveLaw(C(), 1e-4, alpha=1, beta=1, lam=1, b1=1), FuzzyAdaptiveLaw(C(), 1e-4))];"
             "print(time.perf_counter() - t0)")
     out = {}
     with tempfile.TemporaryDirectory() as cache:
@@ -105,7 +105,7 @@ def main(argv=None) -> int:
         states.append((t, qd1 + e[0], qd2 + e[1], dqd1 + e[2], dqd2 + e[3]))
     laws = [("robust law step (norm form)", RobustLaw(TRAJ, T)),
             ("robust law step (element-wise)", RobustLaw(TRAJ, T, form="elementwise")),
-            ("adaptive law step (fixed gains)", AdaptiveLaw(TRAJ, T, 100, 10, -40, 120)),
+            ("adaptive law step (fixed gains)", AdaptiveLaw(TRAJ, T, alpha=100, beta=10, lam=-40, b1=120)),
             ("fuzzy adaptive law step (gains every step)", FuzzyAdaptiveLaw(TRAJ, T)),
             ("fuzzy adaptive law step (gains every 10 steps)",
              FuzzyAdaptiveLaw(TRAJ, T, schedule_period=10 * T))]

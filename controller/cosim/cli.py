@@ -52,7 +52,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         scenario = load_scenario(args.scenario)
         if args.set:
-            scenario = override(scenario, _parse_set(args.set, scenario.source))
+            # A --set controller.law=... drops the keys the new law does not use, saying so.
+            scenario = override(scenario, _parse_set(args.set, scenario.source),
+                                note=lambda line: print(line, file=sys.stderr))
         out = args.out if args.out is not None else Path("results") / scenario.name
         summary = run_scenario(scenario, out, fmu_path=args.fmu, fmi=args.fmi, quiet=args.quiet)
     except ScenarioError as exc:

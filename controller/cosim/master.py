@@ -21,13 +21,13 @@ import threading
 import time
 from pathlib import Path
 
-import numpy as np
 from fmpy.fmi1 import FMICallException
 
 from controller.cosim.logs import ResultFolder, finite_or_none, open_row_logs
 from controller.cosim.plant import FmuPlant, PlantError, sha256
 from controller.cosim.stats import RunStatistics
 from controller.cosim.scenario import Scenario, ScenarioError, load_scenario, override
+from controller.laws.registry import build_law
 
 ROW_BLOCK = 2000      # logged rows kept in memory before they are written
 STAT_BLOCK = 20000    # control steps between reductions of the statistics (and progress)
@@ -41,30 +41,6 @@ class RunInterrupted(KeyboardInterrupt):
         self.results_dir = results_dir
         self.signum = signum
         super().__init__(f"run interrupted at t = {summary.get('t_end')} s")
-
-
-def build_law(scenario: Scenario):
-    """The ControlLaw of the scenario's [controller] and [trajectory] sections."""
-    from controller.laws import AdaptiveLaw, FuzzyAdaptiveLaw, RobustLaw
-    from controller.trajectory import CosineTrajectory
-
-    tr = scenario.trajectory
-    trajectory = CosineTrajectory(amplitude=tuple(tr.amplitude), frequency=tuple(tr.frequency),
-                                  offset=tuple(tr.offset))
-    c = scenario.controller
-    common = dict(Lambda=tuple(c.Lambda), K=tuple(c.K), eps_p=c.eps_p, form=c.form,
-                  g=scenario.plant.resolved()["g"])
-    if c.pi0 is not None:
-        common["pi0"] = np.array(c.pi0)
-    if c.rho is not None:
-        common["rho"] = np.array(c.rho)
-    period = scenario.run.period
-    if c.law == "robust":
-        return RobustLaw(trajectory, period, **common)
-    common.update(eps_d=c.eps_d, friction_gain=c.friction_gain)
-    if c.law == "adaptive":
-        return AdaptiveLaw(trajectory, period, c.alpha, c.beta, c.lam, c.b1, **common)
-    return FuzzyAdaptiveLaw(trajectory, period, schedule_period=c.schedule_period, **common)
 
 
 class _StopOnSignal:

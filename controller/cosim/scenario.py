@@ -4,7 +4,7 @@ A scenario is checked completely before anything runs. Every problem is reported
 ``"<file>: <dotted key>: <problem>"`` (the ``str()`` of `ScenarioError`), so that the command
 line can print it and exit 2 without a traceback.
 
-Layout (contracts.md §3; every key but ``controller.law`` has a default)::
+Layout (docs/formats.md; every key but ``controller.law`` has a default)::
 
     description = "Fig. 19: ..."      # free text, names the figure
     [run]
@@ -15,37 +15,48 @@ Layout (contracts.md §3; every key but ``controller.law`` has a default)::
     error_bound = 1.0      # rad, > 0: |e1| or |e2| beyond it = diverged
     fmi = 2                # 2 or 3: which FMU the run uses
     [plant]                # FMU parameter overrides, contract names (contracts.md §1)
-    [trajectory]
-    kind = "cosine"        # qd_i = amplitude_i cos(frequency_i t) + offset_i
+    [trajectory]           # one table per kind (controller.trajectories.KINDS), by `kind`
+    kind = "cosine"        # qd_i = amplitude_i cos(frequency_i t) + offset_i (the default kind)
     amplitude = [1.5, 1.5]
     frequency = [1.0, 1.0]
     offset = [-1.5, -1.5]
-    [controller]
-    law = "robust" | "adaptive" | "fuzzy"
-    Lambda = [30.0, 30.0]  # > 0 (reading.md §A6)
+    # kind = "quintic": rest-to-rest move, then hold; end = [..], duration = [..] (s, > 0)
+    # required, start = [0.0, 0.0]
+    [controller]           # one table per law (controller.laws.registry), by `law`
+    law = "robust" | "adaptive" | "fuzzy"   (or a plug-in's name, docs/extending.md)
+    Lambda = [30.0, 30.0]  # > 0 (docs/paper.md §A6)
     K = [60.0, 60.0]       # > 0
-    eps_p = 0.01           # > 0 (reading.md §A5)
-    eps_d = 0.01           # > 0, adaptive and fuzzy only
-    form = "norm"          # or "elementwise" (reading.md §4)
-    pi0 = [...]            # 6 numbers, default controller.dynamics.PI0 (reading.md §A2)
+    form = "norm"          # or "elementwise" (docs/paper.md §4)
+    eps_p = 0.01           # > 0 (docs/paper.md §A5); or 6 numbers with form = "elementwise"
+    pi0 = [...]            # 6 numbers, default controller.dynamics.PI0 (docs/paper.md §A2)
     rho = [...]            # 6 numbers >= 0, default controller.dynamics.RHO
+    eps_d = 0.01           # > 0, adaptive and fuzzy only
+    friction_gain = "eq13" # or "eq21", adaptive and fuzzy only (docs/paper.md §A3)
     alpha = 100.0; beta = 10.0; lambda = -40.0; b1 = 120.0   # adaptive only, all required
-    friction_gain = "eq13" # or "eq21", adaptive and fuzzy only (reading.md §A3)
     schedule_period = 1e-3 # s, fuzzy only: re-evaluate the fuzzy gains this often
                            # (default: every control step); a multiple of run.period
+
+The keys and defaults of [controller] are each law's `Config` (controller.laws.robust,
+.adaptive, .fuzzy_adaptive), those of [trajectory] each kind's class: this list is a summary.
+A key that the chosen law or kind does not use is an error ("not used by law 'robust'").
 """
 
 from __future__ import annotations
 
 import tomllib
+from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import Field, ValidationError, field_validator
 
 from controller.errors import InputError
+from controller.laws.registry import controller_config, laws
+from controller.schema import NonNegative, Positive, Real, Section, dotted, problem
+from controller.trajectories import KINDS, CosineTrajectory, TrajectoryConfig
 
 __all__ = [
+    "LAW_KEYS",
     "PLANT_DEFAULTS",
     "Scenario",
     "ScenarioError",
@@ -58,25 +69,7 @@ __all__ = [
 # A bad scenario (or bad command-line input): one line, file, dotted key, problem.
 ScenarioError = InputError
 
-
-# --- field types -------------------------------------------------------------------------
-
-def _real(**bounds) -> Any:
-    """A finite real number (an integer is accepted, a string or a bool is not)."""
-    return Annotated[float, Field(strict=True, allow_inf_nan=False, **bounds)]
-
-
-Real = _real()
-Positive = _real(gt=0)
-NonNegative = _real(ge=0)
-Pair = Annotated[list[Real], Field(min_length=2, max_length=2)]
-PositivePair = Annotated[list[Positive], Field(min_length=2, max_length=2)]
-Six = Annotated[list[Real], Field(min_length=6, max_length=6)]
-NonNegativeSix = Annotated[list[NonNegative], Field(min_length=6, max_length=6)]
-
-
-class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", populate_by_name=True)
+_Section = Section
 
 
 class RunSection(_Section):
@@ -150,40 +143,21 @@ class PlantSection(_Section):
         return {**PLANT_DEFAULTS, **self.overrides()}
 
 
-class TrajectorySection(_Section):
-    kind: Literal["cosine"] = "cosine"
-    amplitude: Pair = [1.5, 1.5]
-    frequency: Pair = [1.0, 1.0]
-    offset: Pair = [-1.5, -1.5]
+def _keys(model) -> set[str]:
+    """The keys of a table (a field's alias where it has one, as in `lambda`)."""
+    return {f.alias or name for name, f in model.model_fields.items()}
 
 
-# Keys of [controller] that each law understands (anything else is an error).
-_COMMON_KEYS = {"law", "Lambda", "K", "eps_p", "form", "pi0", "rho"}
-LAW_KEYS: dict[str, set[str]] = {
-    "robust": _COMMON_KEYS,
-    "adaptive": _COMMON_KEYS | {"eps_d", "friction_gain", "alpha", "beta", "lambda", "b1"},
-    "fuzzy": _COMMON_KEYS | {"eps_d", "friction_gain", "schedule_period"},
+# The sections that are one model per kind, chosen by one key: section -> (key, kind -> model).
+# Their kinds and keys come from the registries (controller.laws.registry,
+# controller.trajectories.KINDS); nothing here lists a law or a trajectory kind.
+_CHOSEN_BY = {
+    "controller": ("law", {name: cls.Config for name, cls in laws().items()}),
+    "trajectory": ("kind", dict(KINDS)),
 }
-_ALL_CONTROLLER_KEYS = set().union(*LAW_KEYS.values())
-_ADAPTIVE_REQUIRED = ("alpha", "beta", "lambda", "b1")
+# Keys of [controller] that each law understands (anything else is an error).
+LAW_KEYS: dict[str, set[str]] = {name: _keys(m) for name, m in _CHOSEN_BY["controller"][1].items()}
 MAX_STEPS = 50_000_000  # about 2 GB of per-step statistics; a period below that is a typo
-
-
-class ControllerSection(_Section):
-    law: Literal["robust", "adaptive", "fuzzy"]
-    Lambda: PositivePair = [30.0, 30.0]
-    K: PositivePair = [60.0, 60.0]
-    eps_p: Positive = 0.01
-    eps_d: Positive = 0.01
-    form: Literal["norm", "elementwise"] = "norm"
-    pi0: Six | None = None
-    rho: NonNegativeSix | None = None
-    alpha: NonNegative | None = None
-    beta: Real | None = None
-    lam: Real | None = Field(default=None, alias="lambda")
-    b1: NonNegative | None = None
-    friction_gain: Literal["eq13", "eq21"] = "eq13"
-    schedule_period: Positive | None = None
 
 
 class Scenario(_Section):
@@ -192,9 +166,17 @@ class Scenario(_Section):
     description: Annotated[str, Field(strict=True)] = ""
     run: RunSection = RunSection()
     plant: PlantSection = PlantSection()
-    trajectory: TrajectorySection = TrajectorySection()
-    controller: ControllerSection
+    trajectory: TrajectoryConfig = CosineTrajectory()
+    controller: controller_config()
     source: Annotated[str, Field(exclude=True)] = "<scenario>"
+
+    @field_validator("trajectory", mode="before")
+    @classmethod
+    def _cosine_by_default(cls, value):
+        # A [trajectory] table without `kind` is the paper's cosine (the schema's default).
+        if isinstance(value, dict) and "kind" not in value:
+            return {"kind": "cosine", **value}
+        return value
 
     @property
     def name(self) -> str:
@@ -205,41 +187,44 @@ class Scenario(_Section):
         """The scenario fully resolved, defaults filled, as a TOML-serialisable plain dict.
 
         [plant] lists only what the scenario sets (the FMU's defaults are PLANT_DEFAULTS);
-        [controller] lists only the keys of its law; pi0/rho appear only when set.
+        [controller] lists the keys of its law; a key whose default is "none" (pi0, rho,
+        schedule_period) appears only when set.
         """
-        c = self.controller.model_dump(by_alias=True, exclude_none=True)
-        c = {k: v for k, v in c.items() if k in LAW_KEYS[self.controller.law]}
         return {
             "description": self.description,
             "run": self.run.model_dump(),
             "plant": self.plant.overrides(),
-            "trajectory": self.trajectory.model_dump(),
-            "controller": c,
+            "trajectory": self.trajectory.model_dump(by_alias=True, exclude_none=True),
+            "controller": self.controller.model_dump(by_alias=True, exclude_none=True),
         }
 
 
 # --- validation --------------------------------------------------------------------------
 
-def _dotted(loc: tuple) -> str:
-    key = ""
-    for part in loc:
-        if isinstance(part, int):
-            key += f"[{part}]"
-        else:
-            key += ("." if key else "") + str(part)
-    return key or "(top level)"
-
-
-def _problem(error: dict) -> str:
-    kind = error["type"]
-    if kind == "extra_forbidden":
-        return "unknown key"
+def _error(source: str, error: dict) -> ScenarioError:
+    """One pydantic error as one line; in a section chosen by a key (law, kind) it names the
+    key as the file spells it and says which law or kind refuses it."""
+    loc, kind = error["loc"], error["type"]
+    if not loc or loc[0] not in _CHOSEN_BY:
+        return ScenarioError(source, dotted(loc), problem(error))
+    section = loc[0]
+    by, models = _CHOSEN_BY[section]
+    if kind == "union_tag_not_found":
+        return ScenarioError(source, f"{section}.{by}", "required key is missing")
+    if kind == "union_tag_invalid":
+        names = [repr(n) for n in models]
+        known = ", ".join(names[:-1]) + " or " + names[-1] if len(names) > 1 else names[0]
+        given = error["input"].get(by) if isinstance(error.get("input"), dict) else error["ctx"]["tag"]
+        return ScenarioError(source, f"{section}.{by}", f"unknown {by} {given!r}: expected {known}")
+    if len(loc) < 2 or loc[1] not in models:  # the section itself is not a table
+        return ScenarioError(source, dotted(loc), problem(error))
+    chosen, key = loc[1], dotted((section, *loc[2:]))
+    field = loc[2] if len(loc) > 2 else None
+    if kind == "extra_forbidden" and any(field in _keys(m) for m in models.values()):
+        return ScenarioError(source, key, f"not used by {by} {chosen!r}")
     if kind == "missing":
-        return "required key is missing"
-    msg = error["msg"].removeprefix("Value error, ")
-    if "input" in error and kind not in ("model_type", "dict_type"):
-        msg += f" (got {error['input']!r})"
-    return msg
+        return ScenarioError(source, key, f"required for {by} {chosen!r}")
+    return ScenarioError(source, key, problem(error))
 
 
 def scenario_from_dict(raw: dict, source: str | Path = "<scenario>") -> Scenario:
@@ -251,17 +236,10 @@ def scenario_from_dict(raw: dict, source: str | Path = "<scenario>") -> Scenario
         raise ScenarioError(source, "(top level)", "the scenario is empty")
     if "source" in raw:  # a field of the model, not of the file
         raise ScenarioError(source, "source", "unknown key")
-    # Per-law keys first, so that e.g. `alpha` under a robust law is named as the problem.
-    ctrl = raw.get("controller")
-    if isinstance(ctrl, dict) and ctrl.get("law") in LAW_KEYS:
-        for key in ctrl:
-            if key not in LAW_KEYS[ctrl["law"]] and key in _ALL_CONTROLLER_KEYS:
-                raise ScenarioError(source, f"controller.{key}", f"not used by law {ctrl['law']!r}")
     try:
         scenario = Scenario.model_validate({**raw, "source": source})
     except ValidationError as exc:
-        error = exc.errors()[0]
-        raise ScenarioError(source, _dotted(error["loc"]), _problem(error)) from None
+        raise _error(source, exc.errors()[0]) from None
     _check_consistency(scenario)
     return scenario
 
@@ -284,15 +262,12 @@ def _check_consistency(s: Scenario) -> None:
         )
     if run.steps > MAX_STEPS:
         raise ScenarioError(src, "run.period", f"{run.steps} control steps is more than {MAX_STEPS}")
-    if c.law == "adaptive":
-        for key in _ADAPTIVE_REQUIRED:
-            if getattr(c, "lam" if key == "lambda" else key) is None:
-                raise ScenarioError(src, f"controller.{key}", "required for law 'adaptive'")
-    if c.schedule_period is not None and not _divides(run.period, c.schedule_period):
-        raise ScenarioError(
-            src, "controller.schedule_period",
-            f"{c.schedule_period:g} s is not a whole number of run.period = {run.period:g} s",
-        )
+    # A law whose keys depend on the control period says so (e.g. the fuzzy schedule_period).
+    check = getattr(c, "period_problem", None)
+    found = check(run.period) if check is not None else None
+    if found is not None:
+        key, why = found
+        raise ScenarioError(src, f"controller.{key}", why)
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -317,18 +292,51 @@ def load_scenario(path: str | Path) -> Scenario:
     return scenario_from_dict(raw, path)
 
 
-def override(scenario: Scenario, changes: dict[str, Any]) -> Scenario:
+def override(scenario: Scenario, changes: dict[str, Any], *,
+             note: Callable[[str], None] | None = None) -> Scenario:
     """A copy of `scenario` with dotted keys replaced, validated again.
 
-    Example: ``override(s, {"run.duration": 1.0, "controller.alpha": 50.0})``.
+    Example: ``override(s, {"run.duration": 1.0, "controller.alpha": 50.0})``. A change of
+    ``controller.law`` (or ``trajectory.kind``) drops the keys of the scenario that the new law
+    (kind) does not use, unless `changes` sets them too (then they are an error), and tells
+    `note` so in one line: ``override(fig9, {"controller.law": "robust"}, note=print)``.
     """
     raw = scenario.to_dict()
-    for dotted, value in changes.items():
-        *parents, leaf = dotted.split(".")
+    dropped = _drop_unused(raw, changes)
+    for dotted_key, value in changes.items():
+        *parents, leaf = dotted_key.split(".")
         table = raw
         for part in parents:
             table = table.setdefault(part, {})
             if not isinstance(table, dict):
-                raise ScenarioError(scenario.source, dotted, f"{part!r} is not a table")
+                raise ScenarioError(scenario.source, dotted_key, f"{part!r} is not a table")
         table[leaf] = value
-    return scenario_from_dict(raw, scenario.source)
+    result = scenario_from_dict(raw, scenario.source)
+    if note is not None:
+        for key, (chosen, keys) in dropped.items():
+            what = _CHOSEN_BY[key.split(".")[0]][0]
+            note(f"{scenario.source}: {key}: {what} {chosen!r} does not use "
+                 f"{', '.join(keys)}: dropped")
+    return result
+
+
+def _drop_unused(raw: dict, changes: dict[str, Any]) -> dict[str, tuple[str, list[str]]]:
+    """Remove from `raw` the keys a changed law or kind does not use; what was dropped, by the
+    changed key ("controller.law" -> (new law, ["controller.alpha", ...]))."""
+    dropped = {}
+    for section, (by, models) in _CHOSEN_BY.items():
+        key = f"{section}.{by}"
+        table = raw.get(section)
+        new = changes.get(key)
+        if key not in changes or not isinstance(table, dict) or table.get(by) == new:
+            continue
+        model = models.get(new) if isinstance(new, str) else None
+        if model is None:  # an unknown law or kind: validation names it
+            continue
+        used = _keys(model)
+        unused = [k for k in table if k not in used and f"{section}.{k}" not in changes]
+        for k in unused:
+            del table[k]
+        if unused:
+            dropped[key] = (new, [f"{section}.{k}" for k in unused])
+    return dropped

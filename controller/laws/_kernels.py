@@ -7,12 +7,19 @@ travel in one float64 array `p` (layout below, filled by controller.laws._common
 Numba caches the compiled code beside the sources (cache=True), checked against this file's
 timestamp only: after editing controller.dynamics.regressor_entries or controller.fuzzy.fast,
 touch this file (or delete its __pycache__) so that the kernels are compiled again.
+
+For the same reason the packed trajectories are laid out here, beside the compiled code that
+reads them, and nowhere else (TRAJECTORY_LAYOUTS; docs/extending.md): a trajectory names its
+numbers (`Trajectory.packed`) and `pack_trajectory` orders them by this table. A layout kept in
+another file could change while a kernel cached from this one still read the old order; here
+any change of a layout is an edit of this file, which Numba's cache sees.
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from controller.dynamics import regressor_entries
@@ -30,23 +37,56 @@ P_G = 24
 P_PERIOD = 25
 P_ELEMENTWISE = 26  # 1.0: element-wise robust term, 0.0: norm form
 P_GAIN_SQUARED = 27  # 1.0: friction gain beta^2 alpha^2 (eq. 21), 0.0: beta^2 alpha (eq. 13)
-P_COSINE = 28     # a CosineTrajectory's amplitude (2), frequency (2), offset (2), for *_cosine
-P_SIZE = 34
+P_TRAJ = 28       # the packed trajectory, to the end of p: its kind's code, then its numbers
+P_SIZE = 28       # the law's own parameters (p[:P_SIZE])
+
+# Packed trajectories: kind -> (code at p[P_TRAJ], its numbers in order, with their lengths),
+# read by the evaluator of that kind below. Code 0 is a trajectory without a packed form.
+TRAJECTORY_LAYOUTS: dict[str, tuple[int, tuple[tuple[str, int], ...]]] = {
+    "cosine": (1, (("amplitude", 2), ("frequency", 2), ("offset", 2))),
+    "quintic": (2, (("start", 2), ("end", 2), ("duration", 2))),
+}
+KIND_COSINE = TRAJECTORY_LAYOUTS["cosine"][0]
+KIND_QUINTIC = TRAJECTORY_LAYOUTS["quintic"][0]
 
 # Indices into the signals array (SIGNAL_NAMES order).
 S_QD, S_E, S_GAINS, S_OMEGA, S_FHAT, S_DHAT = 0, 2, 4, 8, 9, 11
 
 
+def pack_trajectory(packed) -> np.ndarray:
+    """The numbers that follow p[:P_SIZE] for `Trajectory.packed()`'s (kind, {name: numbers}),
+    or for None (no packed form: the law evaluates `at(t)` in Python)."""
+    if packed is None:
+        return np.zeros(1)
+    kind, numbers = packed
+    code, layout = TRAJECTORY_LAYOUTS[kind]
+    out = [float(code)]
+    for name, n in layout:
+        values = [float(v) for v in numbers[name]]
+        if len(values) != n:
+            raise ValueError(f"trajectory {kind!r}: {name} must be {n} numbers, got {values!r}")
+        out.extend(values)
+    return np.array(out)
+
+
+@njit(cache=True, inline="always")
+def desired(t, p):
+    """(qd1, qd2, qd1', qd2', qd1'', qd2'') of the trajectory packed at P_TRAJ."""
+    if p[P_TRAJ] == KIND_QUINTIC:
+        return quintic_desired(t, p)
+    return cosine_desired(t, p)
+
+
 @njit(cache=True, inline="always")
 def cosine_desired(t, p):
-    """(qd1, qd2, qd1', qd2', qd1'', qd2'') of the CosineTrajectory packed at P_COSINE: the same
-    expressions as CosineTrajectory.at, so the same doubles."""
-    a1 = p[P_COSINE]
-    a2 = p[P_COSINE + 1]
-    w1 = p[P_COSINE + 2]
-    w2 = p[P_COSINE + 3]
-    c1 = p[P_COSINE + 4]
-    c2 = p[P_COSINE + 5]
+    """The CosineTrajectory packed at P_TRAJ: the same expressions as CosineTrajectory.at, so
+    the same doubles."""
+    a1 = p[P_TRAJ + 1]
+    a2 = p[P_TRAJ + 2]
+    w1 = p[P_TRAJ + 3]
+    w2 = p[P_TRAJ + 4]
+    c1 = p[P_TRAJ + 5]
+    c2 = p[P_TRAJ + 6]
     cos1 = math.cos(w1 * t)
     sin1 = math.sin(w1 * t)
     cos2 = math.cos(w2 * t)
@@ -54,6 +94,28 @@ def cosine_desired(t, p):
     return (a1 * cos1 + c1, a2 * cos2 + c2,
             -a1 * w1 * sin1, -a2 * w2 * sin2,
             -a1 * w1 * w1 * cos1, -a2 * w2 * w2 * cos2)
+
+
+@njit(cache=True, inline="always")
+def quintic_desired(t, p):
+    """The QuinticTrajectory packed at P_TRAJ, joint by joint as QuinticTrajectory.at."""
+    qd1, dqd1, ddqd1 = quintic_joint(t, p[P_TRAJ + 1], p[P_TRAJ + 3], p[P_TRAJ + 5])
+    qd2, dqd2, ddqd2 = quintic_joint(t, p[P_TRAJ + 2], p[P_TRAJ + 4], p[P_TRAJ + 6])
+    return qd1, qd2, dqd1, dqd2, ddqd1, ddqd2
+
+
+@njit(cache=True, inline="always")
+def quintic_joint(t, q0, q1, T):
+    """One joint of controller.trajectories.quintic.QuinticTrajectory.at, the same expressions."""
+    if t <= 0.0:
+        return q0, 0.0, 0.0
+    if t >= T:
+        return q1, 0.0, 0.0
+    s = t / T
+    d = q1 - q0
+    return (q0 + d * (s * s * s) * (10.0 + s * (-15.0 + s * 6.0)),
+            d / T * (s * s) * (30.0 + s * (-60.0 + s * 30.0)),
+            d / (T * T) * s * (60.0 + s * (-180.0 + s * 120.0)))
 
 
 @njit(cache=True)
@@ -203,27 +265,27 @@ def fuzzy_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2, evaluate, g
                          gains[0], gains[1], gains[2], gains[3], p, x, sig)
 
 
-# The laws on a CosineTrajectory: qd(t) evaluated here rather than in Python (about a third of a
-# step's time), and (tau1, tau2, e1, e2) returned, so that the master needs no signals() per step.
+# The laws on a packed trajectory: qd(t) evaluated here rather than in Python (about a third of
+# a step's time), and (tau1, tau2, e1, e2) returned, so that the master needs no signals() per step.
 
 @njit(cache=True)
-def robust_step_cosine(t, q1, q2, dq1, dq2, p, sig):
-    qd1, qd2, dqd1, dqd2, ddqd1, ddqd2 = cosine_desired(t, p)
+def robust_step_packed(t, q1, q2, dq1, dq2, p, sig):
+    qd1, qd2, dqd1, dqd2, ddqd1, ddqd2 = desired(t, p)
     tau1, tau2 = robust_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2, p, sig)
     return tau1, tau2, sig[S_E], sig[S_E + 1]
 
 
 @njit(cache=True)
-def adaptive_step_cosine(t, q1, q2, dq1, dq2, alpha, beta, lam, b1, p, x, sig):
-    qd1, qd2, dqd1, dqd2, ddqd1, ddqd2 = cosine_desired(t, p)
+def adaptive_step_packed(t, q1, q2, dq1, dq2, alpha, beta, lam, b1, p, x, sig):
+    qd1, qd2, dqd1, dqd2, ddqd1, ddqd2 = desired(t, p)
     tau1, tau2 = adaptive_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2,
                                alpha, beta, lam, b1, p, x, sig)
     return tau1, tau2, sig[S_E], sig[S_E + 1]
 
 
 @njit(cache=True)
-def fuzzy_step_cosine(t, q1, q2, dq1, dq2, evaluate, gains, p, x, sig, table, scale, cells):
-    qd1, qd2, dqd1, dqd2, ddqd1, ddqd2 = cosine_desired(t, p)
+def fuzzy_step_packed(t, q1, q2, dq1, dq2, evaluate, gains, p, x, sig, table, scale, cells):
+    qd1, qd2, dqd1, dqd2, ddqd1, ddqd2 = desired(t, p)
     tau1, tau2 = fuzzy_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2, evaluate,
                             gains, p, x, sig, table, scale, cells)
     return tau1, tau2, sig[S_E], sig[S_E + 1]

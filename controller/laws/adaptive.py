@@ -1,8 +1,8 @@
-"""The proposed law with fixed gains (eq. 8, 13, 14; reading.md §5):
+"""The proposed law with fixed gains (eq. 8, 13, 14; docs/paper.md §5):
 
     tau = Y (pi0 + u_p) - f_hat + d_hat + u_d - K sigma,
     z_i = alpha * integral(sigma_i dt),
-    f_hat_i = beta^2 alpha arctan(z_i) / (z_i^2 + 1)    (eq. 13; "eq21": beta^2 alpha^2, §A3)
+    f_hat_i = beta^2 alpha arctan(z_i) / (z_i^2 + 1)    (eq. 13; "eq21": beta^2 alpha^2, docs/paper.md §A3)
     d_hat_i = lambda / (z_i^2 + 1),
     omega_hat' = b1 ||sigma||, omega_hat(0) = 0,
     u_d = -omega_hat sigma / max(||sigma||, eps_d),     u_p as u of the robust law (eq. 14).
@@ -18,20 +18,33 @@ continuous-time law (torque and dx/dt) for integrating plant and law together wi
 
 from __future__ import annotations
 
-from controller.dynamics import PI0, RHO
+from typing import Literal
+
+from pydantic import Field
+
+from controller.schema import NonNegative, Real
 
 from . import _kernels as k
-from ._common import AdaptiveTerms, finite, non_negative
+from ._common import AdaptiveTerms, AdaptiveTermsConfig
+
+
+class AdaptiveConfig(AdaptiveTermsConfig):
+    """`[controller] law = "adaptive"`: the fixed gains are required (Figs. 6-11, 16-17)."""
+
+    law: Literal["adaptive"] = "adaptive"
+    alpha: NonNegative
+    beta: Real
+    lam: Real = Field(alias="lambda")
+    b1: NonNegative
 
 
 class AdaptiveLaw(AdaptiveTerms):
-    def __init__(self, trajectory, period, alpha, beta, lam, b1, Lambda=(30.0, 30.0),
-                 K=(60.0, 60.0), pi0=PI0, rho=RHO, eps_p=0.01, eps_d=0.01,
-                 form: str = "norm", friction_gain: str = "eq13", g: float = 9.81):
-        super().__init__(trajectory, period, Lambda=Lambda, K=K, pi0=pi0, rho=rho,
-                         eps_p=eps_p, eps_d=eps_d, form=form, friction_gain=friction_gain, g=g)
-        self.gains = (finite("alpha", alpha), finite("beta", beta), finite("lam", lam),
-                      non_negative("b1", b1))
+    Config = AdaptiveConfig
+
+    def __init__(self, trajectory, period, config=None, **kw):
+        super().__init__(trajectory, period, config, **kw)
+        c = self.config
+        self.gains = (c.alpha, c.beta, c.lam, c.b1)
 
     def reset(self) -> None:
         self._x = self.initial_state()
@@ -41,7 +54,7 @@ class AdaptiveLaw(AdaptiveTerms):
         return self._core(t, q, dq, x, self.gains)
 
     def step(self, t, q1, q2, dq1, dq2):
-        if self._cosine:
+        if self._packed:
             tau1, tau2, _, _ = self.step_errors(t, q1, q2, dq1, dq2)
             return tau1, tau2
         (qd1, qd2), (dqd1, dqd2), (ddqd1, ddqd2) = self.trajectory.at(t)
@@ -50,8 +63,8 @@ class AdaptiveLaw(AdaptiveTerms):
                                alpha, beta, lam, b1, self._p, self._x, self._sig)
 
     def step_errors(self, t, q1, q2, dq1, dq2):
-        if self._cosine:
+        if self._packed:
             alpha, beta, lam, b1 = self.gains
-            return k.adaptive_step_cosine(t, q1, q2, dq1, dq2, alpha, beta, lam, b1,
+            return k.adaptive_step_packed(t, q1, q2, dq1, dq2, alpha, beta, lam, b1,
                                           self._p, self._x, self._sig)
         return super().step_errors(t, q1, q2, dq1, dq2)

@@ -1,5 +1,5 @@
 """The proposed law with the gains (alpha, beta, lambda, b1) of the Table 1 fuzzy scheduler
-(reading.md §5, §7; Figs. 12-15, 18-19).
+(docs/paper.md §5, §7; Figs. 12-15, 18-19).
 
 Same law and discretisation as controller.laws.adaptive. The sampled law evaluates the
 scheduler at the current errors e = q - qd every control step (schedule_period=None) or every
@@ -9,30 +9,56 @@ the gains in between. In `continuous()` the gains are functions of the current e
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 
-from controller.dynamics import PI0, RHO
 from controller.fuzzy.fast import FuzzyScheduler, paper_scheduler
+from controller.schema import Positive
 
 from . import _kernels as k
-from ._common import AdaptiveTerms, positive
+from ._common import AdaptiveTerms, AdaptiveTermsConfig
+
+
+def _whole_multiple(schedule_period: float, period: float) -> int | None:
+    """schedule_period / period when it is a whole number >= 1, else None."""
+    ratio = schedule_period / period
+    n = round(ratio)
+    return n if n >= 1 and abs(n - ratio) <= 1e-9 * ratio else None
+
+
+class FuzzyConfig(AdaptiveTermsConfig):
+    """`[controller] law = "fuzzy"`: the gains come from Table 1 (Figs. 12-15, 18-19)."""
+
+    law: Literal["fuzzy"] = "fuzzy"
+    schedule_period: Positive | None = None   # s; None: every control step
+
+    def period_problem(self, period: float) -> tuple[str, str] | None:
+        """(key, problem) when the law cannot run at control period `period` (s)."""
+        if self.schedule_period is not None and _whole_multiple(self.schedule_period, period) is None:
+            return "schedule_period", (f"{self.schedule_period:g} s is not a whole number of "
+                                       f"run.period = {period:g} s")
+        return None
 
 
 class FuzzyAdaptiveLaw(AdaptiveTerms):
-    def __init__(self, trajectory, period, scheduler=None, schedule_period=None,
-                 Lambda=(30.0, 30.0), K=(60.0, 60.0), pi0=PI0, rho=RHO, eps_p=0.01,
-                 eps_d=0.01, form: str = "norm", friction_gain: str = "eq13", g: float = 9.81):
-        super().__init__(trajectory, period, Lambda=Lambda, K=K, pi0=pi0, rho=rho,
-                         eps_p=eps_p, eps_d=eps_d, form=form, friction_gain=friction_gain, g=g)
+    """`scheduler`: (e1, e2) -> (alpha, beta, lambda, b1), default Table 1's
+    (controller.fuzzy.paper_scheduler); a FuzzyScheduler runs compiled, any other callable in
+    Python."""
+
+    Config = FuzzyConfig
+
+    def __init__(self, trajectory, period, config=None, *, scheduler=None, **kw):
+        super().__init__(trajectory, period, config, **kw)
+        schedule_period = self.config.schedule_period
         self.scheduler = paper_scheduler() if scheduler is None else scheduler
         if not callable(self.scheduler):
             raise ValueError(f"scheduler must be callable (e1, e2) -> 4 gains, got {scheduler!r}")
         if schedule_period is None:
             self.steps_per_schedule = 1
         else:
-            ratio = positive("schedule_period", schedule_period) / self.period
-            n = round(ratio)
-            if n < 1 or abs(n - ratio) > 1e-9 * ratio:
+            n = _whole_multiple(schedule_period, self.period)
+            if n is None:
                 raise ValueError(f"schedule_period must be a whole multiple of the control "
                                  f"period {self.period}, got {schedule_period}")
             self.steps_per_schedule = n
@@ -53,7 +79,7 @@ class FuzzyAdaptiveLaw(AdaptiveTerms):
         return self._core(t, q, dq, x, tuple(float(g) for g in gains))
 
     def step(self, t, q1, q2, dq1, dq2):
-        if self._compiled and self._cosine:
+        if self._compiled and self._packed:
             tau1, tau2, _, _ = self.step_errors(t, q1, q2, dq1, dq2)
             return tau1, tau2
         (qd1, qd2), (dqd1, dqd2), (ddqd1, ddqd2) = self.trajectory.at(t)
@@ -69,9 +95,9 @@ class FuzzyAdaptiveLaw(AdaptiveTerms):
                                g[0], g[1], g[2], g[3], self._p, self._x, self._sig)
 
     def step_errors(self, t, q1, q2, dq1, dq2):
-        if self._compiled and self._cosine:
+        if self._compiled and self._packed:
             evaluate = self._step_index % self.steps_per_schedule == 0
             self._step_index += 1
-            return k.fuzzy_step_cosine(t, q1, q2, dq1, dq2, evaluate, self._gains, self._p,
+            return k.fuzzy_step_packed(t, q1, q2, dq1, dq2, evaluate, self._gains, self._p,
                                        self._x, self._sig, *self._fuzzy_args)
         return super().step_errors(t, q1, q2, dq1, dq2)

@@ -1,4 +1,4 @@
-"""Spong's robust law (1992), the baseline of the paper (eq. 36, 37; reading.md §4):
+"""Spong's robust law (1992), the baseline of the paper (eq. 36, 37; docs/paper.md §4):
 
     tau = Y(q, q', qr', qr'') (pi0 + u) - K sigma,
     u = -||rho|| Y^T sigma / max(||Y^T sigma||, eps_p)                    (norm form, default)
@@ -10,19 +10,22 @@ A static law: no states of its own, so the sampled and the continuous law are th
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 
-from controller.dynamics import PI0, RHO
-
 from . import _kernels as k
-from ._common import KernelLaw
+from ._common import KernelConfig, KernelLaw
+
+
+class RobustConfig(KernelConfig):
+    """`[controller] law = "robust"`: the keys common to every law, nothing more."""
+
+    law: Literal["robust"] = "robust"
 
 
 class RobustLaw(KernelLaw):
-    def __init__(self, trajectory, period, Lambda=(30.0, 30.0), K=(60.0, 60.0), pi0=PI0,
-                 rho=RHO, eps_p=0.01, form: str = "norm", g: float = 9.81):
-        super().__init__(trajectory, period, Lambda=Lambda, K=K, pi0=pi0, rho=rho,
-                         eps_p=eps_p, form=form, g=g)
+    Config = RobustConfig
 
     @property
     def n_states(self) -> int:
@@ -40,14 +43,14 @@ class RobustLaw(KernelLaw):
         return tau, np.zeros(0)
 
     def step(self, t, q1, q2, dq1, dq2):
-        if self._cosine:
-            tau1, tau2, _, _ = k.robust_step_cosine(t, q1, q2, dq1, dq2, self._p, self._sig)
+        if self._packed:
+            tau1, tau2, _, _ = k.robust_step_packed(t, q1, q2, dq1, dq2, self._p, self._sig)
             return tau1, tau2
         (qd1, qd2), (dqd1, dqd2), (ddqd1, ddqd2) = self.trajectory.at(t)
         return k.robust_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2,
                              self._p, self._sig)
 
     def step_errors(self, t, q1, q2, dq1, dq2):
-        if self._cosine:
-            return k.robust_step_cosine(t, q1, q2, dq1, dq2, self._p, self._sig)
+        if self._packed:
+            return k.robust_step_packed(t, q1, q2, dq1, dq2, self._p, self._sig)
         return super().step_errors(t, q1, q2, dq1, dq2)

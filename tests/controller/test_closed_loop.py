@@ -16,7 +16,7 @@ from controller.trajectory import CosineTrajectory
 # Table II arm, Appendix A parameters written out again.
 P1, P2, P3, P4, P5, P6 = (10 * 0.25 + 5 * 1 + 10 / 12, 5 * 0.25 + 5 / 12, 2.5, 5.0, 5.0, 2.5)
 G = 9.81
-FIG5 = CosineTrajectory((1.5, 1.5), (1.0, 1.0), (-1.5, -1.5))
+FIG5 = CosineTrajectory(amplitude=(1.5, 1.5), frequency=(1.0, 1.0), offset=(-1.5, -1.5))
 
 
 def friction_and_disturbance(t):
