@@ -11,7 +11,7 @@ from pydantic import TypeAdapter, ValidationError, field_validator
 
 from controller.dynamics import PI0, RHO
 from controller.schema import (NonNegativeSix, Positive, PositivePair, PositiveSix, Section, Six,
-                               dotted, problem, validated)
+                               dotted, validated)
 from controller.trajectories import Trajectory
 
 from . import _kernels as k
@@ -52,18 +52,19 @@ class KernelConfig(Section):
     @field_validator("eps_p", mode="before")
     @classmethod
     def _eps_p(cls, value, info):
-        if isinstance(value, (list, tuple, np.ndarray)):
+        if isinstance(value, np.ndarray):
+            value = value.tolist()
+        adapter = _ONE_POSITIVE
+        if isinstance(value, (list, tuple)):
             if info.data.get("form", "norm") == "norm":
                 raise ValueError("one number in the norm form (six only with form = \"elementwise\")")
-            adapter, value = _SIX_POSITIVE, np.asarray(value).tolist() if isinstance(value, np.ndarray) else list(value)
-        else:
-            adapter = _ONE_POSITIVE
+            adapter, value = _SIX_POSITIVE, list(value)
         try:
             return adapter.validate_python(value)
         except ValidationError as exc:
             error = exc.errors()[0]
             where = f"item {dotted(error['loc'])}: " if error["loc"] else ""
-            raise ValueError(where + problem(error)) from None
+            raise ValueError(where + error["msg"]) from None  # the caller adds "(got ...)"
 
 
 class KernelLaw(ControlLaw):
