@@ -7,11 +7,11 @@ from __future__ import annotations
 import math
 import os
 import subprocess
+import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
-import tomllib
 
 from cosim_helpers import RUN_SCENARIO, SCENARIOS, read_csv, read_summary
 
