@@ -1,20 +1,36 @@
-"""``run-sweep SWEEP.toml [--out DIR] [--scheduler ADDRESS] [--workers N]``: a thin layer over
-:func:`controller.sweep.runner.run_sweep`.
+"""``run-sweep SWEEP.toml [--out DIR] [--scheduler ADDRESS] [--workers N] ...``: a thin layer
+over :func:`controller.sweep.runner.run_sweep`; its exit codes are :data:`EXIT_CODES`.
 
-Exit status: 0 every point has a result and none failed; 1 some points failed (their reasons
-are in the table); 2 bad input (one line on stderr, nothing written); 130 interrupted (the
-points done so far are kept: run the same command again to finish).
+SIGINT and SIGTERM stop the sweep the same way: the points running are dropped, the tables
+are written from the journal, and the exit status is 128 + the signal's number. SIGINT is
+handled even when the shell started the command with it ignored (``&`` in a script).
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import signal
 import sys
+import threading
+import traceback
 from concurrent.futures import CancelledError
 
+from controller.cli_common import command_parser
 from controller.sweep.spec import SweepError, load_sweep_file
 from controller.sweep.store import StoreBusy
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+EXIT_CODES = {
+    0: "every point has a result and none failed",
+    1: "failed rows remain (reasons in the table; --retry-failed runs them again),\n"
+       "       or the Dask cluster dropped the sweep (run again to finish)",
+    2: "bad input: sweep file, base scenario, FMU or option (one line, nothing written)",
+    3: "internal error (a bug: with its traceback)",
+    128 + signal.SIGINT: "stopped by SIGINT (Ctrl-C): points done kept, tables written;\n"
+                         "       run the same command again to finish",
+    128 + signal.SIGTERM: "stopped by SIGTERM, as by SIGINT",
+}
 
 
 def _parse_logs(text: str) -> tuple[int, ...] | str:
@@ -39,39 +55,93 @@ def _positive(text: str) -> int:
     return value
 
 
+class _Once(argparse.Action):
+    """A value given at most once: argparse would silently keep the last of two."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        if getattr(namespace, self.dest) is not None:
+            parser.error(f"argument {option_string}: given twice (it may be given once)")
+        setattr(namespace, self.dest, values)
+
+
+class _AddLogs(argparse.Action):
+    """``--logs`` may be repeated: the points add up (``all`` wins)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        before = getattr(namespace, self.dest)
+        if "all" in (before, values):
+            setattr(namespace, self.dest, "all")
+        else:
+            setattr(namespace, self.dest, tuple(sorted({*(before or ()), *values})))
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="run-sweep",
-        description="Run every point of a sweep file on Dask (a local cluster by default).")
+    parser = command_parser(
+        "run-sweep",
+        "Run every point of a sweep file on Dask (a local cluster by default). A point with a "
+        "result in the results folder is not run again. Every option may be given once, except "
+        "--logs, whose points add up.",
+        EXIT_CODES)
     parser.add_argument("sweep", help="sweep file (TOML), e.g. scenarios/sweeps/smoke.toml")
-    parser.add_argument("--out", help="results folder (default: results/<sweep file stem>/)")
-    parser.add_argument("--scheduler", metavar="ADDRESS",
+    parser.add_argument("--out", action=_Once, metavar="DIR", help="results folder (default: results/<sweep file stem>/)")
+    parser.add_argument("--scheduler", action=_Once, metavar="ADDRESS",
                         help="address of a running Dask scheduler, e.g. tcp://host:8786 "
                              "(default: $DASK_SCHEDULER_ADDRESS, else a local cluster)")
-    parser.add_argument("--workers", type=_positive, metavar="N",
+    parser.add_argument("--workers", action=_Once, type=_positive, metavar="N",
                         help="local cluster: N worker processes (default: one per core); "
                              "with a scheduler: wait until N workers have joined")
-    parser.add_argument("--fmu", metavar="PATH",
-                        help="the plant FMU to use (default: build/fmi<N>/TwoLinkArm.fmu, built when stale)")
-    parser.add_argument("--logs", type=_parse_logs, metavar="all|I,J,...",
-                        help="keep the full logs of these points (overrides [logs] of the file)")
+    parser.add_argument("--fmu", action=_Once, metavar="PATH",
+                        help="the plant FMU to use (default: build/fmi<N>/TwoLinkArm.fmu, built when "
+                             "stale); it is started once before any point runs")
+    parser.add_argument("--logs", action=_AddLogs, type=_parse_logs, metavar="all|I,J,...",
+                        help="keep the full logs of these points (overrides [logs] of the file; "
+                             "may be repeated)")
     parser.add_argument("--retry-failed", action="store_true",
                         help="run again the points whose result is 'failed'")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
 
 
+class _StopOnSignals:
+    """While inside, SIGINT and SIGTERM raise KeyboardInterrupt, which the runner turns into an
+    interrupted sweep; ``signum`` is the first that came. Installed whatever the inherited
+    disposition: a script's shell starts a command run with ``&`` with SIGINT ignored, and
+    Python then leaves it ignored."""
+
+    def __init__(self):
+        self.signum: int | None = None
+        self._old = {}
+
+    def _handler(self, signum, frame):
+        self.signum = self.signum or signum
+        raise KeyboardInterrupt
+
+    def exit_status(self) -> int:
+        return 128 + (self.signum or signal.SIGINT)
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():  # the only place it can be set
+            self._old = {s: signal.signal(s, self._handler) for s in STOP_SIGNALS}
+        return self
+
+    def __exit__(self, *exc):
+        for s, disposition in self._old.items():
+            signal.signal(s, disposition)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from controller.sweep.runner import run_sweep  # after argument errors, which need no Dask
 
+    stopped = _StopOnSignals()
     try:
         spec = load_sweep_file(args.sweep)
         if args.logs is not None:
             spec = dataclasses.replace(spec, logs=args.logs)
-        outcome = run_sweep(spec, args.out, scheduler=args.scheduler, workers=args.workers,
-                            fmu_path=args.fmu, retry_failed=args.retry_failed,
-                            progress=False if args.no_progress else None)
+        with stopped:
+            outcome = run_sweep(spec, args.out, scheduler=args.scheduler, workers=args.workers,
+                                fmu_path=args.fmu, retry_failed=args.retry_failed,
+                                progress=False if args.no_progress else None)
     except (SweepError, StoreBusy) as err:
         print(err, file=sys.stderr)
         return 2
@@ -83,14 +153,27 @@ def main(argv: list[str] | None = None) -> int:
         print(f"run-sweep: {args.sweep}: the Dask cluster dropped the sweep ({err}); "
               "the points done are kept: run again to finish".replace("\n", " "), file=sys.stderr)
         return 1
+    except KeyboardInterrupt:  # before the sweep began, or while its tables were written
+        print(f"run-sweep: {args.sweep}: stopped; the points done are in the journal", file=sys.stderr)
+        return stopped.exit_status()
+    except Exception as err:  # a bug, not bad input: show where; exit 1 means failed points
+        traceback.print_exc()
+        print(f"run-sweep: {args.sweep}: internal error ({type(err).__name__}: {err}); "
+              "the points done are in the journal", file=sys.stderr)
+        return 3
     counts = outcome.counts
     ran = sum(counts.values())
     print(f"{outcome.out_dir}: {outcome.points} points, {outcome.skipped} done before, {ran} run now "
           f"({counts.get('ok', 0)} ok, {counts.get('diverged', 0)} diverged, {outcome.failed} failed)"
           + (", interrupted: run again to finish" if outcome.interrupted else ""))
+    if outcome.failed_rows:
+        earlier = outcome.failed_rows - outcome.failed
+        print(f"{outcome.out_dir}: {outcome.failed_rows} of {outcome.points} points have failed"
+              + (f" ({earlier} in an earlier run, not run again)" if earlier else "")
+              + ": their reasons are in sweep.csv, and --retry-failed runs them again", file=sys.stderr)
     if outcome.interrupted:
-        return 130
-    return 1 if outcome.failed else 0
+        return stopped.exit_status()
+    return 1 if outcome.failed_rows else 0
 
 
 if __name__ == "__main__":

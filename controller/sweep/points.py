@@ -32,6 +32,21 @@ class Point:
         """The FMI version of the plant FMU the point runs on."""
         return int(self.scenario["run"]["fmi"])
 
+    @property
+    def description(self) -> str:
+        """What the point varies, e.g. ``"controller.alpha = 50, controller.beta = 10"`` (the
+        table's ``description``: the base scenario's own would be the same on every row)."""
+        return ", ".join(f"{key} = {_text(value)}" for key, value in self.values.items())
+
+
+def _text(value: Any) -> str:
+    """A value as short as it reads exactly: 50.0 as 50, 0.1 as 0.1, 1/3 in full."""
+    if isinstance(value, float) and float(f"{value:g}") == value:
+        return f"{value:g}"
+    if isinstance(value, list):
+        return "[" + ", ".join(map(_text, value)) + "]"
+    return str(value)
+
 
 def scenario_hash(resolved: dict) -> str:
     """SHA-256 of a resolved scenario dict in canonical JSON (sorted keys, exact float repr)."""

@@ -9,9 +9,7 @@ reports.
 
 from __future__ import annotations
 
-import hashlib
 import itertools
-import sys
 import time
 import uuid
 from collections import Counter
@@ -25,8 +23,10 @@ from distributed import Client, as_completed
 from distributed.client import FutureCancelledError
 
 from controller.sweep.cluster import sweep_client
+from controller.sweep.fmus import fmus_for
 from controller.sweep.points import Point, resolve_points
-from controller.sweep.spec import SweepError, SweepSpec, load_sweep_file
+from controller.sweep.progress import progress_bar
+from controller.sweep.spec import SweepSpec, load_sweep_file
 from controller.sweep.store import ResultStore, write_atomically
 from controller.sweep.task import REPORTS_TOPIC, run_point_and_report
 
@@ -44,29 +44,17 @@ class SweepOutcome:
 
     @property
     def failed(self) -> int:
+        """Points that failed in this run."""
         return self.counts.get("failed", 0)
+
+    @property
+    def failed_rows(self) -> int:
+        """Rows of the table whose status is 'failed', from this run or earlier ones."""
+        return 0 if self.table is None else int((self.table["status"] == "failed").sum())
 
 
 def default_out_dir(spec: SweepSpec) -> Path:
     return Path("results") / spec.stem
-
-
-def fmus_for(points: list[Point], fmu_path: str | Path | None = None) -> dict[int, tuple[bytes, str, str]]:
-    """{FMI version: (FMU bytes, SHA-256, path here)} for the versions the points use, built once here in
-    the client (``fmu_src.build.ensure_fmu``) so that workers need no compiler and no shared disk."""
-    versions = sorted({p.fmi for p in points})
-    if fmu_path is not None and len(versions) > 1:
-        raise SweepError("run-sweep", "--fmu", f"gives one FMU but the points use FMI versions {versions}")
-    fmus = {}
-    for version in versions:
-        if fmu_path is None:
-            from fmu_src.build import ensure_fmu
-            path = ensure_fmu(version)
-        else:
-            path = Path(fmu_path)
-        content = path.read_bytes()
-        fmus[version] = (content, hashlib.sha256(content).hexdigest(), str(path.resolve()))
-    return fmus
 
 
 def run_sweep(sweep: SweepSpec | str | Path, out_dir: str | Path | None = None, *,
@@ -79,10 +67,12 @@ def run_sweep(sweep: SweepSpec | str | Path, out_dir: str | Path | None = None, 
     may run theirs on the same cluster); otherwise one from
     :func:`controller.sweep.cluster.sweep_client` (``scheduler``, ``workers``).
     ``progress``: a progress bar on stderr (default: when stderr is a terminal).
-    Raises SweepError for a bad sweep file, before anything is written.
+    Raises SweepError for a bad sweep file or an FMU that does not start
+    (:func:`controller.sweep.fmus.fmus_for`), before anything is written.
     """
     spec = sweep if isinstance(sweep, SweepSpec) else load_sweep_file(sweep)
     points = resolve_points(spec)
+    fmus = fmus_for(points, spec.source, fmu_path)
     out = Path(out_dir) if out_dir is not None else default_out_dir(spec)
     with ResultStore(out) as store:
         # the sweep as run (it may have been built in code rather than read from this file)
@@ -94,7 +84,7 @@ def run_sweep(sweep: SweepSpec | str | Path, out_dir: str | Path | None = None, 
         outcome = SweepOutcome(out, len(points), len(points) - len(todo))
         try:
             if todo:
-                fmus = fmus_for(todo, fmu_path)
+                fmus = {v: fmus[v] for v in {p.fmi for p in todo}}
                 refresh = partial(store.write_tables, points, spec.varied_keys)
                 if client is not None:
                     _run_points(client, spec, todo, fmus, store, outcome, progress, refresh)
@@ -156,7 +146,7 @@ def _run_points(client: Client, spec: SweepSpec, todo: list[Point],
         for future in futures:
             running.add(future)
 
-    bar = _progress_bar(len(todo) + outcome.skipped, outcome.skipped, progress)
+    bar = progress_bar(len(todo) + outcome.skipped, outcome.skipped, progress)
     limit, limit_at = window(), time.monotonic()
     tables_at, table_every = time.monotonic(), TABLE_EVERY_S
     try:
@@ -220,13 +210,3 @@ def _results(client: Client, futures: list, reports: dict[str, dict]) -> list[di
 def _postfix(counts: Counter) -> dict:
     return {"ok": counts.get("ok", 0), "diverged": counts.get("diverged", 0),
             "failed": counts.get("failed", 0)}
-
-
-def _progress_bar(total: int, initial: int, progress: bool | None):
-    if progress is None:
-        progress = sys.stderr.isatty()
-    if not progress:
-        return None
-    from tqdm import tqdm
-    return tqdm(total=total, initial=initial, unit="pt", file=sys.stderr,
-                desc="sweep", smoothing=0.05)

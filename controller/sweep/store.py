@@ -21,9 +21,11 @@ import pandas as pd
 from controller.sweep.points import Point
 
 JOURNAL = "journal.jsonl"
-# Row columns before the varied keys and after them (then every key of summary.json).
+# Row columns before the varied keys and after them (then every other key of summary.json).
+# OWN_COLUMNS are the sweep's own: its description of the point replaces the summary's, which
+# is the base scenario's on every row.
 LEAD_COLUMNS = ("point", "hash")
-STATUS_COLUMNS = ("status", "reason")
+OWN_COLUMNS = ("status", "reason", "description")
 TAIL_COLUMNS = ("worker", "task_time_s")
 
 
@@ -85,13 +87,14 @@ class ResultStore:
             if record is None:
                 continue
             summary = record.get("summary") or {}
-            summary_keys += [k for k in summary if k not in summary_keys and k not in STATUS_COLUMNS]
+            summary_keys += [k for k in summary if k not in summary_keys and k not in OWN_COLUMNS]
             rows.append({"point": point.index, "hash": point.hash, **point.values,
                          "status": record["status"], "reason": record.get("reason", ""),
-                         **{k: v for k, v in summary.items() if k not in STATUS_COLUMNS},
+                         "description": point.description,
+                         **{k: v for k, v in summary.items() if k not in OWN_COLUMNS},
                          "worker": record.get("worker", ""),
                          "task_time_s": record.get("task_time_s", math.nan)})
-        columns = [*LEAD_COLUMNS, *varied_keys, *STATUS_COLUMNS, *summary_keys, *TAIL_COLUMNS]
+        columns = [*LEAD_COLUMNS, *varied_keys, *OWN_COLUMNS, *summary_keys, *TAIL_COLUMNS]
         return pd.DataFrame(rows, columns=columns)
 
     def write_tables(self, points: Iterable[Point], varied_keys: list[str]) -> pd.DataFrame:
