@@ -1,9 +1,9 @@
 """``run-sweep SWEEP.toml [--out DIR] [--scheduler ADDRESS] [--workers N] ...``: a thin layer
 over :func:`controller.sweep.runner.run_sweep`; its exit codes are :data:`EXIT_CODES`.
 
-SIGINT and SIGTERM stop the sweep the same way: the points running are dropped, the tables
-are written from the journal, and the exit status is 128 + the signal's number. SIGINT is
-handled even when the shell started the command with it ignored (``&`` in a script).
+SIGINT and SIGTERM stop the sweep the same way (:mod:`controller.sweep.stopping`): the points
+running are dropped, the tables are written from the journal, and the exit status is 128 + the
+signal's number, even when a script's shell started the command with SIGINT ignored.
 """
 
 from __future__ import annotations
@@ -12,7 +12,6 @@ import argparse
 import dataclasses
 import signal
 import sys
-import threading
 import traceback
 from concurrent.futures import CancelledError
 
@@ -20,7 +19,6 @@ from controller.cli_common import command_parser
 from controller.sweep.spec import SweepError, load_sweep_file
 from controller.sweep.store import StoreBusy
 
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 EXIT_CODES = {
     0: "every point has a result and none failed",
     1: "failed rows remain (reasons in the table; --retry-failed runs them again),\n"
@@ -102,46 +100,21 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-class _StopOnSignals:
-    """While inside, SIGINT and SIGTERM raise KeyboardInterrupt, which the runner turns into an
-    interrupted sweep; ``signum`` is the first that came. Installed whatever the inherited
-    disposition: a script's shell starts a command run with ``&`` with SIGINT ignored, and
-    Python then leaves it ignored."""
-
-    def __init__(self):
-        self.signum: int | None = None
-        self._old = {}
-
-    def _handler(self, signum, frame):
-        self.signum = self.signum or signum
-        raise KeyboardInterrupt
-
-    def exit_status(self) -> int:
-        return 128 + (self.signum or signal.SIGINT)
-
-    def __enter__(self):
-        if threading.current_thread() is threading.main_thread():  # the only place it can be set
-            self._old = {s: signal.signal(s, self._handler) for s in STOP_SIGNALS}
-        return self
-
-    def __exit__(self, *exc):
-        for s, disposition in self._old.items():
-            signal.signal(s, disposition)
+def _stopped_status(signum: int | None) -> int:
+    return 128 + (signum or signal.SIGINT)
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from controller.sweep.runner import run_sweep  # after argument errors, which need no Dask
 
-    stopped = _StopOnSignals()
     try:
         spec = load_sweep_file(args.sweep)
         if args.logs is not None:
             spec = dataclasses.replace(spec, logs=args.logs)
-        with stopped:
-            outcome = run_sweep(spec, args.out, scheduler=args.scheduler, workers=args.workers,
-                                fmu_path=args.fmu, retry_failed=args.retry_failed,
-                                progress=False if args.no_progress else None)
+        outcome = run_sweep(spec, args.out, scheduler=args.scheduler, workers=args.workers,
+                            fmu_path=args.fmu, retry_failed=args.retry_failed,
+                            progress=False if args.no_progress else None)
     except (SweepError, StoreBusy) as err:
         print(err, file=sys.stderr)
         return 2
@@ -153,9 +126,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"run-sweep: {args.sweep}: the Dask cluster dropped the sweep ({err}); "
               "the points done are kept: run again to finish".replace("\n", " "), file=sys.stderr)
         return 1
-    except KeyboardInterrupt:  # before the sweep began, or while its tables were written
+    except KeyboardInterrupt as stopped:  # before the points ran, or while the tables were written
         print(f"run-sweep: {args.sweep}: stopped; the points done are in the journal", file=sys.stderr)
-        return stopped.exit_status()
+        return _stopped_status(getattr(stopped, "signum", None))
     except Exception as err:  # a bug, not bad input: show where; exit 1 means failed points
         traceback.print_exc()
         print(f"run-sweep: {args.sweep}: internal error ({type(err).__name__}: {err}); "
@@ -172,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
               + (f" ({earlier} in an earlier run, not run again)" if earlier else "")
               + ": their reasons are in sweep.csv, and --retry-failed runs them again", file=sys.stderr)
     if outcome.interrupted:
-        return stopped.exit_status()
+        return _stopped_status(outcome.signum)
     return 1 if outcome.failed_rows else 0
 
 

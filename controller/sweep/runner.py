@@ -27,6 +27,7 @@ from controller.sweep.fmus import fmus_for
 from controller.sweep.points import Point, resolve_points
 from controller.sweep.progress import progress_bar
 from controller.sweep.spec import SweepSpec, load_sweep_file
+from controller.sweep.stopping import StopOnSignals
 from controller.sweep.store import ResultStore, write_atomically
 from controller.sweep.task import REPORTS_TOPIC, run_point_and_report
 
@@ -41,6 +42,7 @@ class SweepOutcome:
     counts: Counter = field(default_factory=Counter)  # status -> points run now
     table: pd.DataFrame | None = None
     interrupted: bool = False
+    signum: int | None = None        # the signal that interrupted it (None: a plain KeyboardInterrupt)
 
     @property
     def failed(self) -> int:
@@ -68,39 +70,44 @@ def run_sweep(sweep: SweepSpec | str | Path, out_dir: str | Path | None = None, 
     :func:`controller.sweep.cluster.sweep_client` (``scheduler``, ``workers``).
     ``progress``: a progress bar on stderr (default: when stderr is a terminal).
     Raises SweepError for a bad sweep file or an FMU that does not start
-    (:func:`controller.sweep.fmus.fmus_for`), before anything is written.
+    (:func:`controller.sweep.fmus.fmus_for`), before anything is written. SIGINT, SIGTERM or
+    a KeyboardInterrupt while the points run drop the points running, write the tables and
+    return with ``interrupted`` (:mod:`controller.sweep.stopping`).
     """
-    spec = sweep if isinstance(sweep, SweepSpec) else load_sweep_file(sweep)
-    points = resolve_points(spec)
-    fmus = fmus_for(points, spec.source, fmu_path)
-    out = Path(out_dir) if out_dir is not None else default_out_dir(spec)
-    with ResultStore(out) as store:
-        # the sweep as run (it may have been built in code rather than read from this file)
-        text = tomli_w.dumps({**spec.raw, "base": str(spec.base.resolve())})
-        write_atomically(out / "sweep.toml", lambda p: p.write_text(text))
-        if retry_failed:
-            store.forget("failed")
-        todo = [p for p in points if not store.has(p.hash)]
-        outcome = SweepOutcome(out, len(points), len(points) - len(todo))
-        try:
-            if todo:
-                fmus = {v: fmus[v] for v in {p.fmi for p in todo}}
-                refresh = partial(store.write_tables, points, spec.varied_keys)
-                if client is not None:
-                    _run_points(client, spec, todo, fmus, store, outcome, progress, refresh)
-                else:
-                    with sweep_client(scheduler, workers) as own:
-                        _run_points(own, spec, todo, fmus, store, outcome, progress, refresh)
-        except KeyboardInterrupt:
-            outcome.interrupted = True
-        finally:
-            outcome.table = store.write_tables(points, spec.varied_keys)
+    with StopOnSignals() as stop:
+        spec = sweep if isinstance(sweep, SweepSpec) else load_sweep_file(sweep)
+        points = resolve_points(spec)
+        fmus = fmus_for(points, spec.source, fmu_path)
+        out = Path(out_dir) if out_dir is not None else default_out_dir(spec)
+        with ResultStore(out) as store:
+            # the sweep as run (it may have been built in code rather than read from this file)
+            text = tomli_w.dumps({**spec.raw, "base": str(spec.base.resolve())})
+            write_atomically(out / "sweep.toml", lambda p: p.write_text(text))
+            if retry_failed:
+                store.forget("failed")
+            todo = [p for p in points if not store.has(p.hash)]
+            outcome = SweepOutcome(out, len(points), len(points) - len(todo))
+            try:
+                if todo:
+                    fmus = {v: fmus[v] for v in {p.fmi for p in todo}}
+                    refresh = partial(store.write_tables, points, spec.varied_keys)
+                    if client is not None:
+                        _run_points(client, spec, todo, fmus, store, outcome, progress, refresh, stop)
+                    else:
+                        with sweep_client(scheduler, workers) as own:
+                            _run_points(own, spec, todo, fmus, store, outcome, progress, refresh, stop)
+            except KeyboardInterrupt as stopped:
+                outcome.interrupted = True
+                outcome.signum = getattr(stopped, "signum", None)
+            finally:
+                with stop.deferred():  # a second signal waits for the tables
+                    outcome.table = store.write_tables(points, spec.varied_keys)
     return outcome
 
 
 def _run_points(client: Client, spec: SweepSpec, todo: list[Point],
                 fmus: dict[int, tuple[bytes, str, str]], store: ResultStore,
-                outcome: SweepOutcome, progress: bool | None, refresh_tables) -> None:
+                outcome: SweepOutcome, progress: bool | None, refresh_tables, stop: StopOnSignals) -> None:
     # The FMU goes to the cluster once; each task names it as a dependency.
     shipped = {v: (client.scatter(content, broadcast=True, hash=True), sha, path)
                for v, (content, sha, path) in fmus.items()}
@@ -158,11 +165,12 @@ def _run_points(client: Client, spec: SweepSpec, todo: list[Point],
                 point = by_key.pop(future.key)
                 future.release()
                 files = result.pop("files", {})
-                if files:
-                    store.write_point_files(point, files)
-                store.append({"hash": point.hash, "index": point.index, "values": point.values,
-                              **result, "finished_at": time.time()})
-                outcome.counts[result["status"]] += 1
+                with stop.deferred():  # its files, its journal line and its count, or none of them
+                    if files:
+                        store.write_point_files(point, files)
+                    store.append({"hash": point.hash, "index": point.index, "values": point.values,
+                                  **result, "finished_at": time.time()})
+                    outcome.counts[result["status"]] += 1
                 if bar is not None:
                     bar.set_postfix(_postfix(outcome.counts), refresh=False)
                     bar.update(1)

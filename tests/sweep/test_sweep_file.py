@@ -12,7 +12,7 @@ import pytest
 
 from controller.sweep.cli import main
 from controller.sweep.points import resolve_points, scenario_hash
-from controller.sweep.spec import SweepError, load_sweep_file
+from controller.sweep.spec import load_sweep_file
 
 BASE = """\
 description = "a base scenario for sweep tests"
@@ -127,7 +127,7 @@ def test_hash_is_of_the_resolved_scenario(write_sweep):
 
 
 BAD = [
-    # (test id, sweep body, dotted key named in the message)
+    # (test id, sweep body (None: no file), how the line goes on after "<sweep file>: ")
     ("unknown_top_level_key", 'base = "base.toml"\n[grdi]\n"controller.alpha" = [1.0]\n', "grdi"),
     ("unknown_range_key", 'base = "base.toml"\n[grid]\n"controller.alpha" = {start = 0.0, stop = 1.0, nmu = 3}\n',
      "grid.controller.alpha.nmu"),
@@ -150,33 +150,89 @@ BAD = [
     ("logs_index_beyond_the_points", 'base = "base.toml"\n[grid]\n"controller.alpha" = [1.0]\n[logs]\npoints = [3]\n',
      "logs.points"),
     ("toml_syntax", 'base = "base.toml"\n[grid\n', "(toml)"),
+    ("no_sweep_file", None, "(file): no such file"),
+    ("bad_base_scenario", 'base = "broken.toml"\n[grid]\n"controller.beta" = [1.0]\n',
+     "base: bad base scenario: {tmp}/broken.toml: controller."),
+    ("two_fmi_versions_for_one_fmu", 'base = "base.toml"\n[grid]\n"run.fmi" = [2, 3]\n',
+     "--fmu: gives one FMU but the points use FMI versions [2, 3]"),
+]
+# A base scenario that its own validator refuses (the adaptive law needs beta, lambda, b1).
+BROKEN_BASE = '[controller]\nlaw = "adaptive"\nalpha = 1.0\n'
+
+
+def _one_line_and_nothing_written(captured, out, start: str) -> str:
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1, captured.err
+    assert lines[0].startswith(start), lines[0]
+    assert captured.out == ""
+    assert not out.exists()
+    return lines[0]
+
+
+@pytest.mark.parametrize("body, line", [b[1:] for b in BAD], ids=[b[0] for b in BAD])
+def test_bad_sweep_file_is_refused_in_one_line_and_nothing_is_written(write_sweep, tmp_path, capsys, fmu2_path,
+                                                                      body, line):
+    (tmp_path / "broken.toml").write_text(BROKEN_BASE)
+    path = write_sweep(body) if body is not None else tmp_path / "sweep.toml"
+    out = tmp_path / "out"
+    assert main([str(path), "--out", str(out), "--no-progress", "--fmu", str(fmu2_path)]) == 2
+    _one_line_and_nothing_written(capsys.readouterr(), out, f"{path}: {line.format(tmp=tmp_path)}")
+
+
+def _not_a_zip(tmp_path):
+    (tmp_path / "text.fmu").write_text("not an FMU")
+    return tmp_path / "text.fmu"
+
+
+BAD_FMU = [
+    # (test id, the --fmu given, what the one line says after "<sweep>: --fmu: ")
+    ("no_such_file", lambda tmp, fmus: tmp / "none.fmu", lambda tmp, fmus: f"{tmp / 'none.fmu'}: no such file"),
+    ("a_folder", lambda tmp, fmus: tmp, lambda tmp, fmus: f"{tmp}: not a file"),
+    ("not_a_zip", lambda tmp, fmus: _not_a_zip(tmp),
+     lambda tmp, fmus: f"{tmp / 'text.fmu'} is not a readable FMU (File is not a zip file)"),
+    ("another_fmi_version", lambda tmp, fmus: fmus[3],
+     lambda tmp, fmus: f"{fmus[3]} is an FMI 3.0 FMU, not FMI 2"),
 ]
 
 
-@pytest.mark.parametrize("body, key", [b[1:] for b in BAD], ids=[b[0] for b in BAD])
-def test_bad_sweep_file_is_refused_in_one_line_and_nothing_is_written(write_sweep, tmp_path, capsys, body, key):
-    path = write_sweep(body)
-    out = tmp_path / "out"
-    assert main([str(path), "--out", str(out), "--no-progress"]) == 2
-    captured = capsys.readouterr()
-    lines = captured.err.strip().splitlines()
-    assert len(lines) == 1, captured.err
-    assert lines[0].startswith(f"{path}: {key}: "), lines[0]
-    assert captured.out == ""
-    assert not out.exists()
+@pytest.mark.parametrize("given, problem", [b[1:] for b in BAD_FMU], ids=[b[0] for b in BAD_FMU])
+def test_an_fmu_that_does_not_start_is_refused_in_one_line_before_any_point(write_sweep, tmp_path, capsys,
+                                                                            fmu3_path, given, problem):
+    path = write_sweep('base = "base.toml"\n[grid]\n"controller.alpha" = [1.0, 2.0, 3.0]\n')
+    out, fmus = tmp_path / "out", {3: fmu3_path}
+    assert main([str(path), "--out", str(out), "--no-progress", "--fmu", str(given(tmp_path, fmus))]) == 2
+    line = _one_line_and_nothing_written(capsys.readouterr(), out, f"{path}: --fmu: ")
+    assert line == f"{path}: --fmu: {problem(tmp_path, fmus)}"
 
 
-def test_missing_sweep_file_is_refused(tmp_path, capsys):
-    assert main([str(tmp_path / "none.toml"), "--no-progress"]) == 2
-    assert capsys.readouterr().err.strip() == f"{tmp_path / 'none.toml'}: (file): no such file"
+BAD_OPTIONS = [
+    # (test id, options after the sweep file, what argparse's last line says)
+    ("zero_workers", ["--workers", "0"], "argument --workers: must be a positive integer"),
+    ("logs_not_indexes", ["--logs", "first"], "argument --logs: expected 'all' or point indexes like 0,3,7"),
+    ("negative_log_index", ["--logs", "-1"], "argument --logs: point indexes start at 0"),
+    ("fmu_given_twice", ["--fmu", "a.fmu", "--fmu", "b.fmu"], "argument --fmu: given twice (it may be given once)"),
+    ("out_given_twice", ["--out", "a", "--out", "b"], "argument --out: given twice (it may be given once)"),
+    ("unknown_option", ["--colour"], "unrecognized arguments: --colour"),
+]
 
 
-def test_bad_base_scenario_is_named(write_sweep, tmp_path):
-    (tmp_path / "broken.toml").write_text('[controller]\nlaw = "adaptive"\nalpha = 1.0\n')
-    path = write_sweep('base = "broken.toml"\n[grid]\n"controller.beta" = [1.0]\n')
-    with pytest.raises(SweepError) as err:
-        resolve_points(load_sweep_file(path))
-    assert str(err.value).startswith(f"{path}: base: bad base scenario: {tmp_path / 'broken.toml'}: controller.")
+@pytest.mark.parametrize("options, problem", [b[1:] for b in BAD_OPTIONS], ids=[b[0] for b in BAD_OPTIONS])
+def test_bad_option_is_refused_in_one_line(write_sweep, tmp_path, capsys, options, problem):
+    path = write_sweep('base = "base.toml"\n[grid]\n"controller.alpha" = [1.0]\n')
+    with pytest.raises(SystemExit) as exit_:
+        main([str(path), *options])
+    assert exit_.value.code == 2
+    assert capsys.readouterr().err.strip().splitlines()[-1] == f"run-sweep: error: {problem}"
+    assert not (tmp_path / "results").exists()
+
+
+def test_logs_may_be_repeated_and_the_points_add_up():
+    from controller.sweep.cli import build_parser
+
+    parse = build_parser().parse_args
+    assert parse(["s.toml", "--logs", "3,1", "--logs", "2"]).logs == (1, 2, 3)
+    assert parse(["s.toml", "--logs", "3", "--logs", "all"]).logs == "all"
+    assert parse(["s.toml"]).logs is None
 
 
 def test_command_refuses_a_bad_file_without_a_traceback(write_sweep):

@@ -94,7 +94,10 @@ def test_smoke_sweep_gives_per_point_the_summary_of_the_same_scenario_run_alone(
         for key, value in point["values"].items():
             assert row[key] == value and csv.loc[csv["point"] == i, key].item() == value
         assert summary["status"] == "ok"
-        compared = [k for k in summary if k not in NOT_COMPARED]
+        # the table says what the point varies; the run alone has the base's description
+        assert summary["description"] == tomllib.loads(FIG11.read_text())["description"]
+        assert row["description"] == ", ".join(f"{k} = {v:g}" for k, v in point["values"].items())
+        compared = [k for k in summary if k not in NOT_COMPARED and k != "description"]
         assert len(compared) >= 15
         for key in compared:
             assert _same(summary[key], row[key]), (i, key, summary[key], row[key])
@@ -310,3 +313,107 @@ def test_worker_killed_during_a_task_has_the_task_retried_elsewhere(tmp_path, fm
     killed = table[table["hash"] == _point_hash(victim[1])]
     assert len(killed) == 1 and killed["worker"].item() != victim[0]  # finished by another worker
     assert len(_journal_lines(out / "journal.jsonl")) == 4
+
+
+def _files(folder: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()}
+
+
+def test_a_rerun_that_finds_failed_points_says_so_and_exits_1_until_retry_failed_runs_them(tmp_path, fmu2_path):
+    sweep, out = _short_sweep(tmp_path, 3, 0.05), tmp_path / "out"
+    journal = out / "journal.jsonl"
+    first = _run_sweep(sweep, "--out", out, "--workers", 1, "--fmu", fmu2_path)
+    assert first.returncode == 0, first.stderr
+    done = _journal_lines(journal)
+
+    # A bad FMU is refused before anything is touched, in one line
+    (tmp_path / "text.fmu").write_text("not an FMU")
+    before = _files(out)
+    bad = _run_sweep(sweep, "--out", out, "--fmu", tmp_path / "text.fmu")
+    assert bad.returncode == 2
+    assert bad.stderr.splitlines() == [f"{sweep}: --fmu: {tmp_path / 'text.fmu'} is not a readable FMU "
+                                       "(File is not a zip file)"]
+    assert _files(out) == before
+
+    # Points 0 and 2 failed, as the runner records a task lost with its workers
+    lost = {"status": "failed", "reason": "KilledWorker: lost with its workers", "summary": {}, "worker": "",
+            "task_time_s": None}
+    lines = [json.dumps({**r, **lost} if r["index"] in (0, 2) else r) for r in done]
+    journal.write_text("".join(line + "\n" for line in lines))
+    rerun = _run_sweep(sweep, "--out", out, "--fmu", fmu2_path)
+    assert rerun.returncode == 1
+    assert "3 points, 3 done before, 0 run now (0 ok, 0 diverged, 0 failed)" in rerun.stdout
+    assert rerun.stderr.splitlines()[-1] == (f"{out}: 2 of 3 points have failed (2 in an earlier run, not run "
+                                             "again): their reasons are in sweep.csv, and --retry-failed runs them again")
+    assert list(pd.read_csv(out / "sweep.csv")["status"]) == ["failed", "ok", "failed"]
+    tables = _files(out)
+    again = _run_sweep(sweep, "--out", out, "--fmu", fmu2_path)
+    assert again.returncode == 1 and "2 of 3 points have failed" in again.stderr
+    assert _files(out) == tables  # nothing run, nothing rewritten differently
+
+    retry = _run_sweep(sweep, "--out", out, "--workers", 1, "--fmu", fmu2_path, "--retry-failed")
+    assert retry.returncode == 0, retry.stderr
+    assert "3 points, 1 done before, 2 run now (2 ok, 0 diverged, 0 failed)" in retry.stdout
+    assert journal.read_text().splitlines()[:3] == lines  # kept; the new results come after
+    retried = _journal_lines(journal)[3:]
+    assert sorted(r["index"] for r in retried) == [0, 2]
+    for record in retried:  # the same numbers as their first run
+        assert record["summary"]["max_abs_e1"] == done[record["index"]]["summary"]["max_abs_e1"]
+    table = pd.read_parquet(out / "sweep.parquet")
+    assert list(table["status"]) == ["ok"] * 3
+    assert list(table["description"]) == [f"controller.alpha = {50 + 5 * i}" for i in range(3)]
+
+
+def _group_gone(pgid: int, timeout: float = 60.0) -> bool:
+    """Whether every process of the group has ended (within ``timeout`` s)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            os.killpg(pgid, 0)
+        except ProcessLookupError:
+            return True
+        time.sleep(0.1)
+    return False
+
+
+# How run-sweep is started: directly, or in the background of a script, whose shell starts it
+# with SIGINT ignored (Python then installs no handler of its own)
+LAUNCHES = {
+    "directly": lambda cmd, tmp: (cmd, None),
+    "with & from a script": lambda cmd, tmp: (
+        ["bash", "-c", f'"$@" >{tmp / "stdout"} 2>{tmp / "stderr"} & echo $!; wait $!', "bash", *cmd], "pid"),
+}
+
+
+@pytest.mark.parametrize("signum, launch", [(signal.SIGTERM, "directly"), (signal.SIGINT, "with & from a script")],
+                         ids=["SIGTERM", "SIGINT_in_the_background"])
+def test_a_signal_stops_the_sweep_with_its_tables_written_and_the_cluster_stopped(tmp_path, fmu2_path,
+                                                                                 signum, launch):
+    n = 16
+    sweep, out = _short_sweep(tmp_path, n, 1.0), tmp_path / "out"
+    cmd = [str(BIN / "run-sweep"), str(sweep), "--out", str(out), "--workers", "1", "--fmu", str(fmu2_path),
+           "--no-progress"]
+    argv, pid_from = LAUNCHES[launch](cmd, tmp_path)
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        pid = int(proc.stdout.readline()) if pid_from == "pid" else proc.pid
+        deadline = time.monotonic() + TIMEOUT
+        while not _journal_lines(out / "journal.jsonl") and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.02)
+        os.kill(pid, signum)
+        stdout, stderr = proc.communicate(timeout=TIMEOUT)
+        if pid_from == "pid":
+            stdout, stderr = (tmp_path / "stdout").read_text(), (tmp_path / "stderr").read_text()
+        assert proc.returncode == 128 + signum, stderr
+        assert _group_gone(proc.pid), "the cluster's processes outlived the command"
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    done = {r["hash"] for r in _journal_lines(out / "journal.jsonl")}
+    assert 1 <= len(done) < n, "the signal came too late to test a stop"
+    assert f"{n} points, 0 done before, {len(done)} run now ({len(done)} ok" in stdout
+    assert stdout.rstrip().endswith("interrupted: run again to finish")
+    for table in (pd.read_parquet(out / "sweep.parquet"), pd.read_csv(out / "sweep.csv")):
+        assert set(table["hash"]) == done and set(table["status"]) == {"ok"}

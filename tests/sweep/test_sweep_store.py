@@ -16,7 +16,8 @@ def _points(n: int) -> list[Point]:
 
 
 def _record(point: Point, status: str = "ok") -> dict:
-    summary = {"scenario": "x", "status": status, "max_abs_e1": point.index / 10, "wall_time_s": 1.0}
+    summary = {"scenario": "x", "status": status, "description": "the base scenario's", "max_abs_e1": point.index / 10,
+               "wall_time_s": 1.0}
     return {"hash": point.hash, "index": point.index, "values": point.values, "status": status,
             "reason": "", "summary": summary, "worker": "w", "task_time_s": 1.1}
 
@@ -46,8 +47,21 @@ def test_tables_have_one_row_per_point_with_result_in_point_order(tmp_path):
         assert list(frame["controller.alpha"]) == [0.0, 2.0, 3.0]
         assert list(frame["status"]) == ["ok", "ok", "diverged"]
         assert list(frame["max_abs_e1"]) == [0.0, 0.2, 0.3]
-        assert list(frame.columns[:5]) == ["point", "hash", "controller.alpha", "status", "reason"]
+        assert list(frame.columns[:6]) == ["point", "hash", "controller.alpha", "status", "reason", "description"]
+        # what each point varies, not the base scenario's description on every row
+        assert list(frame["description"]) == ["controller.alpha = 0", "controller.alpha = 2", "controller.alpha = 3"]
+        assert list(frame.columns).count("description") == 1
     assert not list(tmp_path.glob(".*.tmp"))
+
+
+def test_a_failed_point_without_a_summary_still_says_what_it_varies(tmp_path):
+    point = Point(0, {"controller.alpha": 12.5, "controller.beta": 1 / 3, "trajectory.amplitude": [1.5, 1.0]},
+                  {}, "0" * 64, False)
+    with ResultStore(tmp_path) as store:
+        store.append({**_record(point, "failed"), "summary": {}, "reason": "KilledWorker: ..."})
+        frame = store.write_tables([point], list(point.values))
+    assert frame["description"].item() == ("controller.alpha = 12.5, controller.beta = 0.3333333333333333, "
+                                           "trajectory.amplitude = [1.5, 1]")
 
 
 def test_a_second_writer_of_the_same_folder_is_refused(tmp_path):
