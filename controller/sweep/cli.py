@@ -17,6 +17,7 @@ from concurrent.futures import CancelledError
 
 from controller.cli_common import command_parser
 from controller.sweep.spec import SweepError, load_sweep_file
+from controller.sweep.stopping import StopOnSignals
 from controller.sweep.store import StoreBusy
 
 EXIT_CODES = {
@@ -109,12 +110,13 @@ def main(argv: list[str] | None = None) -> int:
     from controller.sweep.runner import run_sweep  # after argument errors, which need no Dask
 
     try:
-        spec = load_sweep_file(args.sweep)
-        if args.logs is not None:
-            spec = dataclasses.replace(spec, logs=args.logs)
-        outcome = run_sweep(spec, args.out, scheduler=args.scheduler, workers=args.workers,
-                            fmu_path=args.fmu, retry_failed=args.retry_failed,
-                            progress=False if args.no_progress else None)
+        with StopOnSignals():  # from the start (run_sweep sets its own as well)
+            spec = load_sweep_file(args.sweep)
+            if args.logs is not None:
+                spec = dataclasses.replace(spec, logs=args.logs)
+            outcome = run_sweep(spec, args.out, scheduler=args.scheduler, workers=args.workers,
+                                fmu_path=args.fmu, retry_failed=args.retry_failed,
+                                progress=False if args.no_progress else None)
     except (SweepError, StoreBusy) as err:
         print(err, file=sys.stderr)
         return 2
@@ -127,7 +129,8 @@ def main(argv: list[str] | None = None) -> int:
               "the points done are kept: run again to finish".replace("\n", " "), file=sys.stderr)
         return 1
     except KeyboardInterrupt as stopped:  # before the points ran, or while the tables were written
-        print(f"run-sweep: {args.sweep}: stopped; the points done are in the journal", file=sys.stderr)
+        print(f"run-sweep: {args.sweep}: stopped before the points ran or after the tables were written",
+              file=sys.stderr)
         return _stopped_status(getattr(stopped, "signum", None))
     except Exception as err:  # a bug, not bad input: show where; exit 1 means failed points
         traceback.print_exc()

@@ -80,14 +80,15 @@ def run_sweep(sweep: SweepSpec | str | Path, out_dir: str | Path | None = None, 
         fmus = fmus_for(points, spec.source, fmu_path)
         out = Path(out_dir) if out_dir is not None else default_out_dir(spec)
         with ResultStore(out) as store:
-            # the sweep as run (it may have been built in code rather than read from this file)
-            text = tomli_w.dumps({**spec.raw, "base": str(spec.base.resolve())})
-            write_atomically(out / "sweep.toml", lambda p: p.write_text(text))
-            if retry_failed:
-                store.forget("failed")
-            todo = [p for p in points if not store.has(p.hash)]
-            outcome = SweepOutcome(out, len(points), len(points) - len(todo))
+            outcome = SweepOutcome(out, len(points), 0)
             try:
+                # the sweep as run (it may have been built in code rather than read from this file)
+                text = tomli_w.dumps({**spec.raw, "base": str(spec.base.resolve())})
+                write_atomically(out / "sweep.toml", lambda p: p.write_text(text))
+                if retry_failed:
+                    store.forget("failed")
+                todo = [p for p in points if not store.has(p.hash)]
+                outcome.skipped = len(points) - len(todo)
                 if todo:
                     fmus = {v: fmus[v] for v in {p.fmi for p in todo}}
                     refresh = partial(store.write_tables, points, spec.varied_keys)

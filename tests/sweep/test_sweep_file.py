@@ -6,6 +6,7 @@ import itertools
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -242,3 +243,18 @@ def test_command_refuses_a_bad_file_without_a_traceback(write_sweep):
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines() == [
         f"{path}: grid.controller.alfa: the base scenario base.toml has no key controller.alfa"]
+
+
+def test_help_lists_every_exit_status_and_version_answers():
+    from importlib.metadata import version
+
+    run = [str(Path(sys.executable).parent / "run-sweep")]
+    help_text = subprocess.run([*run, "--help"], capture_output=True, text=True, timeout=120, check=True).stdout
+    statuses = help_text.split("exit status:")[1]
+    # 0 done, 1 failed rows, 2 bad input, 3 a bug, 128 + SIGINT, 128 + SIGTERM
+    assert [int(line.split()[0]) for line in statuses.splitlines() if line[:3].strip().isdigit()] == [
+        0, 1, 2, 3, 130, 143]
+    assert "--retry-failed" in statuses and "SIGTERM" in statuses
+    assert "except --logs" in help_text  # which option may be repeated
+    answer = subprocess.run([*run, "--version"], capture_output=True, text=True, timeout=120, check=True).stdout
+    assert answer.strip() == f"run-sweep {version('twolink-robust-fuzzy')}"

@@ -319,7 +319,10 @@ def _files(folder: Path) -> dict[str, bytes]:
     return {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()}
 
 
-def test_a_rerun_that_finds_failed_points_says_so_and_exits_1_until_retry_failed_runs_them(tmp_path, fmu2_path):
+def test_a_rerun_that_finds_failed_points_says_so_and_exits_1_until_retry_failed_runs_them(tmp_path, fmu2_path,
+                                                                                           capsys):
+    from controller.sweep.cli import main  # in this process where no point runs: no cluster to start
+
     sweep, out = _short_sweep(tmp_path, 3, 0.05), tmp_path / "out"
     journal = out / "journal.jsonl"
     first = _run_sweep(sweep, "--out", out, "--workers", 1, "--fmu", fmu2_path)
@@ -329,10 +332,9 @@ def test_a_rerun_that_finds_failed_points_says_so_and_exits_1_until_retry_failed
     # A bad FMU is refused before anything is touched, in one line
     (tmp_path / "text.fmu").write_text("not an FMU")
     before = _files(out)
-    bad = _run_sweep(sweep, "--out", out, "--fmu", tmp_path / "text.fmu")
-    assert bad.returncode == 2
-    assert bad.stderr.splitlines() == [f"{sweep}: --fmu: {tmp_path / 'text.fmu'} is not a readable FMU "
-                                       "(File is not a zip file)"]
+    assert main([str(sweep), "--out", str(out), "--fmu", str(tmp_path / "text.fmu")]) == 2
+    assert capsys.readouterr().err.splitlines() == [f"{sweep}: --fmu: {tmp_path / 'text.fmu'} is not a readable FMU "
+                                                    "(File is not a zip file)"]
     assert _files(out) == before
 
     # Points 0 and 2 failed, as the runner records a task lost with its workers
@@ -347,8 +349,8 @@ def test_a_rerun_that_finds_failed_points_says_so_and_exits_1_until_retry_failed
                                              "again): their reasons are in sweep.csv, and --retry-failed runs them again")
     assert list(pd.read_csv(out / "sweep.csv")["status"]) == ["failed", "ok", "failed"]
     tables = _files(out)
-    again = _run_sweep(sweep, "--out", out, "--fmu", fmu2_path)
-    assert again.returncode == 1 and "2 of 3 points have failed" in again.stderr
+    assert main([str(sweep), "--out", str(out), "--fmu", str(fmu2_path)]) == 1
+    assert "2 of 3 points have failed" in capsys.readouterr().err
     assert _files(out) == tables  # nothing run, nothing rewritten differently
 
     retry = _run_sweep(sweep, "--out", out, "--workers", 1, "--fmu", fmu2_path, "--retry-failed")
