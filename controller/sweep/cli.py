@@ -22,12 +22,10 @@ from controller.sweep.store import StoreBusy
 
 EXIT_CODES = {
     0: "every point has a result and none failed",
-    1: "failed rows remain (reasons in the table; --retry-failed runs them again),\n"
-       "       or the Dask cluster dropped the sweep (run again to finish)",
+    1: "failed rows remain (--retry-failed runs them), or the cluster dropped the sweep",
     2: "bad input: sweep file, base scenario, FMU or option (one line, nothing written)",
     3: "internal error (a bug: with its traceback)",
-    128 + signal.SIGINT: "stopped by SIGINT (Ctrl-C): points done kept, tables written;\n"
-                         "       run the same command again to finish",
+    128 + signal.SIGINT: "stopped by SIGINT (Ctrl-C): points done kept, tables written; run again",
     128 + signal.SIGTERM: "stopped by SIGTERM, as by SIGINT",
 }
 
@@ -129,9 +127,10 @@ def main(argv: list[str] | None = None) -> int:
               "the points done are kept: run again to finish".replace("\n", " "), file=sys.stderr)
         return 1
     except KeyboardInterrupt as stopped:  # before the points ran, or while the tables were written
-        print(f"run-sweep: {args.sweep}: stopped before the points ran or after the tables were written",
-              file=sys.stderr)
-        return _stopped_status(getattr(stopped, "signum", None))
+        status = _stopped_status(getattr(stopped, "signum", None))
+        print(f"run-sweep: {args.sweep}: stopped by {signal.Signals(status - 128).name}; "
+              "the points done are in the journal", file=sys.stderr)
+        return status
     except Exception as err:  # a bug, not bad input: show where; exit 1 means failed points
         traceback.print_exc()
         print(f"run-sweep: {args.sweep}: internal error ({type(err).__name__}: {err}); "

@@ -1,6 +1,7 @@
-"""The plant FMU of each FMI version a sweep uses: built or read once in the client, and checked
-by starting it once before any point runs, so that a bad FMU is one line, not a failed row per
-point. The bytes then travel with the tasks (:mod:`controller.sweep.task`)."""
+"""The plant FMU of each FMI version a sweep uses: built or read once in the client, so that
+workers need no compiler and no shared disk (its bytes travel with the tasks,
+:mod:`controller.sweep.task`), and started once there before any point runs, so that a bad FMU
+is one line, not a failed row per point."""
 
 from __future__ import annotations
 

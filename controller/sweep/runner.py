@@ -90,13 +90,13 @@ def run_sweep(sweep: SweepSpec | str | Path, out_dir: str | Path | None = None, 
                 todo = [p for p in points if not store.has(p.hash)]
                 outcome.skipped = len(points) - len(todo)
                 if todo:
-                    fmus = {v: fmus[v] for v in {p.fmi for p in todo}}
+                    needed = {v: fmus[v] for v in {p.fmi for p in todo}}
                     refresh = partial(store.write_tables, points, spec.varied_keys)
                     if client is not None:
-                        _run_points(client, spec, todo, fmus, store, outcome, progress, refresh, stop)
+                        _run_points(client, spec, todo, needed, store, outcome, progress, refresh, stop)
                     else:
                         with sweep_client(scheduler, workers) as own:
-                            _run_points(own, spec, todo, fmus, store, outcome, progress, refresh, stop)
+                            _run_points(own, spec, todo, needed, store, outcome, progress, refresh, stop)
             except KeyboardInterrupt as stopped:
                 outcome.interrupted = True
                 outcome.signum = getattr(stopped, "signum", None)
