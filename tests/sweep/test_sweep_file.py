@@ -236,13 +236,25 @@ def test_logs_may_be_repeated_and_the_points_add_up():
     assert parse(["s.toml"]).logs is None
 
 
-def test_command_refuses_a_bad_file_without_a_traceback(write_sweep):
-    path = write_sweep('base = "base.toml"\n[grid]\n"controller.alfa" = [1.0]\n')
-    proc = subprocess.run([sys.executable, "-m", "controller.sweep.cli", str(path)],
-                          capture_output=True, text=True, timeout=120)
+COMMAND_LINES = [
+    # (test id, the sweep's grid, --fmu (None: none given), the one line after "<sweep file>: ")
+    ("key_not_in_base", '"controller.alfa" = [1.0]', None,
+     "grid.controller.alfa: the base scenario base.toml has no key controller.alfa"),
+    ("fmu_not_an_fmu", '"controller.alpha" = [1.0, 2.0]', "text.fmu",
+     "--fmu: {tmp}/text.fmu is not a readable FMU (File is not a zip file)"),
+]
+
+
+@pytest.mark.parametrize("grid, fmu, line", [c[1:] for c in COMMAND_LINES], ids=[c[0] for c in COMMAND_LINES])
+def test_command_refuses_bad_input_in_one_line_without_a_traceback(write_sweep, tmp_path, grid, fmu, line):
+    path = write_sweep(f'base = "base.toml"\n[grid]\n{grid}\n')
+    (tmp_path / "text.fmu").write_text("not an FMU")
+    options = ["--fmu", str(tmp_path / fmu)] if fmu else []
+    proc = subprocess.run([sys.executable, "-m", "controller.sweep.cli", str(path), "--out", str(tmp_path / "out"),
+                           *options], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
-    assert proc.stderr.strip().splitlines() == [
-        f"{path}: grid.controller.alfa: the base scenario base.toml has no key controller.alfa"]
+    assert proc.stderr.splitlines() == [f"{path}: {line.format(tmp=tmp_path)}"]
+    assert proc.stdout == "" and not (tmp_path / "out").exists()
 
 
 def test_help_lists_every_exit_status_and_version_answers():
