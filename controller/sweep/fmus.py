@@ -11,6 +11,10 @@ from pathlib import Path
 from controller.sweep.points import Point
 from controller.sweep.spec import SweepError
 
+# (SHA-256, FMI version, plant parameters) of FMUs already started in this process: a start
+# costs 15-30 ms, which a notebook or benchmark running many sweeps need pay only once
+_started: set[tuple[str, int, str]] = set()
+
 
 def fmus_for(points: list[Point], source: str | Path,
              fmu_path: str | Path | None = None) -> dict[int, tuple[bytes, str, str]]:
@@ -28,16 +32,20 @@ def fmus_for(points: list[Point], source: str | Path,
     fmus = {}
     for version in versions:
         path = _fmu_file(version, source, fmu_path)
+        content = path.read_bytes()
+        sha = hashlib.sha256(content).hexdigest()
         first = next(p for p in points if p.fmi == version)
         plant = first.scenario.get("plant", {})
-        try:
-            FmuPlant(path, plant, stop_time=first.scenario["run"]["duration"], fmi=version).close()
-        except PlantError as err:
-            problem = (err.problem if err.key in ("fmu", "fmi")
-                       else f"refused the plant of point {first.index}: {err}")
-            raise SweepError(source, key, problem) from None
-        content = path.read_bytes()
-        fmus[version] = (content, hashlib.sha256(content).hexdigest(), str(path.resolve()))
+        started = (sha, version, repr(sorted(plant.items())))
+        if started not in _started:
+            try:
+                FmuPlant(path, plant, stop_time=first.scenario["run"]["duration"], fmi=version).close()
+            except PlantError as err:
+                problem = (err.problem if err.key in ("fmu", "fmi")
+                           else f"refused the plant of point {first.index}: {err}")
+                raise SweepError(source, key, problem) from None
+            _started.add(started)
+        fmus[version] = (content, sha, str(path.resolve()))
     return fmus
 
 
