@@ -1,0 +1,127 @@
+"""`plot-run RESULT_DIR... [--out FILE]` and `compare-runs RESULT_DIR... [--csv FILE] [--markdown FILE]`:
+thin layers over controller.viewing's functions (docs/commands.md).
+
+Exit status: 0 done, 2 bad input (one line `path: key: problem` on stderr, nothing written),
+3 internal error (a bug: with its traceback).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import traceback
+from pathlib import Path
+
+from controller.cli_common import command_parser
+from controller.errors import InputError
+
+from . import compare
+from .plot import plot_runs, prepare_output, save_figure
+from .results import open_results
+
+EXIT_CODES = {0: "done", 2: "bad input (one line on stderr: path: key: problem)",
+              3: "internal error (a bug; with its traceback)"}
+
+
+def _guarded(prog: str, work) -> int:
+    try:
+        work()
+    except InputError as exc:
+        print(exc, file=sys.stderr)
+        return 2
+    except Exception as exc:  # a bug, not bad input: show where
+        traceback.print_exc()
+        print(f"{prog}: internal error ({type(exc).__name__}: {exc})", file=sys.stderr)
+        return 3
+    return 0
+
+
+def plot_parser():
+    p = command_parser("plot-run", "Draw one run's results, or several runs overlaid: tracking "
+                       "errors, torques, and the estimates and gains of the adaptive and fuzzy "
+                       "laws. RESULT_DIR may be repeated; --out may be given once.", EXIT_CODES)
+    p.add_argument("results", nargs="+", type=Path, metavar="RESULT_DIR",
+                   help="a run's results folder (holding timeseries.csv and summary.json)")
+    p.add_argument("--out", type=Path, default=None, metavar="FILE",
+                   help="FILE.png, FILE.svg or FILE.html (a page with the figure and the runs' "
+                        "table, no network needed); default: <first RESULT_DIR>/plot.png")
+    return p
+
+
+def plot_main(argv: list[str] | None = None) -> int:
+    args = plot_parser().parse_args(argv)
+
+    def work():
+        out = args.out if args.out is not None else args.results[0] / "plot.png"
+        runs = open_results(args.results)  # first: a bad folder is named before --out is made
+        prepare_output(out)
+        fig = plot_runs(runs)
+        save_figure(fig, out, runs)
+        print(f"plot-run: wrote {out}")
+
+    return _guarded("plot-run", work)
+
+
+def compare_parser():
+    p = command_parser("compare-runs", "One row per run: scenario, status, max, RMS and "
+                       "steady-state errors per joint, peak torques, wall time (from each run's "
+                       "summary.json, over every control step). RESULT_DIR may be repeated; "
+                       "--csv and --markdown may each be given once, together.", EXIT_CODES)
+    p.add_argument("results", nargs="+", type=Path, metavar="RESULT_DIR",
+                   help="a run's results folder (holding timeseries.csv and summary.json)")
+    p.add_argument("--csv", type=Path, default=None, metavar="FILE",
+                   help="also write the table as CSV (summary key names, full precision); - for stdout")
+    p.add_argument("--markdown", type=Path, default=None, metavar="FILE",
+                   help="also write the table as Markdown; - for stdout")
+    return p
+
+
+def _write_text(path: Path, text: str, option: str) -> None:
+    """Write aside and rename in, so an old file is never half overwritten."""
+    if path.is_dir():
+        raise InputError(path, option, "is a folder; give a file name")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError):
+        raise InputError(path, option, "its folder is a file") from None
+    tmp = path.with_name(f".{path.name}.tmp")
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise InputError(path, option, f"cannot be written ({exc.strerror or exc})") from None
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def compare_main(argv: list[str] | None = None) -> int:
+    args = compare_parser().parse_args(argv)
+    stdout = [name for name, value in (("--csv", args.csv), ("--markdown", args.markdown))
+              if value is not None and str(value) == "-"]
+    if len(stdout) > 1:
+        print("compare-runs: --csv, --markdown: only one of them can be - (stdout)", file=sys.stderr)
+        return 2
+
+    def work():
+        table = compare.compare_runs(open_results(args.results))
+        outputs = {"--csv": (args.csv, compare.to_csv), "--markdown": (args.markdown, compare.to_markdown)}
+        for option, (path, render) in outputs.items():
+            if path is not None and str(path) != "-":
+                _write_text(path, render(table), option)
+                print(f"compare-runs: wrote {path}", file=sys.stderr)
+        if stdout:
+            path, render = outputs[stdout[0]]
+            sys.stdout.write(render(table))
+        else:
+            print(compare.to_terminal(table))
+
+    return _guarded("compare-runs", work)
+
+
+COMMANDS = {"plot-run": plot_main, "compare-runs": compare_main}
+
+if __name__ == "__main__":  # python -m controller.viewing.cli plot-run|compare-runs ARGS...
+    if len(sys.argv) < 2 or sys.argv[1] not in COMMANDS:
+        print(f"usage: python -m controller.viewing.cli {{{','.join(COMMANDS)}}} ARGS...", file=sys.stderr)
+        sys.exit(2)
+    sys.exit(COMMANDS[sys.argv[1]](sys.argv[2:]))
