@@ -15,9 +15,8 @@ from pathlib import Path
 from controller.cli_common import command_parser
 from controller.errors import InputError
 
-from . import compare
-from .plot import plot_runs, prepare_output, save_figure
-from .results import open_results
+# The work's modules (pandas, matplotlib) are imported inside the commands: --help and
+# --version answer at once.
 
 EXIT_CODES = {0: "done", 2: "bad input (one line on stderr: path: key: problem)",
               3: "internal error (a bug; with its traceback)"}
@@ -52,8 +51,12 @@ def plot_main(argv: list[str] | None = None) -> int:
     args = plot_parser().parse_args(argv)
 
     def work():
+        from .plot import output_format, plot_runs, prepare_output, save_figure
+        from .results import open_results
+
         out = args.out if args.out is not None else args.results[0] / "plot.png"
-        runs = open_results(args.results)  # first: a bad folder is named before --out is made
+        output_format(out)
+        runs = open_results(args.results)  # before --out's folder is made
         prepare_output(out)
         fig = plot_runs(runs)
         save_figure(fig, out, runs)
@@ -103,6 +106,9 @@ def compare_main(argv: list[str] | None = None) -> int:
         return 2
 
     def work():
+        from . import compare
+        from .results import open_results
+
         table = compare.compare_runs(open_results(args.results))
         outputs = {"--csv": (args.csv, compare.to_csv), "--markdown": (args.markdown, compare.to_markdown)}
         for option, (path, render) in outputs.items():

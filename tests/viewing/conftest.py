@@ -1,0 +1,41 @@
+"""Real runs for the viewing tests: short fig4 (robust), fig10 (adaptive, fixed gains) and
+fig19 (fuzzy) runs through the real FMU and master, every step logged so that the CSV holds
+every step the summary's figures are taken over."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from controller.cosim import load_scenario, run_scenario
+from controller.cosim.scenario import override
+
+REPO = Path(__file__).resolve().parents[2]
+SHORT = {"run.duration": 0.2, "run.log_every": 1, "run.settling_time": 0.1}
+
+
+def command(name: str) -> list[str]:
+    """The console script as a user runs it, or the same code by -m without a script folder."""
+    script = Path(sys.executable).with_name(name)
+    return [str(script)] if script.exists() else [sys.executable, "-m", "controller.viewing.cli", name]
+
+
+def run_command(name: str, *args, cwd=None) -> subprocess.CompletedProcess:
+    return subprocess.run([*command(name), *map(str, args)], capture_output=True, text=True,
+                          cwd=cwd, timeout=300)
+
+
+@pytest.fixture(scope="session")
+def runs(tmp_path_factory, fmu2_path) -> dict[str, Path]:
+    """fig4, fig10 and fig19, 0.2 s each: name -> results folder."""
+    root = tmp_path_factory.mktemp("viewing_runs")
+    out = {}
+    for name in ("fig4", "fig10", "fig19"):
+        scenario = override(load_scenario(REPO / "scenarios" / f"{name}.toml"), SHORT)
+        summary = run_scenario(scenario, root / name, fmu_path=fmu2_path)
+        assert summary["status"] == "ok"
+        out[name] = root / name
+    return out
