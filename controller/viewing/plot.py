@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")  # files only, no display needed
 import matplotlib.pyplot as plt  # noqa: E402
@@ -58,16 +59,26 @@ ROWS: tuple[tuple[Panel, ...], ...] = (
 FORMATS = {".png": "png", ".svg": "svg", ".html": "html"}
 
 
+def _status(run: RunResult) -> str:
+    """'' for a complete run, else e.g. ' [diverged at t = 0.669 s]'."""
+    status = run.summary.get("status", "ok")
+    if status == "ok":
+        return ""
+    t_end = run.summary.get("t_end")
+    return f" [{status} at t = {t_end:g} s]" if isinstance(t_end, (int, float)) else f" [{status}]"
+
+
 def _title(runs: list[RunResult]) -> str:
     if len(runs) == 1:
-        return runs[0].description or runs[0].label
+        return (runs[0].description or runs[0].label) + _status(runs[0])
     return ", ".join(r.label for r in runs) + " overlaid"
 
 
 def _legend_text(run: RunResult, several: bool) -> str:
     """The run's label, with its description when several runs share the figure, else its folder."""
     if several:
-        return f"{run.label}: {run.description}" if run.description else run.label
+        text = f"{run.label}: {run.description}" if run.description else run.label
+        return text + _status(run)
     return f"{run.label} ({run.folder})"
 
 
@@ -112,8 +123,11 @@ def _draw(ax, panel: Panel, runs: list[RunResult]) -> None:
     ax.grid(alpha=0.3)
     if panel.column in OUTPUT_UNIVERSES:
         lo, hi = OUTPUT_UNIVERSES[panel.column]
-        data_lo, data_hi = ax.dataLim.intervaly if ax.lines else (lo, hi)
-        ax.set_ylim(min(lo, data_lo), max(hi, data_hi))  # a gain outside its universe stays visible
+        for line in ax.lines:  # a gain outside its universe stays visible
+            y = line.get_ydata()
+            y = y[np.isfinite(y)]
+            lo, hi = min(lo, y.min(initial=lo)), max(hi, y.max(initial=hi))
+        ax.set_ylim(lo, hi)
     else:
         ax.ticklabel_format(axis="y", style="sci", scilimits=(-2, 4), useOffset=False)
 

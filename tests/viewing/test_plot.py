@@ -116,3 +116,38 @@ def test_plot_run_html_is_a_page_that_holds_its_figure_and_table_and_fetches_not
     ET.fromstring(svg)  # the embedded figure is well-formed SVG
     assert "fig19" in page and "fig10" in page and "<table" in page
     assert not re.search(r"<(script|link|img|iframe)\b|\bsrc=|href=\"http", page)
+
+
+def _copy_with(runs, tmp_path, name, summary_changes=None, csv_edit=None):
+    import json
+    import shutil
+
+    folder = tmp_path / name
+    shutil.copytree(runs[name], folder)
+    if summary_changes:
+        path = folder / "summary.json"
+        path.write_text(json.dumps({**json.loads(path.read_text()), **summary_changes}))
+    if csv_edit:
+        frame = pd.read_csv(folder / "timeseries.csv")
+        csv_edit(frame)
+        frame.to_csv(folder / "timeseries.csv", index=False)
+    return folder
+
+
+def test_a_diverged_run_says_so_in_the_title_and_the_legend(runs, tmp_path):
+    folder = _copy_with(runs, tmp_path, "fig10", {"status": "diverged", "t_end": 0.15})
+    fig = plot_runs(open_results([folder]))
+    assert fig.get_suptitle().endswith(" [diverged at t = 0.15 s]")
+    fig = plot_runs(open_results([runs["fig19"], folder]))
+    assert fig.legends[0].get_texts()[1].get_text().endswith(" [diverged at t = 0.15 s]")
+
+
+def test_a_gain_outside_its_universe_widens_the_scale_instead_of_being_cut_off(runs, tmp_path):
+    def push(frame):
+        frame.loc[5, "alpha"] = 300.0
+        frame.loc[6, "beta"] = float("inf")  # not finite: ignored by the scale
+
+    folder = _copy_with(runs, tmp_path, "fig19", csv_edit=push)
+    axes = axes_by_column(plot_runs(open_results([folder])))
+    assert axes["alpha"].get_ylim() == pytest.approx((0.0, 300.0))
+    assert axes["beta"].get_ylim() == pytest.approx(PAPER_UNIVERSES["beta"])
