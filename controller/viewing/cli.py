@@ -7,7 +7,6 @@ Exit status: 0 done, 2 bad input (one line `path: key: problem` on stderr, nothi
 
 from __future__ import annotations
 
-import os
 import sys
 import traceback
 from pathlib import Path
@@ -38,7 +37,8 @@ def _guarded(prog: str, work) -> int:
 def plot_parser():
     p = command_parser("plot-run", "Draw one run's results, or several runs overlaid: tracking "
                        "errors, torques, and the estimates and gains of the adaptive and fuzzy "
-                       "laws. RESULT_DIR may be repeated; --out may be given once.", EXIT_CODES)
+                       "laws. RESULT_DIR may be repeated; --out may not (given twice, the last "
+                       "counts).", EXIT_CODES)
     p.add_argument("results", nargs="+", type=Path, metavar="RESULT_DIR",
                    help="a run's results folder (holding timeseries.csv and summary.json)")
     p.add_argument("--out", type=Path, default=None, metavar="FILE",
@@ -51,13 +51,14 @@ def plot_main(argv: list[str] | None = None) -> int:
     args = plot_parser().parse_args(argv)
 
     def work():
-        from .plot import output_format, plot_runs, prepare_output, save_figure
+        from .files import check_target
+        from .plot import output_format, plot_runs, save_figure
         from .results import open_results
 
         out = args.out if args.out is not None else args.results[0] / "plot.png"
         output_format(out)
-        runs = open_results(args.results)  # before --out's folder is made
-        prepare_output(out)
+        runs = open_results(args.results)
+        check_target(out, "--out")
         fig = plot_runs(runs)
         save_figure(fig, out, runs)
         print(f"plot-run: wrote {out}")
@@ -69,32 +70,17 @@ def compare_parser():
     p = command_parser("compare-runs", "One row per run: scenario, status, max, RMS and "
                        "steady-state errors per joint, peak torques, wall time (from each run's "
                        "summary.json, over every control step). RESULT_DIR may be repeated; "
-                       "--csv and --markdown may each be given once, together.", EXIT_CODES)
+                       "--csv and --markdown may not (given twice, the last counts), but both "
+                       "may be given together.", EXIT_CODES)
     p.add_argument("results", nargs="+", type=Path, metavar="RESULT_DIR",
                    help="a run's results folder (holding timeseries.csv and summary.json)")
     p.add_argument("--csv", type=Path, default=None, metavar="FILE",
-                   help="also write the table as CSV (summary key names, full precision); - for stdout")
+                   help="also write the table as CSV (summary key names, full precision); "
+                        "- for stdout instead of the terminal table")
     p.add_argument("--markdown", type=Path, default=None, metavar="FILE",
-                   help="also write the table as Markdown; - for stdout")
+                   help="also write the table as Markdown; - for stdout instead of the "
+                        "terminal table")
     return p
-
-
-def _write_text(path: Path, text: str, option: str) -> None:
-    """Write aside and rename in, so an old file is never half overwritten."""
-    if path.is_dir():
-        raise InputError(path, option, "is a folder; give a file name")
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-    except (FileExistsError, NotADirectoryError):
-        raise InputError(path, option, "its folder is a file") from None
-    tmp = path.with_name(f".{path.name}.tmp")
-    try:
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
-    except OSError as exc:
-        raise InputError(path, option, f"cannot be written ({exc.strerror or exc})") from None
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 def compare_main(argv: list[str] | None = None) -> int:
@@ -109,12 +95,18 @@ def compare_main(argv: list[str] | None = None) -> int:
         from . import compare
         from .results import open_results
 
+        from .files import check_target, write_aside
+
         table = compare.compare_runs(open_results(args.results))
         outputs = {"--csv": (args.csv, compare.to_csv), "--markdown": (args.markdown, compare.to_markdown)}
-        for option, (path, render) in outputs.items():
-            if path is not None and str(path) != "-":
-                _write_text(path, render(table), option)
-                print(f"compare-runs: wrote {path}", file=sys.stderr)
+        files = {option: (path, render) for option, (path, render) in outputs.items()
+                 if path is not None and str(path) != "-"}
+        for option, (path, _render) in files.items():  # both checked before either is written
+            check_target(path, option)
+        for option, (path, render) in files.items():
+            text = render(table)
+            write_aside(path, lambda tmp: tmp.write_text(text, encoding="utf-8"), option)
+            print(f"compare-runs: wrote {path}", file=sys.stderr)
         if stdout:
             path, render = outputs[stdout[0]]
             sys.stdout.write(render(table))

@@ -10,7 +10,6 @@ row of every run) get no panel; a run without them draws no line in that panel.
 from __future__ import annotations
 
 import io
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,6 +23,7 @@ from matplotlib.figure import Figure  # noqa: E402
 from controller.errors import InputError  # noqa: E402
 from controller.fuzzy.rules import OUTPUT_UNIVERSES  # noqa: E402
 
+from .files import write_aside  # noqa: E402
 from .results import RunResult  # noqa: E402
 
 
@@ -158,21 +158,6 @@ def _html_page(fig: Figure, title: str, table_html: str) -> str:
             f"<h1>{html.escape(title)}</h1>\n{body}\n{table_html}\n</body>\n</html>\n")
 
 
-def prepare_output(path: Path | str) -> Path:
-    """Check that `path` can be written (its folder is made when missing); InputError if not."""
-    path = Path(path)
-    output_format(path)
-    if path.is_dir():
-        raise InputError(path, "--out", "is a folder; give a file name")
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-    except (FileExistsError, NotADirectoryError):
-        raise InputError(path, "--out", "its folder is a file") from None
-    except OSError as exc:
-        raise InputError(path, "--out", f"its folder cannot be made ({exc.strerror})") from None
-    return path
-
-
 def _save_png(fig: Figure, path: Path, dpi: int = 100) -> None:
     """PNG with a 256-colour palette: the figure has a few colours and their antialiasing, and
     the palette keeps a 10 s run's figure near 100 kB instead of 240 kB in full colour."""
@@ -190,10 +175,9 @@ def save_figure(fig: Figure, path: Path | str, runs: list[RunResult] | None = No
     The file is written aside and renamed in, so an old file is never half overwritten.
     The HTML page also holds the runs' table of compare_runs when `runs` are given.
     """
-    path = prepare_output(path)
     fmt = output_format(path)
-    tmp = path.with_name(f".{path.name}.tmp")
-    try:
+
+    def write(tmp: Path) -> None:
         if fmt == "html":
             from .compare import compare_runs, for_reading
 
@@ -203,10 +187,5 @@ def save_figure(fig: Figure, path: Path | str, runs: list[RunResult] | None = No
             _save_png(fig, tmp)
         else:
             fig.savefig(tmp, format=fmt)
-        os.replace(tmp, path)
-    except OSError as exc:
-        tmp.unlink(missing_ok=True)
-        raise InputError(path, "--out", f"cannot be written ({exc.strerror or exc})") from None
-    finally:
-        tmp.unlink(missing_ok=True)
-    return path
+
+    return write_aside(path, write, "--out")

@@ -47,6 +47,10 @@ def _make(tmp_path, runs, case):
     if case == "--csv in a folder that is a file":
         (tmp_path / "afile").write_text("x")
         return "compare-runs", [good, "--csv", tmp_path / "afile" / "t.csv"], tmp_path / "afile" / "t.csv"
+    if case == "--markdown into a file's folder, --csv fine":
+        (tmp_path / "afile").write_text("x")
+        md = tmp_path / "afile" / "t.md"
+        return "compare-runs", [good, "--csv", tmp_path / "t.csv", "--markdown", md], md
     if case == "a good run then a bad one":
         return "plot-run", [good, tmp_path / "nope"], tmp_path / "nope"
     raise AssertionError(case)
@@ -55,7 +59,8 @@ def _make(tmp_path, runs, case):
 CASES = ["missing folder", "a file as the result folder", "a folder that is not a result",
          "missing timeseries.csv", "a CSV without e1", "summary.json not JSON",
          "unknown --out suffix", "--out in a folder that is a file", "--out is a folder",
-         "--csv in a folder that is a file", "a good run then a bad one"]
+         "--csv in a folder that is a file", "--markdown into a file's folder, --csv fine",
+         "a good run then a bad one"]
 
 
 def _check(tmp_path, before, code, stderr, path):
