@@ -2,9 +2,12 @@
 and fuzzy laws the estimates and gains (docs/looking-at-results.md).
 
 Joints side by side, one colour per run. Each gain is drawn on its fuzzy output's universe
-(controller/fuzzy/rules.py) as in the paper's Figs. 14-15, so that a wobble of 0.02 % of the
-range stays a flat line instead of filling the panel. Signals a law does not have (NaN in every
+(controller/fuzzy/rules.py) as in the paper's Figs. 14-15, so that a wobble of a few hundredths
+of a percent of the range stays a flat line instead of filling the panel. Signals a law does not have (NaN in every
 row of every run) get no panel; a run without them draws no line in that panel.
+
+Figures are made without pyplot: no display or backend is needed, nothing changes the backend
+of a notebook that calls this, and no figure stays registered after it is dropped.
 """
 
 from __future__ import annotations
@@ -13,18 +16,15 @@ import io
 from dataclasses import dataclass
 from pathlib import Path
 
-import matplotlib
 import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 
-matplotlib.use("Agg")  # files only, no display needed
-import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
+from controller.errors import InputError
+from controller.fuzzy.rules import OUTPUT_UNIVERSES
 
-from controller.errors import InputError  # noqa: E402
-from controller.fuzzy.rules import OUTPUT_UNIVERSES  # noqa: E402
-
-from .files import write_aside  # noqa: E402
-from .results import RunResult  # noqa: E402
+from .files import write_aside
+from .results import RunResult
 
 
 @dataclass(frozen=True)
@@ -91,7 +91,7 @@ def plot_runs(runs: list[RunResult], width: float = 11.0, row_height: float = 2.
     if not runs:
         raise ValueError("plot_runs needs at least one run")
     rows = [row for row in ROWS if any(r.has(p.column) for p in row for r in runs)]
-    fig = plt.figure(figsize=(width, 1.3 + row_height * len(rows)), layout="constrained")
+    fig = Figure(figsize=(width, 1.3 + row_height * len(rows)), layout="constrained")
     grid = fig.add_gridspec(len(rows), 2)
     first = None
     for i, row in enumerate(rows):
@@ -105,7 +105,7 @@ def plot_runs(runs: list[RunResult], width: float = 11.0, row_height: float = 2.
                 ax.set_xlabel("t (s)")
     fig.suptitle(_title(runs), fontsize=11)
     several = len(runs) > 1
-    handles = [plt.Line2D([], [], color=f"C{k}", lw=1.5) for k in range(len(runs))]
+    handles = [Line2D([], [], color=f"C{k}", lw=1.5) for k in range(len(runs))]
     # Below the panels: above them it would collide with the title.
     fig.legend(handles, [_legend_text(r, several) for r in runs], loc="outside lower center",
                frameon=False, fontsize=9)

@@ -86,3 +86,16 @@ def test_runs_of_the_same_scenario_are_told_apart_by_their_folder(runs, tmp_path
     table = compare_runs(open_results([runs["fig19"], copy]))
     assert list(table["run"]) == ["fig19", "fig19_again"]
     assert list(table["scenario"]) == ["fig19", "fig19"]
+
+
+def test_python_dash_m_runs_the_same_commands_as_the_console_scripts(runs):
+    import subprocess
+    import sys
+
+    args = [str(runs["fig4"]), str(runs["fig19"]), "--csv", "-"]
+    by_module = subprocess.run([sys.executable, "-m", "controller.viewing.cli", "compare-runs", *args],
+                               capture_output=True, text=True, timeout=300)
+    by_script = run_command("compare-runs", *args)
+    assert by_module.returncode == 0 and by_script.returncode == 0, by_module.stderr
+    assert by_module.stdout == by_script.stdout
+    assert pd.read_csv(io.StringIO(by_module.stdout))["run"].tolist() == ["fig4", "fig19"]
