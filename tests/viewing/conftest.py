@@ -4,8 +4,6 @@ every step the summary's figures are taken over."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -15,17 +13,6 @@ from controller.cosim.scenario import override
 
 REPO = Path(__file__).resolve().parents[2]
 SHORT = {"run.duration": 0.2, "run.log_every": 1, "run.settling_time": 0.1}
-
-
-def command(name: str) -> list[str]:
-    """The console script as a user runs it, or the same code by -m without a script folder."""
-    script = Path(sys.executable).with_name(name)
-    return [str(script)] if script.exists() else [sys.executable, "-m", "controller.viewing.cli", name]
-
-
-def run_command(name: str, *args, cwd=None) -> subprocess.CompletedProcess:
-    return subprocess.run([*command(name), *map(str, args)], capture_output=True, text=True,
-                          cwd=cwd, timeout=300)
 
 
 @pytest.fixture(scope="session")

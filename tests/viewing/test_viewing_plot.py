@@ -12,7 +12,7 @@ import pandas as pd
 import pytest
 
 from controller.viewing import open_results, plot_runs
-from conftest import run_command
+from viewing_helpers import run_command
 
 GAINS = ("alpha", "beta", "lambda", "b1")
 ESTIMATES = ("omega_hat", "f_hat1", "f_hat2", "d_hat1", "d_hat2")

@@ -8,7 +8,7 @@ import shutil
 import pytest
 
 from controller.viewing.cli import compare_main, plot_main
-from conftest import run_command
+from viewing_helpers import run_command
 
 MAINS = {"plot-run": plot_main, "compare-runs": compare_main}
 

@@ -12,7 +12,7 @@ import pandas as pd
 import pytest
 
 from controller.viewing import compare_runs, open_results
-from conftest import run_command
+from viewing_helpers import run_command
 
 NAMES = ("fig4", "fig10", "fig19")
 
