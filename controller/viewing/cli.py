@@ -1,0 +1,125 @@
+"""`plot-run RESULT_DIR... [--out FILE]` and `compare-runs RESULT_DIR... [--csv FILE] [--markdown FILE]`:
+thin layers over controller.viewing's functions (docs/commands.md).
+
+Exit status: 0 done, 2 bad input (one line `path: key: problem` on stderr, nothing written),
+3 internal error (a bug: with its traceback).
+"""
+
+from __future__ import annotations
+
+import sys
+import traceback
+from pathlib import Path
+
+from controller.cli_common import command_parser
+from controller.errors import InputError
+
+# The work's modules (pandas, matplotlib) are imported inside the commands: --help and
+# --version answer at once.
+
+EXIT_CODES = {0: "done", 2: "bad input (one line on stderr: path: key: problem)",
+              3: "internal error (a bug; with its traceback)"}
+
+
+def _guarded(prog: str, work) -> int:
+    try:
+        work()
+    except InputError as exc:
+        print(exc, file=sys.stderr)
+        return 2
+    except Exception as exc:  # a bug, not bad input: show where
+        traceback.print_exc()
+        print(f"{prog}: internal error ({type(exc).__name__}: {exc})", file=sys.stderr)
+        return 3
+    return 0
+
+
+def plot_parser():
+    p = command_parser("plot-run", "Draw one run's results, or several runs overlaid: tracking "
+                       "errors, torques, and the estimates and gains of the adaptive and fuzzy "
+                       "laws. RESULT_DIR may be repeated; --out may not (given twice, the last "
+                       "counts).", EXIT_CODES)
+    p.add_argument("results", nargs="+", type=Path, metavar="RESULT_DIR",
+                   help="a run's results folder (holding timeseries.csv and summary.json)")
+    p.add_argument("--out", type=Path, default=None, metavar="FILE",
+                   help="FILE.png, FILE.svg or FILE.html (a page with the figure and the runs' "
+                        "table, no network needed); default: <first RESULT_DIR>/plot.png")
+    return p
+
+
+def plot_main(argv: list[str] | None = None) -> int:
+    args = plot_parser().parse_args(argv)
+
+    def work():
+        from .files import check_target
+        from .plot import output_format, plot_runs, save_figure
+        from .results import open_results
+
+        out = args.out if args.out is not None else args.results[0] / "plot.png"
+        output_format(out)
+        runs = open_results(args.results)
+        check_target(out, "--out")
+        fig = plot_runs(runs)
+        save_figure(fig, out, runs)
+        print(f"plot-run: wrote {out}")
+
+    return _guarded("plot-run", work)
+
+
+def compare_parser():
+    p = command_parser("compare-runs", "One row per run: scenario, status, max, RMS and "
+                       "steady-state errors per joint, peak torques, wall time (from each run's "
+                       "summary.json, over every control step). RESULT_DIR may be repeated; "
+                       "--csv and --markdown may not (given twice, the last counts), but both "
+                       "may be given together.", EXIT_CODES)
+    p.add_argument("results", nargs="+", type=Path, metavar="RESULT_DIR",
+                   help="a run's results folder (holding timeseries.csv and summary.json)")
+    p.add_argument("--csv", type=Path, default=None, metavar="FILE",
+                   help="also write the table as CSV (summary key names, full precision); "
+                        "- for stdout instead of the terminal table")
+    p.add_argument("--markdown", type=Path, default=None, metavar="FILE",
+                   help="also write the table as Markdown; - for stdout instead of the "
+                        "terminal table")
+    return p
+
+
+def compare_main(argv: list[str] | None = None) -> int:
+    args = compare_parser().parse_args(argv)
+    stdout = [name for name, value in (("--csv", args.csv), ("--markdown", args.markdown))
+              if value is not None and str(value) == "-"]
+    if len(stdout) > 1:
+        print("compare-runs: --csv, --markdown: only one of them can be - (stdout)", file=sys.stderr)
+        return 2
+
+    def work():
+        from . import compare
+        from .results import open_results
+
+        from .files import check_target, write_aside
+
+        table = compare.compare_runs(open_results(args.results))
+        outputs = {"--csv": (args.csv, compare.to_csv), "--markdown": (args.markdown, compare.to_markdown)}
+        files = {option: (path, render) for option, (path, render) in outputs.items()
+                 if path is not None and str(path) != "-"}
+        for option, (path, _render) in files.items():  # both checked before either is written
+            check_target(path, option)
+        for option, (path, render) in files.items():
+            text = render(table)
+            write_aside(path, lambda tmp: tmp.write_text(text, encoding="utf-8"), option)
+            print(f"compare-runs: wrote {path}", file=sys.stderr)
+        if stdout:
+            path, render = outputs[stdout[0]]
+            sys.stdout.write(render(table))
+        else:
+            print(compare.to_terminal(table))
+
+    return _guarded("compare-runs", work)
+
+
+COMMANDS = {"plot-run": plot_main, "compare-runs": compare_main}
+
+if __name__ == "__main__":  # python -m controller.viewing.cli plot-run|compare-runs ARGS...
+    if len(sys.argv) < 2 or sys.argv[1] not in COMMANDS:
+        print(f"usage: python -m controller.viewing.cli {{{','.join(COMMANDS)}}} ARGS...", file=sys.stderr)
+        sys.exit(2)
+    sys.exit(COMMANDS[sys.argv[1]](sys.argv[2:]))
