@@ -2,14 +2,19 @@
 
 The FMI headers come from the installed FMPy package (its ``c-code`` folder); they are never copied
 into the repository. Each FMU is written aside and renamed into place, so a parallel reader or
-builder never sees half a file.
+builder never sees half a file; it gets the permissions of the user's umask, as any file they create.
+
+Where: the repository's ``build/`` when fmu_src/ is part of a checkout (an editable install, or the
+repository on PYTHONPATH), otherwise a per-user cache (``$XDG_CACHE_HOME``, default ``~/.cache``), so
+that the same FMU is found from any current directory.
 """
 
 from __future__ import annotations
 
-import argparse
+import hashlib
 import os
 import re
+import secrets
 import shutil
 import subprocess
 import sys
@@ -25,7 +30,7 @@ VERSIONS = (2, 3)
 COMMON_SOURCES = ("model.c", "integrator.c")
 # instance.h holds the instance logic both wrappers share, as static functions each wrapper compiles in:
 # a wrapper stays one translation unit, so the FMI 2 SourceFiles and the FMI 3 build description need no new file.
-HEADERS = ("config.h", "model.h", "integrator.h", "instance.h")
+HEADERS = ("config.h", "variables.h", "variable_table.h", "model.h", "integrator.h", "instance.h")
 CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-fPIC", "-shared", "-fvisibility=hidden")
 # Fixed timestamp inside the archives, so the same sources give the same FMU bytes.
 ZIP_DATE = (2020, 1, 1, 0, 0, 0)
@@ -109,12 +114,63 @@ def _write_fmu(version: int, binary: Path, fmu_file: Path) -> None:
         add(zf, "documentation/index.html", (SOURCE_DIR / "documentation" / "index.html").read_bytes())
 
 
-def fmu_path(version: int, build_dir: Path | str = Path("build")) -> Path:
-    return Path(build_dir) / f"fmi{version}" / f"{MODEL_IDENTIFIER}.fmu"
+def repository_root(source_dir: Path = SOURCE_DIR) -> Path | None:
+    """The checkout fmu_src/ belongs to (its parent holds this project's pyproject.toml), or None for an
+    installed copy."""
+    pyproject = source_dir.parent / "pyproject.toml"
+    try:
+        return source_dir.parent if 'name = "twolink-robust-fuzzy"' in pyproject.read_text() else None
+    except OSError:
+        return None
 
 
-def build_fmus(versions=VERSIONS, build_dir: Path | str = Path("build")) -> dict[int, Path]:
-    """Build ``build_dir/fmi{2,3}/TwoLinkArm.fmu`` for the given FMI versions; return {version: path}."""
+def _sources_digest(source_dir: Path = SOURCE_DIR) -> str:
+    digest = hashlib.sha256()
+    for path in sorted(p for p in source_dir.rglob("*") if p.is_file() and "__pycache__" not in p.parts):
+        digest.update(path.relative_to(source_dir).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()[:16]
+
+
+def default_build_dir(source_dir: Path = SOURCE_DIR) -> Path:
+    """The repository's build/ for a checkout; otherwise a per-user cache folder named after the package
+    version and the sources, so two installed versions never share (or fight over) one FMU."""
+    root = repository_root(source_dir)
+    if root is not None:
+        return root / "build"
+    cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return cache / "twolink-robust-fuzzy" / f"{package_version()}-{_sources_digest(source_dir)}"
+
+
+def fmu_path(version: int, build_dir: Path | str | None = None) -> Path:
+    """Where the FMU of ``version`` is (or will be) built: ``build_dir/fmi{version}/TwoLinkArm.fmu``."""
+    return Path(default_build_dir() if build_dir is None else build_dir) / f"fmi{version}" / f"{MODEL_IDENTIFIER}.fmu"
+
+
+def _create_aside(folder: Path) -> Path:
+    """A new empty file beside the target, created with mode 0666 so that the umask alone decides its
+    permissions (tempfile.mkstemp would give 0600, and the rename would keep them)."""
+    while True:
+        aside = folder / f".{MODEL_IDENTIFIER}.{os.getpid()}.{secrets.token_hex(4)}.fmu.part"
+        try:
+            os.close(os.open(aside, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+            return aside
+        except FileExistsError:
+            continue
+
+
+def check_generated_files() -> None:
+    """Refuse to package sources that disagree with the variable table (fmu_src/variables.py)."""
+    from fmu_src import generate
+
+    out_of_date = [p for p in generate.stale() if p.is_relative_to(SOURCE_DIR)]
+    if out_of_date:
+        raise BuildError(f"{out_of_date[0]}: out of date with fmu_src/variables.py; run python -m fmu_src.generate")
+
+
+def build_fmus(versions=VERSIONS, build_dir: Path | str | None = None) -> dict[int, Path]:
+    """Build ``build_dir/fmi{2,3}/TwoLinkArm.fmu`` for the given FMI versions; return {version: path}.
+    Default ``build_dir``: `default_build_dir()`."""
+    check_generated_files()
     built = {}
     for version in versions:
         if version not in VERSIONS:
@@ -125,10 +181,9 @@ def build_fmus(versions=VERSIONS, build_dir: Path | str = Path("build")) -> dict
             binary = Path(tmp) / f"{MODEL_IDENTIFIER}.so"
             compile_binary(version, binary)
             # aside in the target folder (same file system), then an atomic rename
-            fd, aside = tempfile.mkstemp(prefix=f".{MODEL_IDENTIFIER}.", suffix=".fmu.part", dir=target.parent)
-            os.close(fd)
+            aside = _create_aside(target.parent)
             try:
-                _write_fmu(version, binary, Path(aside))
+                _write_fmu(version, binary, aside)
                 os.replace(aside, target)
             finally:
                 if os.path.exists(aside):
@@ -142,27 +197,38 @@ def _newest_source_mtime() -> float:
                if p.is_file() and "__pycache__" not in p.parts)
 
 
-def ensure_fmu(version: int = 2, build_dir: Path | str = Path("build")) -> Path:
-    """Return the FMU of ``version`` under ``build_dir``, building it when missing or older than fmu_src/."""
+def ensure_fmu(version: int = 2, build_dir: Path | str | None = None) -> Path:
+    """Return the FMU of ``version`` under ``build_dir`` (default: `default_build_dir()`, the same from any
+    current directory), building it when missing or older than fmu_src/."""
+    build_dir = default_build_dir() if build_dir is None else Path(build_dir)
     target = fmu_path(version, build_dir)
     if not target.is_file() or target.stat().st_mtime < _newest_source_mtime():
         build_fmus((version,), build_dir)
     return target
 
 
+EXIT_CODES = {0: "the FMUs were built", 1: "the build failed (no C compiler, a compiler error, stale generated sources)",
+              2: "bad command line, or the build folder cannot be written"}
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="build-fmu", description="Build the TwoLinkArm plant FMUs into DIR/fmi2 and DIR/fmi3.")
+    from controller.cli_common import command_parser
+    from controller.errors import InputError
+
+    parser = command_parser("build-fmu", "Build the TwoLinkArm plant FMUs into DIR/fmi2 and DIR/fmi3.", EXIT_CODES)
     parser.add_argument("--fmi", choices=("2", "3", "all"), default="all", help="FMI version to build (default: all)")
-    parser.add_argument("--out", default="build", metavar="DIR", help="build folder (default: build)")
+    parser.add_argument("--out", default=None, metavar="DIR",
+                        help=f"build folder (default: {default_build_dir()})")
     args = parser.parse_args(argv)
     versions = VERSIONS if args.fmi == "all" else (int(args.fmi),)
+    out = default_build_dir() if args.out is None else Path(args.out)
     try:
-        built = build_fmus(versions, Path(args.out))
+        built = build_fmus(versions, out)
     except BuildError as error:
         print(f"build-fmu: {error}", file=sys.stderr)
         return 1
     except OSError as error:
-        print(f"build-fmu: {args.out}: {error.strerror}", file=sys.stderr)
+        print(InputError(error.filename or out, "--out", error.strerror or str(error)), file=sys.stderr)
         return 2
     for version, path in built.items():
         print(f"FMI {version}.0: {path}")

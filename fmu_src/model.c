@@ -10,57 +10,12 @@ typedef struct {
 
 #define VAR(vr, name, kind, field) [vr] = { name, kind, offsetof(Model, field) }
 
-/* One row per value reference of config.h. */
-static const Variable variables[VR_COUNT] = {
-    VAR(VR_time, "time", VAR_INDEPENDENT, time),
-    VAR(VR_tau1, "tau1", VAR_INPUT, tau[0]),
-    VAR(VR_tau2, "tau2", VAR_INPUT, tau[1]),
-    VAR(VR_d_ext1, "d_ext1", VAR_INPUT, d_ext[0]),
-    VAR(VR_d_ext2, "d_ext2", VAR_INPUT, d_ext[1]),
-    VAR(VR_q1, "q1", VAR_OUTPUT, q[0]),
-    VAR(VR_q2, "q2", VAR_OUTPUT, q[1]),
-    VAR(VR_dq1, "dq1", VAR_OUTPUT, dq[0]),
-    VAR(VR_dq2, "dq2", VAR_OUTPUT, dq[1]),
-    VAR(VR_ddq1, "ddq1", VAR_OUTPUT, ddq[0]),
-    VAR(VR_ddq2, "ddq2", VAR_OUTPUT, ddq[1]),
-    VAR(VR_tau_f1, "tau_f1", VAR_OUTPUT, tau_f[0]),
-    VAR(VR_tau_f2, "tau_f2", VAR_OUTPUT, tau_f[1]),
-    VAR(VR_tau_d1, "tau_d1", VAR_OUTPUT, tau_d[0]),
-    VAR(VR_tau_d2, "tau_d2", VAR_OUTPUT, tau_d[1]),
-    VAR(VR_m1, "m1", VAR_PARAMETER, m1),
-    VAR(VR_m2, "m2", VAR_PARAMETER, m2),
-    VAR(VR_l1, "l1", VAR_PARAMETER, l1),
-    VAR(VR_l2, "l2", VAR_PARAMETER, l2),
-    VAR(VR_lc1, "lc1", VAR_PARAMETER, lc1),
-    VAR(VR_lc2, "lc2", VAR_PARAMETER, lc2),
-    VAR(VR_I1, "I1", VAR_PARAMETER, I1),
-    VAR(VR_I2, "I2", VAR_PARAMETER, I2),
-    VAR(VR_g, "g", VAR_PARAMETER, g),
-    VAR(VR_m_load, "m_load", VAR_PARAMETER, m_load),
-    VAR(VR_fv1, "fv1", VAR_PARAMETER, fv[0]),
-    VAR(VR_fv2, "fv2", VAR_PARAMETER, fv[1]),
-    VAR(VR_fc1, "fc1", VAR_PARAMETER, fc[0]),
-    VAR(VR_fc2, "fc2", VAR_PARAMETER, fc[1]),
-    VAR(VR_fs1, "fs1", VAR_PARAMETER, fs[0]),
-    VAR(VR_fs2, "fs2", VAR_PARAMETER, fs[1]),
-    VAR(VR_v_s, "v_s", VAR_PARAMETER, v_s),
-    VAR(VR_v_t, "v_t", VAR_PARAMETER, v_t),
-    VAR(VR_d_c1, "d_c1", VAR_PARAMETER, d_c[0]),
-    VAR(VR_d_a1, "d_a1", VAR_PARAMETER, d_a[0]),
-    VAR(VR_d_w1, "d_w1", VAR_PARAMETER, d_w[0]),
-    VAR(VR_d_b1, "d_b1", VAR_PARAMETER, d_b[0]),
-    VAR(VR_d_v1, "d_v1", VAR_PARAMETER, d_v[0]),
-    VAR(VR_d_c2, "d_c2", VAR_PARAMETER, d_c[1]),
-    VAR(VR_d_a2, "d_a2", VAR_PARAMETER, d_a[1]),
-    VAR(VR_d_w2, "d_w2", VAR_PARAMETER, d_w[1]),
-    VAR(VR_d_b2, "d_b2", VAR_PARAMETER, d_b[1]),
-    VAR(VR_d_v2, "d_v2", VAR_PARAMETER, d_v[1]),
-    VAR(VR_q1_start, "q1_start", VAR_PARAMETER, q_start[0]),
-    VAR(VR_q2_start, "q2_start", VAR_PARAMETER, q_start[1]),
-    VAR(VR_dq1_start, "dq1_start", VAR_PARAMETER, dq_start[0]),
-    VAR(VR_dq2_start, "dq2_start", VAR_PARAMETER, dq_start[1]),
-    VAR(VR_h_max, "h_max", VAR_PARAMETER, h_max),
-};
+typedef struct { unsigned int vr; double start; } StartValue;
+typedef enum { ANY_FINITE, POSITIVE, NON_NEGATIVE } Rule;
+typedef struct { unsigned int vr; Rule rule; } ParameterRule;
+
+/* variables[], start_values[] and parameter_rules[], generated from fmu_src/variables.py */
+#include "variable_table.h"
 
 static const Variable *lookup(unsigned int vr) {
     if (vr >= VR_COUNT || variables[vr].name == NULL) return NULL;
@@ -99,30 +54,11 @@ int model_set(Model *m, unsigned int vr, double value) {
 
 void model_set_defaults(Model *m) {
     static const Model zero;
+    size_t i;
     *m = zero;
-    m->m1 = DEFAULT_m1; m->m2 = DEFAULT_m2;
-    m->l1 = DEFAULT_l1; m->l2 = DEFAULT_l2;
-    m->lc1 = DEFAULT_lc1; m->lc2 = DEFAULT_lc2;
-    m->I1 = DEFAULT_I1; m->I2 = DEFAULT_I2;
-    m->g = DEFAULT_g;
-    m->v_s = DEFAULT_v_s; m->v_t = DEFAULT_v_t;
-    m->h_max = DEFAULT_h_max;
+    for (i = 0; i < sizeof(start_values) / sizeof(start_values[0]); i++)
+        *field(m, &variables[start_values[i].vr]) = start_values[i].start;
 }
-
-typedef enum { ANY_FINITE, POSITIVE, NON_NEGATIVE } Rule;
-
-static const struct { unsigned int vr; Rule rule; } parameter_rules[] = {
-    { VR_m1, POSITIVE }, { VR_m2, POSITIVE }, { VR_l1, POSITIVE }, { VR_l2, POSITIVE },
-    { VR_lc1, NON_NEGATIVE }, { VR_lc2, NON_NEGATIVE }, { VR_I1, NON_NEGATIVE }, { VR_I2, NON_NEGATIVE },
-    { VR_g, ANY_FINITE }, { VR_m_load, NON_NEGATIVE },
-    { VR_fv1, NON_NEGATIVE }, { VR_fv2, NON_NEGATIVE }, { VR_fc1, NON_NEGATIVE }, { VR_fc2, NON_NEGATIVE },
-    { VR_fs1, NON_NEGATIVE }, { VR_fs2, NON_NEGATIVE }, { VR_v_s, POSITIVE }, { VR_v_t, POSITIVE },
-    { VR_d_c1, ANY_FINITE }, { VR_d_a1, ANY_FINITE }, { VR_d_w1, ANY_FINITE }, { VR_d_b1, ANY_FINITE },
-    { VR_d_v1, ANY_FINITE }, { VR_d_c2, ANY_FINITE }, { VR_d_a2, ANY_FINITE }, { VR_d_w2, ANY_FINITE },
-    { VR_d_b2, ANY_FINITE }, { VR_d_v2, ANY_FINITE },
-    { VR_q1_start, ANY_FINITE }, { VR_q2_start, ANY_FINITE }, { VR_dq1_start, ANY_FINITE },
-    { VR_dq2_start, ANY_FINITE }, { VR_h_max, POSITIVE },
-};
 
 int model_check_parameters(const Model *m, char *msg, size_t msg_size) {
     size_t i;

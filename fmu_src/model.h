@@ -30,7 +30,7 @@ typedef struct {
 
 typedef enum { VAR_INDEPENDENT, VAR_INPUT, VAR_OUTPUT, VAR_PARAMETER } VariableKind;
 
-/* Defaults of contracts.md section 1; the time is 0 and the state the start values. */
+/* The start values of fmu_src/variables.py; the time is 0 and everything else 0. */
 void model_set_defaults(Model *m);
 
 /* Name and kind of a value reference; NULL / -1 when vr is unknown. */
