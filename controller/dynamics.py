@@ -13,22 +13,24 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numba import njit
 
+from fmu_src.variables import DEFAULTS as _FMU
+
 
 @dataclass(frozen=True)
 class ArmParameters:
-    """Physical parameters of the arm (Table II defaults, SI units); m_load is a point mass at
-    the tip of link 2."""
+    """Physical parameters of the arm (SI units); m_load is a point mass at the tip of link 2.
+    Defaults: the FMU's (fmu_src/variables.py; Table II for the arm)."""
 
-    m1: float = 10.0
-    m2: float = 5.0
-    l1: float = 1.0
-    l2: float = 1.0
-    lc1: float = 0.5
-    lc2: float = 0.5
-    I1: float = 10.0 / 12.0
-    I2: float = 5.0 / 12.0
-    g: float = 9.81
-    m_load: float = 0.0
+    m1: float = _FMU["m1"]
+    m2: float = _FMU["m2"]
+    l1: float = _FMU["l1"]
+    l2: float = _FMU["l2"]
+    lc1: float = _FMU["lc1"]
+    lc2: float = _FMU["lc2"]
+    I1: float = _FMU["I1"]
+    I2: float = _FMU["I2"]
+    g: float = _FMU["g"]
+    m_load: float = _FMU["m_load"]
 
     def folded(self) -> "ArmParameters":
         """The same arm with the payload folded into link 2 (contracts: m2' = m2 + m_load,

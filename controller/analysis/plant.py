@@ -8,7 +8,7 @@ with the friction and disturbance of the team brief per joint i:
     d_i = d_c_i + d_a_i sin(d_w_i t) + d_b_i sin(d_v_i t)
 
 M, C, G come from controller.dynamics (payload folded into link 2 by ArmParameters.pi()).
-Parameter names and defaults are those of the FMU (contracts.md §1).
+Parameter names and defaults are those of the FMU (fmu_src/variables.py, docs/fmu-variables.md).
 """
 
 from __future__ import annotations
@@ -19,8 +19,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from controller.dynamics import ArmParameters, coriolis, gravity, mass_matrix
+from fmu_src.variables import DEFAULTS as _FMU
 
 _ARM_KEYS = ("m1", "m2", "l1", "l2", "lc1", "lc2", "I1", "I2", "g", "m_load")
+
+
+def _pair(pattern: str) -> tuple[float, float]:
+    """The FMU's defaults of a per-joint parameter, joint 1 then 2 (``"fv{}"``: fv1, fv2)."""
+    return (_FMU[pattern.format(1)], _FMU[pattern.format(2)])
+
 _PER_JOINT = ("fv", "fc", "fs", "d_c", "d_a", "d_w", "d_b", "d_v")
 # FMU parameters with no effect on the physics (the solver's step bound).
 _SOLVER_KEYS = ("h_max",)
@@ -31,18 +38,18 @@ class PlantModel:
     """The arm with friction and disturbance, each per-joint parameter a pair (joint 1, 2)."""
 
     arm: ArmParameters = field(default_factory=ArmParameters)
-    fv: tuple[float, float] = (0.0, 0.0)
-    fc: tuple[float, float] = (0.0, 0.0)
-    fs: tuple[float, float] = (0.0, 0.0)
-    v_s: float = 0.01
-    v_t: float = 1e-3
-    d_c: tuple[float, float] = (0.0, 0.0)
-    d_a: tuple[float, float] = (0.0, 0.0)
-    d_w: tuple[float, float] = (0.0, 0.0)
-    d_b: tuple[float, float] = (0.0, 0.0)
-    d_v: tuple[float, float] = (0.0, 0.0)
-    q_start: tuple[float, float] = (0.0, 0.0)
-    dq_start: tuple[float, float] = (0.0, 0.0)
+    fv: tuple[float, float] = _pair("fv{}")
+    fc: tuple[float, float] = _pair("fc{}")
+    fs: tuple[float, float] = _pair("fs{}")
+    v_s: float = _FMU["v_s"]
+    v_t: float = _FMU["v_t"]
+    d_c: tuple[float, float] = _pair("d_c{}")
+    d_a: tuple[float, float] = _pair("d_a{}")
+    d_w: tuple[float, float] = _pair("d_w{}")
+    d_b: tuple[float, float] = _pair("d_b{}")
+    d_v: tuple[float, float] = _pair("d_v{}")
+    q_start: tuple[float, float] = _pair("q{}_start")
+    dq_start: tuple[float, float] = _pair("dq{}_start")
 
     @classmethod
     def from_parameters(cls, values: dict) -> "PlantModel":

@@ -41,9 +41,10 @@ import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model
 
 from controller.errors import InputError
+from fmu_src import variables as plant_variables
 
 __all__ = [
     "PLANT_DEFAULTS",
@@ -93,61 +94,31 @@ class RunSection(_Section):
         return round(self.duration / self.period)
 
 
-# The FMU's parameters and their defaults (contracts.md §1; Table II for the arm; v_t from
-# the team brief's friction model). Only keys a scenario sets are sent to the FMU.
-PLANT_DEFAULTS: dict[str, float] = {
-    "m1": 10.0, "m2": 5.0, "l1": 1.0, "l2": 1.0, "lc1": 0.5, "lc2": 0.5,
-    "I1": 10.0 / 12.0, "I2": 5.0 / 12.0, "g": 9.81, "m_load": 0.0,
-    "fv1": 0.0, "fv2": 0.0, "fc1": 0.0, "fc2": 0.0, "fs1": 0.0, "fs2": 0.0,
-    "v_s": 0.01, "v_t": 1e-3,
-    "d_c1": 0.0, "d_a1": 0.0, "d_w1": 0.0, "d_b1": 0.0, "d_v1": 0.0,
-    "d_c2": 0.0, "d_a2": 0.0, "d_w2": 0.0, "d_b2": 0.0, "d_v2": 0.0,
-    "q1_start": 0.0, "q2_start": 0.0, "dq1_start": 0.0, "dq2_start": 0.0,
-    "h_max": 1e-4,
+# The FMU's parameters, their defaults and bounds: the plant's variable table (fmu_src/variables.py,
+# docs/fmu-variables.md), which also generates the FMU's checks, so both refuse the same values.
+# Only keys a scenario sets are sent to the FMU.
+PLANT_DEFAULTS: dict[str, float] = dict(plant_variables.DEFAULTS)
+
+_PLANT_BOUND = {
+    plant_variables.Bound.FINITE: Real,
+    plant_variables.Bound.POSITIVE: Positive,
+    plant_variables.Bound.NON_NEGATIVE: NonNegative,
 }
 
 
-class PlantSection(_Section):
-    m1: Positive | None = None
-    m2: Positive | None = None
-    l1: Positive | None = None
-    l2: Positive | None = None
-    lc1: Positive | None = None
-    lc2: Positive | None = None
-    I1: Positive | None = None
-    I2: Positive | None = None
-    g: Real | None = None
-    m_load: NonNegative | None = None
-    fv1: NonNegative | None = None
-    fv2: NonNegative | None = None
-    fc1: NonNegative | None = None
-    fc2: NonNegative | None = None
-    fs1: NonNegative | None = None
-    fs2: NonNegative | None = None
-    v_s: Positive | None = None
-    v_t: Positive | None = None
-    d_c1: Real | None = None
-    d_a1: Real | None = None
-    d_w1: Real | None = None
-    d_b1: Real | None = None
-    d_v1: Real | None = None
-    d_c2: Real | None = None
-    d_a2: Real | None = None
-    d_w2: Real | None = None
-    d_b2: Real | None = None
-    d_v2: Real | None = None
-    q1_start: Real | None = None
-    q2_start: Real | None = None
-    dq1_start: Real | None = None
-    dq2_start: Real | None = None
-    h_max: Positive | None = None
-
+class _PlantParameters(_Section):
     def overrides(self) -> dict[str, float]:
         """The parameters this scenario sets (the rest keep the FMU's defaults)."""
         return {k: float(v) for k, v in self.model_dump(exclude_none=True).items()}
 
     def resolved(self) -> dict[str, float]:
         return {**PLANT_DEFAULTS, **self.overrides()}
+
+
+PlantSection = create_model(
+    "PlantSection", __base__=_PlantParameters, __module__=__name__,
+    **{v.name: (_PLANT_BOUND[v.bound] | None, None) for v in plant_variables.PARAMETERS},
+)
 
 
 class TrajectorySection(_Section):

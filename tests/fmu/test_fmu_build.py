@@ -2,10 +2,12 @@
 sources that `fmpy compile` turns into a working binary, and the rebuild rules of ensure_fmu."""
 
 import os
+import shutil
 import subprocess
 import sys
 import time
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -56,7 +58,8 @@ def test_archive_holds_binary_sources_and_documentation(fmu_of, version, platfor
         names = set(zf.namelist())
         assert {"modelDescription.xml", f"binaries/{platform}/TwoLinkArm.so", "documentation/index.html",
                 "sources/model.c", "sources/integrator.c", f"sources/fmi{version}_wrapper.c",
-                "sources/config.h", "sources/model.h", "sources/integrator.h"} <= names
+                "sources/config.h", "sources/variables.h", "sources/variable_table.h", "sources/model.h",
+                "sources/integrator.h", "sources/instance.h"} <= names
         assert not any(n.startswith("sources/fmi2Functions") or n.startswith("sources/fmi3Functions") for n in names)
         if version == 3:
             description = zf.read("sources/buildDescription.xml").decode()
@@ -96,20 +99,115 @@ def test_fmpy_compile_of_the_sources_gives_a_working_binary(fmu_of, tmp_path, ve
     np.testing.assert_allclose(recompiled, shipped, rtol=1e-12, atol=1e-12)
 
 
+BUILD_FMU = [sys.executable, "-c", "import sys; from fmu_src.build import main; sys.exit(main())"]
+
+
 def test_build_fmu_command_writes_the_requested_version_only(tmp_path):
-    done = subprocess.run([sys.executable, "-c", "import sys; from fmu_src.build import main; sys.exit(main())",
-                           "--fmi", "3", "--out", str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
+    done = subprocess.run([*BUILD_FMU, "--fmi", "3", "--out", str(tmp_path / "out")], capture_output=True, text=True,
+                          timeout=120)
     assert done.returncode == 0, done.stderr
     assert (tmp_path / "out" / "fmi3" / "TwoLinkArm.fmu").is_file()
     assert not (tmp_path / "out" / "fmi2").exists()
     assert [p.name for p in (tmp_path / "out" / "fmi3").iterdir()] == ["TwoLinkArm.fmu"]  # nothing left aside
 
 
-def test_build_fmu_rejects_an_unknown_version():
-    done = subprocess.run([sys.executable, "-c", "import sys; from fmu_src.build import main; sys.exit(main())",
-                           "--fmi", "4"], capture_output=True, text=True, timeout=60)
-    assert done.returncode == 2
-    assert "invalid choice: '4'" in done.stderr and "Traceback" not in done.stderr
+def test_build_fmu_answers_version_and_lists_its_exit_codes():
+    from controller import __version__
+
+    version = subprocess.run([*BUILD_FMU, "--version"], capture_output=True, text=True, timeout=60)
+    assert (version.returncode, version.stdout.strip()) == (0, f"build-fmu {__version__}")
+    usage = subprocess.run([*BUILD_FMU, "--help"], capture_output=True, text=True, timeout=60).stdout
+    exit_status = usage.split("exit status:")[1]
+    assert [line.split()[0] for line in exit_status.strip().splitlines()] == ["0", "1", "2"]
+
+
+BAD_COMMAND_LINES = [
+    (["--fmi", "4"], "invalid choice: '4'"),
+    (["--fmi", "two"], "invalid choice: 'two'"),
+    (["--bogus"], "unrecognized arguments: --bogus"),
+    (["--out", "{file}"], "--out: "),  # a regular file where the build folder should be
+]
+
+
+@pytest.mark.parametrize("args,message", BAD_COMMAND_LINES, ids=[" ".join(a) for a, _ in BAD_COMMAND_LINES])
+def test_build_fmu_refuses_a_bad_command_line_with_one_line_and_exit_2(tmp_path, args, message):
+    a_file = tmp_path / "not-a-folder"
+    a_file.write_text("keep me")
+    done = subprocess.run([*BUILD_FMU, *(x.format(file=a_file) for x in args)], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 2, done.stderr
+    assert message in done.stderr and "Traceback" not in done.stderr
+    assert a_file.read_text() == "keep me"
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o077, 0o002])
+def test_the_fmu_gets_the_permissions_of_the_users_umask(tmp_path, umask):
+    """As any file the user creates: 0666 less the umask (a temporary file aside would be 0600)."""
+    script = (f"import os; os.umask({umask}); from fmu_src.build import build_fmus; "
+              f"print(oct(os.stat(build_fmus((2,), {str(tmp_path)!r})[2]).st_mode & 0o777))")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert int(done.stdout.strip(), 8) == 0o666 & ~umask
+
+
+def _where_ensure_fmu_builds(python_path, cwd, cache):
+    """ensure_fmu(2) without a build folder, run from `cwd` with `python_path` first on the path."""
+    env = dict(os.environ, PYTHONPATH=str(python_path), XDG_CACHE_HOME=str(cache))
+    script = ("import fmu_src, fmu_src.build as b; p = b.ensure_fmu(2); "
+              "print(fmu_src.__file__); print(p); print(p.stat().st_mtime_ns)")
+    done = subprocess.run([sys.executable, "-c", script], cwd=cwd, env=env, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    module, path, mtime = done.stdout.split()
+    assert Path(module).parent == Path(python_path) / "fmu_src"  # the copy under test was imported
+    return Path(path), int(mtime)
+
+
+def _copy_sources(to):
+    shutil.copytree(build.SOURCE_DIR, to / "fmu_src", ignore=shutil.ignore_patterns("__pycache__"))
+
+
+def test_ensure_fmu_in_a_checkout_builds_into_its_build_folder_from_any_directory(tmp_path):
+    checkout = tmp_path / "checkout"
+    _copy_sources(checkout)
+    shutil.copy(build.SOURCE_DIR.parent / "pyproject.toml", checkout)
+    (tmp_path / "elsewhere" / "deeper").mkdir(parents=True)
+    first = _where_ensure_fmu_builds(checkout, tmp_path / "elsewhere", tmp_path / "cache")
+    again = _where_ensure_fmu_builds(checkout, tmp_path / "elsewhere" / "deeper", tmp_path / "cache")
+    assert first[0] == checkout / "build" / "fmi2" / "TwoLinkArm.fmu"
+    assert again == first  # found, not rebuilt
+    assert not (tmp_path / "elsewhere" / "build").exists() and not (tmp_path / "cache").exists()
+
+
+def test_ensure_fmu_of_an_installed_copy_builds_into_a_per_user_cache_from_any_directory(tmp_path):
+    site = tmp_path / "site-packages"
+    _copy_sources(site)
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    first = _where_ensure_fmu_builds(site, tmp_path / "a", tmp_path / "cache")
+    again = _where_ensure_fmu_builds(site, tmp_path / "b", tmp_path / "cache")
+    assert first[0].is_relative_to(tmp_path / "cache" / "twolink-robust-fuzzy")
+    assert first[0].parts[-2:] == ("fmi2", "TwoLinkArm.fmu")
+    assert again == first
+    assert not (tmp_path / "a" / "build").exists() and not (site / "build").exists()
+
+
+def test_this_checkout_builds_into_its_own_build_folder():
+    assert build.default_build_dir() == build.SOURCE_DIR.parent / "build"
+    assert build.fmu_path(3) == build.SOURCE_DIR.parent / "build" / "fmi3" / "TwoLinkArm.fmu"
+
+
+def test_build_refuses_generated_files_that_disagree_with_the_table(tmp_path):
+    site = tmp_path / "site"
+    _copy_sources(site)
+    header = site / "fmu_src" / "variable_table.h"
+    text = header.read_text()
+    assert "{ VR_m1, POSITIVE }" in text
+    header.write_text(text.replace("{ VR_m1, POSITIVE }", "{ VR_m1, ANY_FINITE }"))
+    done = subprocess.run([*BUILD_FMU, "--out", str(tmp_path / "out")], env=dict(os.environ, PYTHONPATH=str(site)),
+                          cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 1
+    assert "variable_table.h: out of date with fmu_src/variables.py" in done.stderr
+    assert not (tmp_path / "out").exists()
 
 
 def test_builds_are_reproducible_byte_for_byte(tmp_path):

@@ -17,6 +17,7 @@ BAD_PARAMETERS = [
     ("l2", 0.0, "must be > 0"),
     ("lc2", math.nan, "finite"),
     ("I1", math.inf, "finite"),
+    ("I2", 0.0, "must be > 0"),
     ("g", math.nan, "finite"),
     ("m_load", -2.0, "must be >= 0"),
     ("fc1", -1.0, "must be >= 0"),
@@ -49,11 +50,22 @@ def test_bad_parameter_is_refused_at_initialisation_naming_the_variable(fmu2_pat
         arm.close()
 
 
+# Inputs that drive the state to a non-finite value within the step.
+BAD_INPUTS = [
+    dict(tau1=1e308, tau2=-1e308),  # finite, but the velocities overflow within a few sub-steps
+    dict(tau1=math.nan),
+    dict(tau2=math.inf),
+    dict(d_ext1=math.nan),
+    dict(d_ext2=-math.inf),
+]
+
+
 @pytest.mark.parametrize("version", [2, 3])
-def test_non_finite_state_ends_the_step_with_an_error_and_a_message(fmu2_path, fmu3_path, version):
+@pytest.mark.parametrize("inputs", BAD_INPUTS, ids=[",".join(f"{k}={v}" for k, v in i.items()) for i in BAD_INPUTS])
+def test_non_finite_state_ends_the_step_with_an_error_and_a_message(fmu2_path, fmu3_path, version, inputs):
     with Arm(fmu2_path if version == 2 else fmu3_path, version) as arm:
         arm.step(1e-3)
-        arm.set(tau1=1e308, tau2=-1e308)  # the velocities overflow within a few sub-steps
+        arm.set(**inputs)
         with pytest.raises(FMICallException) as raised:
             arm.step(1e-3)
         assert raised.value.status == ERROR
@@ -66,31 +78,58 @@ def test_non_finite_state_ends_the_step_with_an_error_and_a_message(fmu2_path, f
             arm.step(1e-3)
 
 
-@pytest.mark.parametrize("version", [2, 3])
-def test_nan_torque_input_ends_the_step_with_an_error(fmu2_path, fmu3_path, version):
-    with Arm(fmu2_path if version == 2 else fmu3_path, version) as arm:
-        arm.set(tau1=math.nan)
-        with pytest.raises(FMICallException):
-            arm.step(1e-3)
-        assert "non-finite" in arm.messages[-1][1]
+# doStep arguments that are refused before anything changes, after one step of 1 ms:
+# (currentCommunicationPoint, communicationStepSize, message)
+BAD_STEPS = [
+    (0.5, 1e-3, "differs from the FMU's time"),
+    (math.nan, 1e-3, "differs from the FMU's time"),
+    (1e-3, -1e-3, "communicationStepSize = -0.001 must be >= 0"),
+    (1e-3, math.nan, "must be >= 0"),
+    (1e-3, math.inf, "must be >= 0"),
+]
 
 
 @pytest.mark.parametrize("version", [2, 3])
-def test_parameters_are_fixed_after_initialisation(fmu2_path, fmu3_path, version):
-    with Arm(fmu2_path if version == 2 else fmu3_path, version) as arm:
+@pytest.mark.parametrize("t,h,message", BAD_STEPS, ids=[f"t={t},h={h}" for t, h, _ in BAD_STEPS])
+def test_a_bad_step_is_refused_and_leaves_the_instance_as_it_was(fmu2_path, fmu3_path, version, t, h, message):
+    path = fmu2_path if version == 2 else fmu3_path
+    with Arm(path, version, q1_start=0.2) as arm, Arm(path, version, q1_start=0.2) as untouched:
+        for a in (arm, untouched):
+            a.set(tau1=3.0)
+            a.step(1e-3)
+        with pytest.raises(FMICallException) as raised:
+            arm.fmu.doStep(t, h)
+        assert raised.value.status == ERROR
+        assert message in arm.messages[-1][1]
+        arm.step(1e-3)
+        untouched.step(1e-3)
+        assert arm.get("q1", "q2", "dq1", "dq2") == untouched.get("q1", "q2", "dq1", "dq2")
+
+
+# Writes the FMU refuses: (value reference or name, initialised first?, message)
+BAD_WRITES = [
+    ("m1", True, "parameter m1 is fixed after initialisation"),
+    ("h_max", True, "parameter h_max is fixed after initialisation"),
+    ("q1", False, "value reference 5 is not an input or a parameter"),
+    ("tau_d2", True, "value reference 14 is not an input or a parameter"),
+    ("time", False, "value reference 0 is not an input or a parameter"),
+    (999, False, "value reference 999 is not an input or a parameter"),
+]
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("target,initialised,message", BAD_WRITES, ids=[f"{t}" for t, _, _ in BAD_WRITES])
+def test_a_write_to_what_may_not_be_written_is_refused_naming_it(fmu2_path, fmu3_path, version, target, initialised,
+                                                                  message):
+    with Arm(fmu2_path if version == 2 else fmu3_path, version, initialize=initialised) as arm:
+        vr = arm.vr[target] if isinstance(target, str) else target
+        write = arm.fmu.setReal if version == 2 else arm.fmu.setFloat64
         with pytest.raises(FMICallException):
-            arm.set(m1=3.0)
-        assert "parameter m1 is fixed after initialisation" in arm.messages[-1][1]
-        assert arm.get("m1") == [10.0]
+            write([vr], [3.0])
+        assert message in arm.messages[-1][1]
+        if isinstance(target, str) and target in ("m1", "h_max"):
+            assert arm.get(target) == [{"m1": 10.0, "h_max": 1e-4}[target]]
         arm.set(tau1=1.0)  # inputs still may change
-
-
-@pytest.mark.parametrize("version", [2, 3])
-def test_a_step_from_the_wrong_communication_point_is_refused(fmu2_path, fmu3_path, version):
-    with Arm(fmu2_path if version == 2 else fmu3_path, version) as arm:
-        with pytest.raises(FMICallException):
-            arm.fmu.doStep(0.5, 1e-3)
-        assert "differs from the FMU's time" in arm.messages[-1][1]
 
 
 @pytest.mark.parametrize("version", [2, 3])

@@ -83,7 +83,8 @@ def test_reset_returns_to_the_defaults_and_the_same_trajectory(fmu2_path, fmu3_p
 
 @pytest.mark.parametrize("version", [2, 3])
 def test_model_description_start_values_are_the_fmu_defaults(fmu2_path, fmu3_path, version):
-    """The XML and the C defaults are written separately; they must agree, and every variable has a unit."""
+    """The XML and the C start values are generated separately from fmu_src/variables.py; the built FMU
+    must agree with itself, and every variable has a unit and a description."""
     path = fmu2_path if version == 2 else fmu3_path
     with Arm(path, version, initialize=False) as arm:
         variables = arm.model_description.modelVariables

@@ -1,0 +1,187 @@
+"""One table of the plant's variables (fmu_src/variables.py): the generated files are up to date, the
+built FMUs declare its defaults, bounds and output dependencies, and the FMU's C checks refuse exactly
+the values the scenario schema refuses."""
+
+import math
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+
+from controller.analysis.plant import PlantModel
+from controller.cosim.scenario import PLANT_DEFAULTS, PlantSection, ScenarioError, scenario_from_dict
+from controller.dynamics import ArmParameters
+from fmu_arm import Arm
+from fmu_src import generate
+from fmu_src.variables import PARAMETERS
+
+ERROR = 3  # fmi2Error == fmi3Error
+PARAMETER_NAMES = [v.name for v in PARAMETERS]
+
+
+@pytest.fixture
+def fmu_of(fmu2_path, fmu3_path):
+    return {2: fmu2_path, 3: fmu3_path}
+
+
+def test_generated_files_are_up_to_date_with_the_table():
+    assert generate.stale() == [], "run python -m fmu_src.generate"
+
+
+# --- Python defaults and bounds against the built FMU's model description ----------------------
+
+def _schema_bounds():
+    """{name: (minimum, exclusive)} of the scenario schema's [plant] section, from its JSON schema."""
+    bounds = {}
+    for name, prop in PlantSection.model_json_schema()["properties"].items():
+        (number,) = [s for s in prop["anyOf"] if s.get("type") == "number"]
+        if "exclusiveMinimum" in number:
+            bounds[name] = (number["exclusiveMinimum"], True)
+        elif "minimum" in number:
+            bounds[name] = (number["minimum"], False)
+        else:
+            bounds[name] = (None, False)
+    return bounds
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_scenario_defaults_and_bounds_are_those_of_the_model_description(fmu_of, version):
+    md = read_model_description(str(fmu_of[version]))
+    parameters = {v.name: v for v in md.modelVariables if v.causality == "parameter"}
+    assert set(parameters) == set(PLANT_DEFAULTS) == set(_schema_bounds())
+    for name, (minimum, _) in _schema_bounds().items():
+        declared = parameters[name]
+        assert float(declared.start) == PLANT_DEFAULTS[name], name
+        assert (None if declared.min is None else float(declared.min)) == minimum, name
+        assert declared.max is None
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_python_models_of_the_arm_default_to_the_model_description(fmu_of, version):
+    start = {v.name: float(v.start) for v in read_model_description(str(fmu_of[version])).modelVariables
+             if v.causality == "parameter"}
+    arm = ArmParameters()
+    assert {k: getattr(arm, k) for k in ("m1", "m2", "l1", "l2", "lc1", "lc2", "I1", "I2", "g", "m_load")} == \
+           {k: start[k] for k in ("m1", "m2", "l1", "l2", "lc1", "lc2", "I1", "I2", "g", "m_load")}
+    plant = PlantModel()
+    for name in ("fv", "fc", "fs", "d_c", "d_a", "d_w", "d_b", "d_v"):
+        assert getattr(plant, name) == (start[f"{name}1"], start[f"{name}2"]), name
+    assert plant.q_start == (start["q1_start"], start["q2_start"])
+    assert plant.dq_start == (start["dq1_start"], start["dq2_start"])
+    assert (plant.v_s, plant.v_t) == (start["v_s"], start["v_t"])
+
+
+# --- the C checks refuse exactly what the schema refuses ----------------------------------------
+
+def _schema_accepts(name, value):
+    try:
+        scenario_from_dict({"controller": {"law": "robust"}, "plant": {name: value}}, "s.toml")
+    except ScenarioError as error:
+        assert str(error).startswith(f"s.toml: plant.{name}: "), str(error)
+        return False
+    return True
+
+
+def _fmu_accepts(arm, name, value):
+    """Initialise with one parameter changed; reset the instance for the next probe."""
+    arm.messages.clear()
+    arm.set(**{name: value})
+    try:
+        arm.initialize()
+        accepted = True
+    except Exception:
+        status, message = arm.messages[-1]
+        assert status == ERROR and message.startswith(f"parameter {name} = "), message
+        accepted = False
+    arm.fmu.reset()
+    return accepted
+
+
+# By hand, from the physics (docs/fmu-variables.md): what each kind of parameter admits.
+POSITIVE = {"m1", "m2", "l1", "l2", "I1", "I2", "v_s", "v_t", "h_max"}
+NON_NEGATIVE = {"lc1", "lc2", "m_load", "fv1", "fv2", "fc1", "fc2", "fs1", "fs2"}
+PROBES = (-1.0, -1e-300, -0.0, 0.0, 5e-324, 1e-300, 1.0, 1e300, math.inf, -math.inf, math.nan)
+
+
+def _expected(name, value):
+    if not math.isfinite(value):
+        return False
+    if name in POSITIVE:
+        return value > 0
+    if name in NON_NEGATIVE:
+        return value >= 0
+    return True
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("name", PARAMETER_NAMES)
+def test_the_fmu_refuses_exactly_the_parameter_values_the_scenario_schema_refuses(fmu_of, version, name):
+    with Arm(fmu_of[version], version, initialize=False) as arm:
+        for value in PROBES:
+            expected = _expected(name, value)
+            assert _schema_accepts(name, value) == expected, (name, value)
+            assert _fmu_accepts(arm, name, value) == expected, (name, value)
+
+
+# The drift that was: the schema required lc1, I1 > 0, model.c accepted 0 for both.
+EDGE_CASES = [
+    ("lc1", 0.0, True),   # a link balanced on its joint
+    ("lc2", 0.0, True),
+    ("I1", 0.0, False),   # with lc1 = I1 = I2 = 0, M is singular at q2 = 0
+    ("I2", 0.0, False),
+    ("I1", 1e-12, True),
+]
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("name,value,accepted", EDGE_CASES, ids=[f"{n}={v}" for n, v, _ in EDGE_CASES])
+def test_centre_of_mass_on_the_joint_is_allowed_and_a_zero_inertia_is_not(fmu_of, version, name, value, accepted):
+    assert _schema_accepts(name, value) == accepted
+    with Arm(fmu_of[version], version, initialize=False) as arm:
+        assert _fmu_accepts(arm, name, value) == accepted
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_an_arm_balanced_on_both_joints_accelerates_as_the_python_plant_says(fmu_of, version):
+    """lc1 = lc2 = 0 at q2 = 0 (stretched out): M is regular (det M >= I1 I2) and ddq is eq. (1)'s."""
+    plant = PlantModel(arm=ArmParameters(lc1=0.0, lc2=0.0), q_start=(0.3, 0.0))
+    tau = (4.0, -1.0)
+    with Arm(fmu_of[version], version, lc1=0.0, lc2=0.0, q1_start=0.3) as arm:
+        arm.set(tau1=tau[0], tau2=tau[1])
+        ddq = arm.get("ddq1", "ddq2")
+    np.testing.assert_allclose(ddq, plant.acceleration(0.0, plant.q_start, (0.0, 0.0), tau), rtol=1e-12)
+
+
+# --- output dependencies -------------------------------------------------------------------------
+
+INPUTS = ("tau1", "tau2", "d_ext1", "d_ext2")
+DEPENDS_ON = {  # by hand from eq. (1): ddq = M^-1 (tau - C dq - G - f - d), d_i = ... + d_ext_i
+    "q1": set(), "q2": set(), "dq1": set(), "dq2": set(), "tau_f1": set(), "tau_f2": set(),
+    "ddq1": set(INPUTS), "ddq2": set(INPUTS), "tau_d1": {"d_ext1"}, "tau_d2": {"d_ext2"},
+}
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_model_structure_declares_which_inputs_each_output_depends_on(fmu_of, version):
+    md = read_model_description(str(fmu_of[version]))
+    declared = {o.variable.name: {d.name for d in o.dependencies} for o in md.outputs}
+    assert declared == DEPENDS_ON
+    kinds = {o.variable.name: o.dependenciesKind for o in md.outputs}
+    assert kinds["tau_d1"] == ["constant"] and kinds["ddq1"] == ["dependent"] * 4
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_declared_dependencies_are_the_inputs_that_change_an_output_before_the_next_step(fmu_of, version):
+    outputs = list(DEPENDS_ON)
+    with Arm(fmu_of[version], version, fv1=0.5, fc2=1.0, fs2=1.5, d_a1=2.0, d_w1=3.0, q1_start=0.3) as arm:
+        arm.set(tau1=5.0, tau2=-2.0)
+        arm.step(0.05)  # moving, so friction and the Coriolis terms are not zero
+        observed = {name: set() for name in outputs}
+        for name in INPUTS:
+            before = dict(zip(outputs, arm.get(*outputs)))
+            arm.set(**{name: arm.get(name)[0] + 1.5})
+            after = dict(zip(outputs, arm.get(*outputs)))
+            for out in outputs:
+                if after[out] != before[out]:
+                    observed[out].add(name)
+    assert observed == DEPENDS_ON
