@@ -19,6 +19,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import tomllib
 import zipfile
 from importlib import metadata
 from pathlib import Path
@@ -117,11 +118,11 @@ def _write_fmu(version: int, binary: Path, fmu_file: Path) -> None:
 def repository_root(source_dir: Path = SOURCE_DIR) -> Path | None:
     """The checkout fmu_src/ belongs to (its parent holds this project's pyproject.toml), or None for an
     installed copy."""
-    pyproject = source_dir.parent / "pyproject.toml"
     try:
-        return source_dir.parent if 'name = "twolink-robust-fuzzy"' in pyproject.read_text() else None
-    except OSError:
+        project = tomllib.loads((source_dir.parent / "pyproject.toml").read_text()).get("project", {})
+    except (OSError, tomllib.TOMLDecodeError):
         return None
+    return source_dir.parent if project.get("name") == "twolink-robust-fuzzy" else None
 
 
 def _sources_digest(source_dir: Path = SOURCE_DIR) -> str:

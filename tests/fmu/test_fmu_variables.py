@@ -10,7 +10,7 @@ from fmpy import read_model_description
 
 from controller.analysis.plant import PlantModel
 from controller.cosim.scenario import PLANT_DEFAULTS, PlantSection, ScenarioError, scenario_from_dict
-from controller.dynamics import ArmParameters
+from controller.dynamics import ArmParameters, mass_matrix
 from fmu_arm import Arm
 from fmu_src import generate
 from fmu_src.variables import PARAMETERS
@@ -139,6 +139,18 @@ def test_centre_of_mass_on_the_joint_is_allowed_and_a_zero_inertia_is_not(fmu_of
     assert _schema_accepts(name, value) == accepted
     with Arm(fmu_of[version], version, initialize=False) as arm:
         assert _fmu_accepts(arm, name, value) == accepted
+
+
+def test_zero_inertias_can_make_the_mass_matrix_singular_and_positive_ones_cannot():
+    """Why I1, I2 > 0 and lc1 >= 0: det M = (m1 lc1^2 + I1) pi2 + m2 l1^2 I2 + pi3^2 sin^2 q2 >= I1 I2."""
+    singular = ArmParameters(lc1=0.0, I1=0.0, I2=0.0)
+    assert abs(np.linalg.det(mass_matrix(singular.pi(), (0.7, 0.0)))) < 1e-12
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        arm = ArmParameters(m1=rng.uniform(0.1, 10), m2=rng.uniform(0.1, 10), l1=rng.uniform(0.1, 2),
+                            lc1=rng.uniform(0, 1), lc2=rng.uniform(0, 1), I1=rng.uniform(1e-3, 1), I2=rng.uniform(1e-3, 1))
+        q = rng.uniform(-np.pi, np.pi, 2)
+        assert np.linalg.det(mass_matrix(arm.pi(), q)) >= arm.I1 * arm.I2 * (1 - 1e-9)
 
 
 @pytest.mark.parametrize("version", [2, 3])
