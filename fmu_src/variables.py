@@ -12,7 +12,6 @@ table: append new variables at the end.
 from __future__ import annotations
 
 import enum
-import math
 from dataclasses import dataclass
 
 
@@ -28,15 +27,6 @@ class Bound(enum.Enum):
     def minimum(self) -> float | None:
         """The lower bound (FMI ``min``, inclusive there: for POSITIVE the FMU refuses 0 as well)."""
         return None if self is Bound.FINITE else 0.0
-
-    def admits(self, value: float) -> bool:
-        if not math.isfinite(value):
-            return False
-        if self is Bound.POSITIVE:
-            return value > 0
-        if self is Bound.NON_NEGATIVE:
-            return value >= 0
-        return True
 
 
 @dataclass(frozen=True)
@@ -142,7 +132,6 @@ VARIABLES: tuple[Variable, ...] = (
     Variable("h_max", _P, "h_max", "s", "largest internal RK4 sub-step", 1e-4, _POS),
 )
 
-BY_NAME: dict[str, Variable] = {v.name: v for v in VARIABLES}
 VALUE_REFERENCE: dict[str, int] = {v.name: vr for vr, v in enumerate(VARIABLES)}
 PARAMETERS: tuple[Variable, ...] = tuple(v for v in VARIABLES if v.causality == "parameter")
 INPUTS: tuple[Variable, ...] = tuple(v for v in VARIABLES if v.causality == "input")

@@ -117,6 +117,7 @@ class _PlantParameters(_Section):
 
 PlantSection = create_model(
     "PlantSection", __base__=_PlantParameters, __module__=__name__,
+    __doc__="[plant]: FMU parameter overrides, each optional, bounded as the FMU bounds it.",
     **{v.name: (_PLANT_BOUND[v.bound] | None, None) for v in plant_variables.PARAMETERS},
 )
 

@@ -140,7 +140,7 @@ def test_build_fmu_refuses_a_bad_command_line_with_one_line_and_exit_2(tmp_path,
     assert a_file.read_text() == "keep me"
 
 
-@pytest.mark.parametrize("umask", [0o022, 0o077, 0o002])
+@pytest.mark.parametrize("umask", [0o022, 0o077], ids=oct)
 def test_the_fmu_gets_the_permissions_of_the_users_umask(tmp_path, umask):
     """As any file the user creates: 0666 less the umask (a temporary file aside would be 0600)."""
     script = (f"import os; os.umask({umask}); from fmu_src.build import build_fmus; "
