@@ -2,10 +2,8 @@
 
 Worker ``i`` of the local cluster runs on the ``i``-th usable core, and while the cluster is
 up the sweep's own process (client, scheduler, nannies) keeps off the workers' cores when
-there are cores to spare. That process spends 4-6 ms of CPU per point; left free, Linux can
-wake it on a worker's core, where it cut into the run: with 1 worker on 2 cores the runs took
-1.9 and 3.1 % longer than in a plain process, and 2.2 and 1.7 % less with the client kept off
-(medians of 8 fresh pairs each, twice; benchmarks/bench_sweep.py shows the whole sweep)."""
+there are cores to spare. That process works for every point; left free, Linux can wake it on
+a worker's core, where it cuts into the run (benchmarks/bench_sweep.py; docs/sweeps.md)."""
 
 from __future__ import annotations
 

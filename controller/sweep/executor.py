@@ -1,12 +1,10 @@
 """How a worker of the local cluster runs a point: in its task thread, with the event loop
 waiting for it (up to a budget) instead of running beside it.
 
-Dask runs a task in a thread while the worker's event loop goes on in the main thread. Each
-task cost the loop ~3 ms of Python here (1.8 ms since results travel as events), and done
-beside the run that work contends with it for the GIL: a Fig. 11 run of 0.1 s took 5-8 %
-longer beside the loop than with the loop stopped, in the same worker process, and -0.3 to
-+3.3 % when the loop waits (benchmarks/bench_sweep_worker.py). Waiting moves the loop's work
-into the gap between two points instead, where it costs its own time only.
+Dask runs a task in a thread while the worker's event loop goes on in the main thread; the
+loop's Python work for each task then contends with a CPU-bound run for the GIL and slows it.
+Waiting moves that work into the gap between two points, where it costs only its own time
+(benchmarks/bench_sweep_worker.py compares both; docs/sweeps.md).
 
 A waiting loop does nothing else: no heartbeat to the scheduler, no answer to a client asking
 for a result. So it waits at most ``budget`` seconds per point; a longer run goes on beside the
@@ -52,10 +50,8 @@ class LoopWaitsForShortRuns(WorkerPlugin):
     (Linux; the local cluster only, whose workers are named 0..n-1). The list comes from the
     client, so that a worker restarted by its nanny in the client's process, whose cores may
     then be kept apart (:mod:`controller.sweep.cores`), still finds its own.
-    The loop and the run take turns, so they lose nothing by sharing a core, and each hand-over
-    stays on one core: from the executor's own timestamps, the gap between two points went
-    from 4.1-4.5 ms to 2.7-2.8 ms and the loop's CPU in it from 2.8-3.1 ms to 2.4-2.5 ms
-    (benchmarks/bench_sweep.py shows the effect on a whole sweep)."""
+    The loop and the run take turns, so they lose nothing by sharing a core, and a hand-over
+    on one core is cheaper than one between two (benchmarks/bench_sweep.py)."""
 
     name = "twolink-loop-waits-for-short-runs"
 

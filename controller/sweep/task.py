@@ -35,10 +35,9 @@ def _freeze_long_lived_heap() -> None:
     (the worker's own state, our modules, numba, FMPy) out of reach of the cyclic collector.
 
     A Dask worker's heap is larger than a bare process's, and every full (generation 2)
-    collection walks all of it: about 60 ms, once every ~10 runs of 0.1 s, which made a run
-    ~8 % slower in a worker than alone (benchmarks/bench_sweep.py). After the freeze a full
-    collection walks only what later runs left alive. What is frozen is never freed, so the
-    freeze happens once, on a heap that has just been collected."""
+    collection walks all of it, often enough to slow the runs (benchmarks/bench_sweep.py).
+    After the freeze a full collection walks only what later runs left alive. What is frozen
+    is never freed, so the freeze happens once, on a heap that has just been collected."""
     global _heap_frozen
     if not _heap_frozen:
         gc.collect()
@@ -118,8 +117,8 @@ def run_point_and_report(*args) -> dict[str, bytes] | None:
 
     An event rides the worker's stream to the scheduler, batched with the task-finished
     message that follows it, and the scheduler passes it on in that order. Fetching the value
-    instead cost the worker's event loop a request of its own and a size estimate of the
-    result, ~1 ms per point on the 2-core machine, spent between two runs."""
+    instead would cost the worker's event loop a request of its own and a size estimate of
+    the result between two runs (docs/sweeps.md)."""
     from distributed import get_worker
 
     result = run_point(*args)
