@@ -26,53 +26,31 @@ from pathlib import Path
 import tomli_w
 from mcap.writer import CompressionType, Writer
 
-# contracts.md §4, in this order, `t` first.
-CSV_COLUMNS: tuple[str, ...] = (
-    "t", "q1", "q2", "dq1", "dq2", "qd1", "qd2", "e1", "e2", "tau1", "tau2",
-    "tau_f1", "tau_f2", "tau_d1", "tau_d2",
-    "alpha", "beta", "lambda", "b1", "omega_hat", "f_hat1", "f_hat2", "d_hat1", "d_hat2",
-)
+from controller.cosim.plant import OUTPUTS as PLANT_OUTPUTS
+from controller.signals import TABLE, SignalTable
 
-# One MCAP topic per signal group; every message also carries `t` (s).
-TOPICS: dict[str, tuple[str, ...]] = {
-    "/arm/joint_state": ("q1", "q2", "dq1", "dq2"),
-    "/arm/desired": ("qd1", "qd2", "e1", "e2"),
-    "/controller/torque": ("tau1", "tau2"),
-    "/controller/gains": ("alpha", "beta", "lambda", "b1"),
-    "/controller/estimates": ("omega_hat", "f_hat1", "f_hat2", "d_hat1", "d_hat2"),
-    "/plant/friction_disturbance": ("tau_f1", "tau_f2", "tau_d1", "tau_d2"),
-}
-
-SCHEMA_NAMES: dict[str, str] = {
-    "/arm/joint_state": "twolink.JointState",
-    "/arm/desired": "twolink.Desired",
-    "/controller/torque": "twolink.Torque",
-    "/controller/gains": "twolink.Gains",
-    "/controller/estimates": "twolink.Estimates",
-    "/plant/friction_disturbance": "twolink.FrictionDisturbance",
-}
-
-UNITS: dict[str, str] = {
-    "t": "s", "q1": "rad", "q2": "rad", "dq1": "rad/s", "dq2": "rad/s",
-    "qd1": "rad", "qd2": "rad", "e1": "rad, q1 - qd1", "e2": "rad, q2 - qd2",
-    "tau1": "N.m", "tau2": "N.m", "tau_f1": "N.m, friction the plant applied",
-    "tau_f2": "N.m, friction the plant applied", "tau_d1": "N.m, disturbance the plant applied",
-    "tau_d2": "N.m, disturbance the plant applied",
-    "alpha": "-", "beta": "-", "lambda": "-", "b1": "-", "omega_hat": "N.m",
-    "f_hat1": "N.m", "f_hat2": "N.m", "d_hat1": "N.m", "d_hat2": "N.m",
-}
+# Derived from the table of logged signals (controller/signals.py): CSV columns in order, `t`
+# first; one MCAP topic per signal group, every message carrying `t` (s) first.
+CSV_COLUMNS: tuple[str, ...] = TABLE.columns
+TOPICS: dict[str, tuple[str, ...]] = TABLE.topic_fields
+SCHEMA_NAMES: dict[str, str] = TABLE.schema_names
 
 _NON_FINITE = re.compile(r"-?inf|nan")
-_COLUMN_INDEX = {name: i for i, name in enumerate(CSV_COLUMNS)}
 
 
-def json_schema(topic: str) -> bytes:
-    fields = ("t",) + TOPICS[topic]
+def message_fields(topic: str, table: SignalTable = TABLE) -> tuple[str, ...]:
+    """The fields of a topic's messages, in order: the time, then the topic's signals."""
+    return table.time + table.topic_fields[topic]
+
+
+def json_schema(topic: str, table: SignalTable = TABLE) -> bytes:
+    fields = message_fields(topic, table)
     schema = {
-        "title": SCHEMA_NAMES[topic],
+        "title": table.schema_names[topic],
         "type": "object",
         "properties": {
-            name: {"type": ["number", "null"], "description": UNITS[name]} for name in fields
+            name: {"type": ["number", "null"], "description": table.schema_description(name)}
+            for name in fields
         },
         "required": list(fields),
     }
@@ -100,9 +78,9 @@ def write_json(path: Path, content: dict) -> None:
 class CsvLog:
     """timeseries.csv, written a block of rows at a time."""
 
-    def __init__(self, path: Path):
+    def __init__(self, path: Path, table: SignalTable = TABLE):
         self._file = open(path, "w", encoding="ascii", newline="")
-        self._file.write(",".join(CSV_COLUMNS) + "\n")
+        self._file.write(",".join(table.columns) + "\n")
 
     def write_rows(self, rows: list[tuple]) -> None:
         if rows:
@@ -118,7 +96,8 @@ class CsvLog:
 class McapLog:
     """run.mcap: one JSON message per topic per logged row, log_time = simulated time (ns)."""
 
-    def __init__(self, path: Path, metadata: dict[str, str] | None = None, chunk_size: int = 256 * 1024):
+    def __init__(self, path: Path, metadata: dict[str, str] | None = None, chunk_size: int = 256 * 1024,
+                 table: SignalTable = TABLE):
         from controller import __version__
 
         self._file = open(path, "wb")
@@ -128,16 +107,18 @@ class McapLog:
         if metadata:
             self._writer.add_metadata("scenario", metadata)
         self._channels = []
-        for topic, fields in TOPICS.items():
+        column = {name: i for i, name in enumerate(table.columns)}
+        for topic in table.topic_fields:
             schema_id = self._writer.register_schema(
-                name=SCHEMA_NAMES[topic], encoding="jsonschema", data=json_schema(topic)
+                name=table.schema_names[topic], encoding="jsonschema", data=json_schema(topic, table)
             )
             channel_id = self._writer.register_channel(
                 topic=topic, message_encoding="json", schema_id=schema_id
             )
             # '{"t":%r,"q1":%r,...}' filled with repr of the row's floats.
-            template = "{" + ",".join(f'"{name}":%r' for name in ("t",) + fields) + "}"
-            pick = operator.itemgetter(0, *[_COLUMN_INDEX[name] for name in fields])
+            fields = message_fields(topic, table)
+            template = "{" + ",".join(f'"{name}":%r' for name in fields) + "}"
+            pick = operator.itemgetter(*[column[name] for name in fields])
             self._channels.append((channel_id, template, pick))
         self._sequence = 0
         self._finished = False
@@ -168,10 +149,10 @@ class McapLog:
                 self._file.close()
 
 
-def row_from_parts(t, y, sig, tau1, tau2) -> tuple:
-    """One row in CSV_COLUMNS order from what the master keeps of a step: t, the plant's
-    outputs y (plant.OUTPUTS order), the law's signals (SIGNAL_NAMES order), the torque."""
-    return (t, y[0], y[1], y[2], y[3], *sig[:4], tau1, tau2, y[6], y[7], y[8], y[9], *sig[4:])
+# row_from_parts(t, y, sig, tau1, tau2): one row in CSV_COLUMNS order from what the master keeps
+# of a step: t, the plant's outputs y (plant.OUTPUTS order), the law's signals, the torque; each
+# column picked by its name.
+row_from_parts = TABLE.row_assembler(PLANT_OUTPUTS)
 
 
 class RowLogs:
@@ -182,7 +163,8 @@ class RowLogs:
         self._mcap = McapLog(mcap_path, metadata)
 
     def write(self, parts: list[tuple]) -> None:
-        rows = [row_from_parts(*p) for p in parts]
+        row = row_from_parts
+        rows = [row(*p) for p in parts]
         self._csv.write_rows(rows)
         self._mcap.write_rows(rows)
 
@@ -232,7 +214,9 @@ class RowLogsProcess:
         receiver.close()
 
     def write(self, parts: list[tuple]) -> None:
-        self._conn.send(parts)
+        # The law's signals go as plain tuples: a tuple subclass pickles about four times slower,
+        # and the pickling happens in the master's loop.
+        self._conn.send([(t, y, tuple(sig), tau1, tau2) for t, y, sig, tau1, tau2 in parts])
 
     def close(self) -> None:
         try:

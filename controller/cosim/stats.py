@@ -1,12 +1,19 @@
 """The figures of a run in summary.json (contracts.md §4), over every control step.
 
-max |e_i|, rms e_i, max |e_i| for t >= settling time (NaN when the run is shorter), max |tau_i|.
-The master hands over blocks of (e1, e2, tau1, tau2), one tuple per step, in step order.
+max |x|, rms x, max |x| for t >= settling time (NaN when the run is shorter): the statistics
+that the table of logged signals asks for (controller/signals.py), keyed `max_abs_e1`, `rms_e1`,
+`ss_max_abs_e1`, ..., `max_abs_tau1`, in table order. The master hands over blocks of
+STEP_COLUMNS, one tuple per step, in step order.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from controller.signals import TABLE, SignalTable
+
+# What the master hands over for every control step, in this order.
+STEP_COLUMNS = ("e1", "e2", "tau1", "tau2")
 
 
 class RunStatistics:
@@ -16,43 +23,41 @@ class RunStatistics:
     maxima skip NaN, the RMS is over the finite values.
     """
 
-    def __init__(self, period: float, settling_time: float):
+    def __init__(self, period: float, settling_time: float, table: SignalTable = TABLE):
         self.h, self.settling = period, settling_time
-        self.max_e = np.full(2, np.nan)
-        self.ss_max_e = np.full(2, np.nan)
-        self.max_tau = np.full(2, np.nan)
-        self.sum_sq = np.zeros(2)
-        self.n_finite = np.zeros(2, dtype=np.int64)
+        for key, _, name in table.summary_keys:
+            if name not in STEP_COLUMNS:
+                raise ValueError(f"summary key {key!r}: the master hands over {STEP_COLUMNS} "
+                                 f"for every step, not {name!r}")
+        self._keys = table.summary_keys
+        n = len(STEP_COLUMNS)
+        self.max_abs = np.full(n, np.nan)
+        self.ss_max_abs = np.full(n, np.nan)
+        self.sum_sq = np.zeros(n)
+        self.n_finite = np.zeros(n, dtype=np.int64)
         self.n = 0
 
     def add(self, block: list[tuple]) -> None:
-        """block: (e1, e2, tau1, tau2) of steps n, n+1, ..."""
+        """block: STEP_COLUMNS of steps n, n+1, ..."""
         if not block:
             return
         a = np.array(block, dtype=float)
-        e, tau = a[:, :2], a[:, 2:]
         t = (self.n + np.arange(len(a))) * self.h
         after = t >= self.settling - 1e-12
-        self.max_e = np.fmax(self.max_e, _nanmax(np.abs(e)))
-        self.max_tau = np.fmax(self.max_tau, _nanmax(np.abs(tau)))
+        self.max_abs = np.fmax(self.max_abs, _nanmax(np.abs(a)))
         if after.any():
-            self.ss_max_e = np.fmax(self.ss_max_e, _nanmax(np.abs(e[after])))
-        finite = np.isfinite(e)
-        self.sum_sq += (np.where(finite, e, 0.0) ** 2).sum(axis=0)
+            self.ss_max_abs = np.fmax(self.ss_max_abs, _nanmax(np.abs(a[after])))
+        finite = np.isfinite(a)
+        self.sum_sq += (np.where(finite, a, 0.0) ** 2).sum(axis=0)
         self.n_finite += finite.sum(axis=0)
         self.n += len(a)
 
     def as_dict(self) -> dict:
         with np.errstate(invalid="ignore", divide="ignore"):
             rms = np.where(self.n_finite > 0, np.sqrt(self.sum_sq / np.maximum(self.n_finite, 1)), np.nan)
-        out = {}
-        for i in (0, 1):
-            out[f"max_abs_e{i + 1}"] = float(self.max_e[i])
-            out[f"rms_e{i + 1}"] = float(rms[i])
-            out[f"ss_max_abs_e{i + 1}"] = float(self.ss_max_e[i])
-        for i in (0, 1):
-            out[f"max_abs_tau{i + 1}"] = float(self.max_tau[i])
-        return out
+        value = {"max_abs": self.max_abs, "rms": rms, "ss_max_abs": self.ss_max_abs}
+        column = {name: i for i, name in enumerate(STEP_COLUMNS)}
+        return {key: float(value[stat][column[name]]) for key, stat, name in self._keys}
 
 
 def _nanmax(x: np.ndarray) -> np.ndarray:

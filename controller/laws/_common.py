@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from controller.dynamics import PI0, RHO
+from controller.signals import LawSignals
 from controller.trajectory import CosineTrajectory, Trajectory
 
 from . import _kernels as k
@@ -85,8 +86,8 @@ class KernelLaw(ControlLaw):
         self._sig = np.full(len(SIGNAL_NAMES), np.nan)
         self._scratch = np.full(len(SIGNAL_NAMES), np.nan)  # continuous() leaves signals() alone
 
-    def signals(self) -> tuple[float, ...]:
-        return tuple(self._sig.tolist())
+    def signals(self) -> LawSignals:
+        return LawSignals(self._sig.tolist())
 
     def _desired(self, t: float):
         (qd1, qd2), (dqd1, dqd2), (ddqd1, ddqd2) = self.trajectory.at(t)

@@ -12,11 +12,14 @@ touch this file (or delete its __pycache__) so that the kernels are compiled aga
 from __future__ import annotations
 
 import math
+import zlib
 
 from numba import njit
+from numba.core.dispatcher import Dispatcher
 
 from controller.dynamics import regressor_entries
 from controller.fuzzy.fast import fuzzy_gains
+from controller.signals import TABLE
 
 # Layout of the parameter array p.
 P_LAMBDA = 0      # Lambda1, Lambda2
@@ -33,8 +36,12 @@ P_GAIN_SQUARED = 27  # 1.0: friction gain beta^2 alpha^2 (eq. 21), 0.0: beta^2 a
 P_COSINE = 28     # a CosineTrajectory's amplitude (2), frequency (2), offset (2), for *_cosine
 P_SIZE = 34
 
-# Indices into the signals array (SIGNAL_NAMES order).
-S_QD, S_E, S_GAINS, S_OMEGA, S_FHAT, S_DHAT = 0, 2, 4, 8, 9, 11
+# Indices into the signals array `sig`, by name from the table of controller/signals.py.
+_S = TABLE.law_index
+S_QD1, S_QD2, S_E1, S_E2 = _S["qd1"], _S["qd2"], _S["e1"], _S["e2"]
+S_ALPHA, S_BETA, S_LAMBDA, S_B1 = _S["alpha"], _S["beta"], _S["lambda"], _S["b1"]
+S_OMEGA_HAT = _S["omega_hat"]
+S_F_HAT1, S_F_HAT2, S_D_HAT1, S_D_HAT2 = _S["f_hat1"], _S["f_hat2"], _S["d_hat1"], _S["d_hat2"]
 
 
 @njit(cache=True, inline="always")
@@ -125,10 +132,10 @@ def robust_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2, p, sig):
     """tau = Y (pi0 + u) - K sigma (eq. 36)."""
     yth1, yth2, s1, s2, e1, e2 = robust_part(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2,
                                              ddqd1, ddqd2, p)
-    sig[S_QD] = qd1
-    sig[S_QD + 1] = qd2
-    sig[S_E] = e1
-    sig[S_E + 1] = e2
+    sig[S_QD1] = qd1
+    sig[S_QD2] = qd2
+    sig[S_E1] = e1
+    sig[S_E2] = e2
     return yth1 - p[P_K] * s1, yth2 - p[P_K + 1] * s2
 
 
@@ -160,19 +167,19 @@ def adaptive_core(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2,
     ud2 = r * s2
     tau1 = yth1 - fh1 + dh1 + ud1 - p[P_K] * s1
     tau2 = yth2 - fh2 + dh2 + ud2 - p[P_K + 1] * s2
-    sig[S_QD] = qd1
-    sig[S_QD + 1] = qd2
-    sig[S_E] = e1
-    sig[S_E + 1] = e2
-    sig[S_GAINS] = alpha
-    sig[S_GAINS + 1] = beta
-    sig[S_GAINS + 2] = lam
-    sig[S_GAINS + 3] = b1
-    sig[S_OMEGA] = x2
-    sig[S_FHAT] = fh1
-    sig[S_FHAT + 1] = fh2
-    sig[S_DHAT] = dh1
-    sig[S_DHAT + 1] = dh2
+    sig[S_QD1] = qd1
+    sig[S_QD2] = qd2
+    sig[S_E1] = e1
+    sig[S_E2] = e2
+    sig[S_ALPHA] = alpha
+    sig[S_BETA] = beta
+    sig[S_LAMBDA] = lam
+    sig[S_B1] = b1
+    sig[S_OMEGA_HAT] = x2
+    sig[S_F_HAT1] = fh1
+    sig[S_F_HAT2] = fh2
+    sig[S_D_HAT1] = dh1
+    sig[S_D_HAT2] = dh2
     return tau1, tau2, s1, s2, b1 * ns
 
 
@@ -210,7 +217,7 @@ def fuzzy_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2, evaluate, g
 def robust_step_cosine(t, q1, q2, dq1, dq2, p, sig):
     qd1, qd2, dqd1, dqd2, ddqd1, ddqd2 = cosine_desired(t, p)
     tau1, tau2 = robust_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2, p, sig)
-    return tau1, tau2, sig[S_E], sig[S_E + 1]
+    return tau1, tau2, sig[S_E1], sig[S_E2]
 
 
 @njit(cache=True)
@@ -218,7 +225,7 @@ def adaptive_step_cosine(t, q1, q2, dq1, dq2, alpha, beta, lam, b1, p, x, sig):
     qd1, qd2, dqd1, dqd2, ddqd1, ddqd2 = cosine_desired(t, p)
     tau1, tau2 = adaptive_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2,
                                alpha, beta, lam, b1, p, x, sig)
-    return tau1, tau2, sig[S_E], sig[S_E + 1]
+    return tau1, tau2, sig[S_E1], sig[S_E2]
 
 
 @njit(cache=True)
@@ -226,4 +233,24 @@ def fuzzy_step_cosine(t, q1, q2, dq1, dq2, evaluate, gains, p, x, sig, table, sc
     qd1, qd2, dqd1, dqd2, ddqd1, ddqd2 = cosine_desired(t, p)
     tau1, tau2 = fuzzy_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2, evaluate,
                             gains, p, x, sig, table, scale, cells)
-    return tau1, tau2, sig[S_E], sig[S_E + 1]
+    return tau1, tau2, sig[S_E1], sig[S_E2]
+
+
+# Numba's cache is checked against this file's timestamp only, not against the indices above,
+# which come from another file: a changed table would leave kernels compiled with the old
+# indices. _layout_when_cached() returns the layout frozen into its own cache entry (written
+# with the kernels'); when it is not today's, every kernel of this file is compiled afresh
+# (`recompile` also empties its cache). Cheaper than cache=False (seconds of compilation per
+# process) and automatic, unlike a hand-kept copy of the indices here.
+_LAYOUT = zlib.crc32(" ".join(TABLE.law).encode())
+
+
+@njit(cache=True)
+def _layout_when_cached():
+    return _LAYOUT
+
+
+if _layout_when_cached() != _LAYOUT:
+    for _kernel in list(globals().values()):
+        if isinstance(_kernel, Dispatcher) and _kernel.py_func.__module__ == __name__:
+            _kernel.recompile()

@@ -13,12 +13,10 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-# Names and order of the values `signals()` returns, as the CSV columns of contracts.md §4.
-SIGNAL_NAMES: tuple[str, ...] = (
-    "qd1", "qd2", "e1", "e2",
-    "alpha", "beta", "lambda", "b1", "omega_hat",
-    "f_hat1", "f_hat2", "d_hat1", "d_hat2",
-)
+from controller.signals import TABLE, LawSignals
+
+# The names `signals()` answers to: the table's signals computed by the law (controller/signals.py).
+SIGNAL_NAMES: tuple[str, ...] = TABLE.law
 
 
 class ControlLaw(ABC):
@@ -48,8 +46,8 @@ class ControlLaw(ABC):
         """One control period starting at t: the torque to hold over [t, t + period)."""
 
     @abstractmethod
-    def signals(self) -> tuple[float, ...]:
-        """The internal signals of the last `step`, in SIGNAL_NAMES order (NaN where none)."""
+    def signals(self) -> LawSignals:
+        """The internal signals of the last `step`, by name: `signals()["e1"]` (NaN where none)."""
 
     def step_errors(self, t: float, q1: float, q2: float, dq1: float, dq2: float) -> tuple[float, float, float, float]:
         """`step`, and the errors (e1, e2) of its `signals()`: (tau1, tau2, e1, e2).
@@ -59,4 +57,4 @@ class ControlLaw(ABC):
         """
         tau1, tau2 = self.step(t, q1, q2, dq1, dq2)
         sig = self.signals()
-        return tau1, tau2, sig[2], sig[3]
+        return tau1, tau2, sig["e1"], sig["e2"]

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from controller.laws import AdaptiveLaw, RobustLaw
-from controller.laws.base import SIGNAL_NAMES
+from controller.signals import LawSignals
 from controller.trajectory import CosineTrajectory
 
 from law_formulas import adaptive_torque, near_trajectory
@@ -16,7 +16,12 @@ T = 1e-4
 
 
 def signals(law):
-    return dict(zip(SIGNAL_NAMES, law.signals()))
+    return law.signals()
+
+
+def scratch(law):
+    """The signals that the last continuous() call left (it leaves signals() alone)."""
+    return LawSignals(law._scratch.tolist())
 
 
 def test_hand_computed_case_matches_eq_13_and_14():
@@ -26,10 +31,11 @@ def test_hand_computed_case_matches_eq_13_and_14():
     q, dq = np.array([0.01, -0.02]), np.array([0.3, -0.1])   # at t = 0, qd = qd' = 0
     (tau1, tau2), dxdt = law.continuous(0.0, q, dq, x)
     # z = alpha * integral sigma = (0.1, -0.2); f_hat = 400 * 10 * atan(z) / (z^2 + 1)
-    assert law._scratch[9] == pytest.approx(4000 * math.atan(0.1) / 1.01, rel=1e-14)
-    assert law._scratch[10] == pytest.approx(4000 * math.atan(-0.2) / 1.04, rel=1e-14)
-    assert law._scratch[11] == pytest.approx(-80 / 1.01, rel=1e-14)
-    assert law._scratch[12] == pytest.approx(-80 / 1.04, rel=1e-14)
+    sig = scratch(law)
+    assert sig["f_hat1"] == pytest.approx(4000 * math.atan(0.1) / 1.01, rel=1e-14)
+    assert sig["f_hat2"] == pytest.approx(4000 * math.atan(-0.2) / 1.04, rel=1e-14)
+    assert sig["d_hat1"] == pytest.approx(-80 / 1.01, rel=1e-14)
+    assert sig["d_hat2"] == pytest.approx(-80 / 1.04, rel=1e-14)
     # sigma = e' + Lambda e = (0.3 + 0.3, -0.1 - 0.6); omega_hat' = b1 ||sigma||
     sigma = np.array([0.6, -0.7])
     np.testing.assert_allclose(dxdt, [0.6, -0.7, 100 * math.hypot(0.6, 0.7)], rtol=1e-14)
@@ -67,7 +73,9 @@ def test_torque_and_state_rate_equal_the_formulas_at_random_states(form, frictio
                 eps_d=0.03, form=form, friction_gain=friction_gain)
             np.testing.assert_allclose(tau, ref_tau, rtol=1e-11, atol=1e-8)
             np.testing.assert_allclose(dx, ref_dx, rtol=1e-13)
-            np.testing.assert_allclose(law._scratch[9:13], [*f_hat, *d_hat], rtol=1e-13)
+            sig = scratch(law)
+            np.testing.assert_allclose([sig[n] for n in ("f_hat1", "f_hat2", "d_hat1", "d_hat2")],
+                                       [*f_hat, *d_hat], rtol=1e-13)
 
 
 def test_step_uses_the_state_then_advances_it_by_forward_euler():

@@ -5,7 +5,6 @@ import pytest
 
 from controller.fuzzy import paper_scheduler
 from controller.laws import AdaptiveLaw, FuzzyAdaptiveLaw
-from controller.laws.base import SIGNAL_NAMES
 from controller.trajectory import CosineTrajectory
 
 from law_formulas import near_trajectory
@@ -16,7 +15,7 @@ SCHEDULER = paper_scheduler()
 
 
 def gains_and_errors(law):
-    sig = dict(zip(SIGNAL_NAMES, law.signals()))
+    sig = law.signals()
     return [sig[n] for n in ("alpha", "beta", "lambda", "b1")], (sig["e1"], sig["e2"])
 
 

@@ -75,11 +75,11 @@ def test_torque_equals_the_formula_of_eq_36(form):
 def test_signals_report_desired_angles_and_errors_and_nan_otherwise():
     law = RobustLaw(TRAJ, 1e-4)
     law.step(0.5, 0.1, 0.2, 0.0, 0.0)
-    sig = dict(zip(SIGNAL_NAMES, law.signals()))
+    sig = law.signals()
     qd = TRAJ.at(0.5)[0]
     assert (sig["qd1"], sig["qd2"]) == qd
     assert (sig["e1"], sig["e2"]) == pytest.approx((0.1 - qd[0], 0.2 - qd[1]))
-    assert all(np.isnan(sig[n]) for n in SIGNAL_NAMES[4:])
+    assert all(np.isnan(sig[n]) for n in SIGNAL_NAMES if n not in ("qd1", "qd2", "e1", "e2"))
     assert law.n_states == 0 and law.initial_state().shape == (0,)
 
 
