@@ -55,6 +55,7 @@ class KernelLaw(ControlLaw):
     def __init__(self, trajectory: Trajectory, period: float, *, Lambda=(30.0, 30.0),
                  K=(60.0, 60.0), pi0=PI0, rho=RHO, eps_p=0.01, form: str = "norm",
                  g: float = 9.81):
+        k.recompile_if_the_table_changed()
         if not callable(getattr(trajectory, "at", None)):
             raise ValueError(f"trajectory must offer at(t), got {trajectory!r}")
         if form not in FORMS:

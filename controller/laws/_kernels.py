@@ -238,11 +238,13 @@ def fuzzy_step_cosine(t, q1, q2, dq1, dq2, evaluate, gains, p, x, sig, table, sc
 
 # Numba's cache is checked against this file's timestamp only, not against the indices above,
 # which come from another file: a changed table would leave kernels compiled with the old
-# indices. _layout_when_cached() returns the layout frozen into its own cache entry (written
-# with the kernels'); when it is not today's, every kernel of this file is compiled afresh
-# (`recompile` also empties its cache). Cheaper than cache=False (seconds of compilation per
-# process) and automatic, unlike a hand-kept copy of the indices here.
+# indices. _layout_when_cached() returns the layout frozen into its own cache entry, written with
+# the kernels'; when it is not today's, every kernel of this file is compiled afresh (`recompile`
+# also empties its cache). Automatic, unlike a hand-kept copy of the indices here, and free,
+# unlike cache=False (seconds of compilation per process). Called when a law is made rather than
+# at import: loading compiled code starts LLVM, which importing the laws need not.
 _LAYOUT = zlib.crc32(" ".join(TABLE.law).encode())
+_layout_checked = False
 
 
 @njit(cache=True)
@@ -250,7 +252,12 @@ def _layout_when_cached():
     return _LAYOUT
 
 
-if _layout_when_cached() != _LAYOUT:
-    for _kernel in list(globals().values()):
-        if isinstance(_kernel, Dispatcher) and _kernel.py_func.__module__ == __name__:
-            _kernel.recompile()
+def recompile_if_the_table_changed() -> None:
+    """Once per process, before the first kernel call: see above."""
+    global _layout_checked
+    if not _layout_checked:
+        _layout_checked = True
+        if _layout_when_cached() != _LAYOUT:
+            for kernel in list(globals().values()):
+                if isinstance(kernel, Dispatcher) and kernel.py_func.__module__ == __name__:
+                    kernel.recompile()

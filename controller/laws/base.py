@@ -56,5 +56,5 @@ class ControlLaw(ABC):
         a law may do it in one call.
         """
         tau1, tau2 = self.step(t, q1, q2, dq1, dq2)
-        sig = self.signals()
+        sig = LawSignals(self.signals())  # also from a law that returns a tuple in SIGNAL_NAMES order
         return tau1, tau2, sig["e1"], sig["e2"]
