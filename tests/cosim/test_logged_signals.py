@@ -115,6 +115,8 @@ def test_a_new_row_of_the_table_reaches_the_csv_the_mcap_schemas_the_kernel_indi
 def test_a_table_that_contradicts_itself_is_refused_with_the_signal_named():
     with pytest.raises(ValueError, match="'e1' is in the table twice"):
         SignalTable(SIGNALS + (SIGNALS[7],), TOPICS)
+    with pytest.raises(ValueError, match="'tau 3': a name must be an identifier"):
+        SignalTable(SIGNALS + (Signal("tau 3", "N.m", "law", "/controller/torque", "x"),), TOPICS)
     with pytest.raises(ValueError, match="'s1': topic '/nowhere'"):
         SignalTable(SIGNALS + (Signal("s1", "-", "law", "/nowhere", "x"),), TOPICS)
     with pytest.raises(ValueError, match="'e1': statistic 'mean'"):
