@@ -13,6 +13,7 @@ from controller.dynamics import PI0, RHO
 from controller.schema import (NonNegativeSix, Positive, PositivePair, PositiveSix, Section, Six,
                                dotted, validated)
 from controller.trajectories import Trajectory
+from controller.signals import LawSignals
 
 from . import _kernels as k
 from .base import SIGNAL_NAMES, ControlLaw
@@ -86,6 +87,7 @@ class KernelLaw(ControlLaw):
             raise TypeError(f"{type(self).__name__}: give a config or keyword parameters, not both")
         elif not isinstance(config, self.Config):
             raise TypeError(f"{type(self).__name__}: config must be a {self.Config.__name__}, got {config!r}")
+        k.recompile_if_the_table_changed()
         if not callable(getattr(trajectory, "at", None)):
             raise ValueError(f"trajectory must offer at(t), got {trajectory!r}")
         self.config = config
@@ -113,8 +115,8 @@ class KernelLaw(ControlLaw):
         self._sig = np.full(len(SIGNAL_NAMES), np.nan)
         self._scratch = np.full(len(SIGNAL_NAMES), np.nan)  # continuous() leaves signals() alone
 
-    def signals(self) -> tuple[float, ...]:
-        return tuple(self._sig.tolist())
+    def signals(self) -> LawSignals:
+        return LawSignals(self._sig.tolist())
 
     def _desired(self, t: float):
         (qd1, qd2), (dqd1, dqd2), (ddqd1, ddqd2) = self.trajectory.at(t)
