@@ -4,6 +4,7 @@
 
 #define MODEL_IDENTIFIER TwoLinkArm
 #define MODEL_IDENTIFIER_STRING "TwoLinkArm"
+#define MODEL_FUNCTION_PREFIX TwoLinkArm_ /* of the FMI 3 names when linked statically */
 /* Must equal the guid / instantiationToken of both model descriptions (build.py fills them in from here). */
 #define INSTANTIATION_TOKEN "{6f3e1c2a-7b41-4d0e-9a5c-2b8d4e7f1a90}"
 

@@ -1,4 +1,4 @@
-/* FMI 2.0 Co-Simulation entry points of TwoLinkArm: thin shells over the shared instance logic
+/* FMI 2.0 Co-Simulation entry points of an FMU model (config.h, model.h): thin shells over the shared instance logic
  * (instance.h) with FMI 2's signatures, status type, callbacks and value-reference arrays. No physics here. */
 #include <stdarg.h>
 #include <stdio.h>
@@ -91,7 +91,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     if (!inst->name) { functions->freeMemory(inst); return NULL; }
     strcpy(inst->name, instanceName);
     if (fmuType != fmi2CoSimulation) {
-        log_message(inst, fmi2Error, "logStatusError", "TwoLinkArm supports Co-Simulation only");
+        log_message(inst, fmi2Error, "logStatusError", MODEL_IDENTIFIER_STRING " supports Co-Simulation only");
         fmi2FreeInstance(inst);
         return NULL;
     }
@@ -161,19 +161,39 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         if (instance_set(inst, "fmi2SetReal", vr[i], value[i]) != 0) return fmi2Error;
     return fmi2OK;
 }
-/* No integer, boolean or string variables: only empty requests succeed. */
+/* No integer or boolean variables (nor strings, unless config.h says so): only empty requests succeed. */
 #define NO_VARIABLES(f, T) \
     fmi2Status f(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, T value[]) { \
         ENTER(c, #f, ANY_STATE); (void)vr; (void)value; \
-        CHECK(nvr == 0, inst, #f ": TwoLinkArm has no variables of this type"); \
+        CHECK(nvr == 0, inst, #f ": " MODEL_IDENTIFIER_STRING " has no variables of this type"); \
         return fmi2OK; \
     }
 NO_VARIABLES(fmi2GetInteger, fmi2Integer)
 NO_VARIABLES(fmi2GetBoolean, fmi2Boolean)
-NO_VARIABLES(fmi2GetString, fmi2String)
 NO_VARIABLES(fmi2SetInteger, const fmi2Integer)
 NO_VARIABLES(fmi2SetBoolean, const fmi2Boolean)
+#ifndef HAS_STRING_VARIABLES
+NO_VARIABLES(fmi2GetString, fmi2String)
 NO_VARIABLES(fmi2SetString, const fmi2String)
+#else
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
+    size_t i;
+    ENTER(c, "fmi2GetString", ANY_STATE);
+    CHECK(nvr == 0 || (vr && value), inst, "fmi2GetString: vr or value is NULL");
+    for (i = 0; i < nvr; i++)
+        if (instance_get_string(inst, "fmi2GetString", vr[i], &value[i]) != 0) return fmi2Error;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
+    size_t i;
+    ENTER(c, "fmi2SetString", Instantiated | InitializationMode | StepMode);
+    CHECK(nvr == 0 || (vr && value), inst, "fmi2SetString: vr or value is NULL");
+    for (i = 0; i < nvr; i++)
+        if (instance_set_string(inst, "fmi2SetString", vr[i], value[i]) != 0) return fmi2Error;
+    return fmi2OK;
+}
+#endif
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     ENTER(c, "fmi2GetFMUstate", ANY_STATE);

@@ -1,6 +1,6 @@
-/* FMI 3.0 Co-Simulation entry points of TwoLinkArm: thin shells over the shared instance logic
+/* FMI 3.0 Co-Simulation entry points of an FMU model (config.h, model.h): thin shells over the shared instance logic
  * (instance.h) with FMI 3's signatures, status type, callbacks and value-reference arrays. No physics here.
- * The names carry the prefix TwoLinkArm_ unless FMI3_OVERRIDE_FUNCTION_PREFIX is defined
+ * The names carry the prefix MODEL_FUNCTION_PREFIX (config.h) unless FMI3_OVERRIDE_FUNCTION_PREFIX is defined
  * (build.py and sources/buildDescription.xml define it, so the shared library exports plain names). */
 #include <stdarg.h>
 #include <stdio.h>
@@ -9,7 +9,7 @@
 
 #include "config.h"
 #ifndef FMI3_FUNCTION_PREFIX
-#define FMI3_FUNCTION_PREFIX TwoLinkArm_
+#define FMI3_FUNCTION_PREFIX MODEL_FUNCTION_PREFIX
 #endif
 #include "fmi3Functions.h"
 #include "instance.h"
@@ -101,7 +101,7 @@ fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String in
                                           fmi3Boolean visible, fmi3Boolean loggingOn, fmi3InstanceEnvironment instanceEnvironment,
                                           fmi3LogMessageCallback logMessage) {
     (void)instanceName; (void)instantiationToken; (void)resourcePath; (void)visible; (void)loggingOn;
-    if (logMessage) logMessage(instanceEnvironment, fmi3Error, "logStatusError", "TwoLinkArm supports Co-Simulation only");
+    if (logMessage) logMessage(instanceEnvironment, fmi3Error, "logStatusError", MODEL_IDENTIFIER_STRING " supports Co-Simulation only");
     return NULL;
 }
 
@@ -111,7 +111,7 @@ fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3Stri
                                                fmi3LockPreemptionCallback lockPreemption, fmi3UnlockPreemptionCallback unlockPreemption) {
     (void)instanceName; (void)instantiationToken; (void)resourcePath; (void)visible; (void)loggingOn;
     (void)clockUpdate; (void)lockPreemption; (void)unlockPreemption;
-    if (logMessage) logMessage(instanceEnvironment, fmi3Error, "logStatusError", "TwoLinkArm supports Co-Simulation only");
+    if (logMessage) logMessage(instanceEnvironment, fmi3Error, "logStatusError", MODEL_IDENTIFIER_STRING " supports Co-Simulation only");
     return NULL;
 }
 
@@ -135,7 +135,7 @@ fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
 
 fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
     ENTER(instance, "fmi3EnterEventMode", ANY_STATE);
-    FAIL(inst, "fmi3EnterEventMode: TwoLinkArm has no events");
+    FAIL(inst, "fmi3EnterEventMode: " MODEL_IDENTIFIER_STRING " has no events");
 }
 
 fmi3Status fmi3Terminate(fmi3Instance instance) {
@@ -178,13 +178,13 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
 #define NO_GETTER(f, T) \
     fmi3Status f(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, T values[], size_t nValues) { \
         ENTER(instance, #f, ANY_STATE); (void)vr; (void)values; (void)nValues; \
-        CHECK(nvr == 0, inst, #f ": TwoLinkArm has no variables of this type"); \
+        CHECK(nvr == 0, inst, #f ": " MODEL_IDENTIFIER_STRING " has no variables of this type"); \
         return fmi3OK; \
     }
 #define NO_SETTER(f, T) \
     fmi3Status f(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const T values[], size_t nValues) { \
         ENTER(instance, #f, ANY_STATE); (void)vr; (void)values; (void)nValues; \
-        CHECK(nvr == 0, inst, #f ": TwoLinkArm has no variables of this type"); \
+        CHECK(nvr == 0, inst, #f ": " MODEL_IDENTIFIER_STRING " has no variables of this type"); \
         return fmi3OK; \
     }
 NO_GETTER(fmi3GetFloat32, fmi3Float32)
@@ -197,7 +197,9 @@ NO_GETTER(fmi3GetUInt32, fmi3UInt32)
 NO_GETTER(fmi3GetInt64, fmi3Int64)
 NO_GETTER(fmi3GetUInt64, fmi3UInt64)
 NO_GETTER(fmi3GetBoolean, fmi3Boolean)
+#ifndef HAS_STRING_VARIABLES
 NO_GETTER(fmi3GetString, fmi3String)
+#endif
 NO_SETTER(fmi3SetFloat32, fmi3Float32)
 NO_SETTER(fmi3SetInt8, fmi3Int8)
 NO_SETTER(fmi3SetUInt8, fmi3UInt8)
@@ -208,13 +210,39 @@ NO_SETTER(fmi3SetUInt32, fmi3UInt32)
 NO_SETTER(fmi3SetInt64, fmi3Int64)
 NO_SETTER(fmi3SetUInt64, fmi3UInt64)
 NO_SETTER(fmi3SetBoolean, fmi3Boolean)
+#ifndef HAS_STRING_VARIABLES
 NO_SETTER(fmi3SetString, fmi3String)
+#else
+fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                         fmi3String values[], size_t nValues) {
+    size_t i;
+    ENTER(instance, "fmi3GetString", ANY_STATE);
+    CHECK(nValues == nValueReferences, inst, "fmi3GetString: nValues = %lu, expected %lu (all scalars)",
+          (unsigned long)nValues, (unsigned long)nValueReferences);
+    CHECK(nValueReferences == 0 || (valueReferences && values), inst, "fmi3GetString: NULL argument");
+    for (i = 0; i < nValueReferences; i++)
+        if (instance_get_string(inst, "fmi3GetString", valueReferences[i], &values[i]) != 0) return fmi3Error;
+    return fmi3OK;
+}
+
+fmi3Status fmi3SetString(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                         const fmi3String values[], size_t nValues) {
+    size_t i;
+    ENTER(instance, "fmi3SetString", Instantiated | InitializationMode | StepMode);
+    CHECK(nValues == nValueReferences, inst, "fmi3SetString: nValues = %lu, expected %lu (all scalars)",
+          (unsigned long)nValues, (unsigned long)nValueReferences);
+    CHECK(nValueReferences == 0 || (valueReferences && values), inst, "fmi3SetString: NULL argument");
+    for (i = 0; i < nValueReferences; i++)
+        if (instance_set_string(inst, "fmi3SetString", valueReferences[i], values[i]) != 0) return fmi3Error;
+    return fmi3OK;
+}
+#endif
 
 fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, size_t valueSizes[],
                          fmi3Binary values[], size_t nValues) {
     ENTER(instance, "fmi3GetBinary", ANY_STATE);
     (void)vr; (void)valueSizes; (void)values; (void)nValues;
-    CHECK(nvr == 0, inst, "fmi3GetBinary: TwoLinkArm has no variables of this type");
+    CHECK(nvr == 0, inst, "fmi3GetBinary: " MODEL_IDENTIFIER_STRING " has no variables of this type");
     return fmi3OK;
 }
 
@@ -222,21 +250,21 @@ fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference vr[], s
                          const fmi3Binary values[], size_t nValues) {
     ENTER(instance, "fmi3SetBinary", ANY_STATE);
     (void)vr; (void)valueSizes; (void)values; (void)nValues;
-    CHECK(nvr == 0, inst, "fmi3SetBinary: TwoLinkArm has no variables of this type");
+    CHECK(nvr == 0, inst, "fmi3SetBinary: " MODEL_IDENTIFIER_STRING " has no variables of this type");
     return fmi3OK;
 }
 
 fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, fmi3Clock values[]) {
     ENTER(instance, "fmi3GetClock", ANY_STATE);
     (void)vr; (void)values;
-    CHECK(nvr == 0, inst, "fmi3GetClock: TwoLinkArm has no clocks");
+    CHECK(nvr == 0, inst, "fmi3GetClock: " MODEL_IDENTIFIER_STRING " has no clocks");
     return fmi3OK;
 }
 
 fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const fmi3Clock values[]) {
     ENTER(instance, "fmi3SetClock", ANY_STATE);
     (void)vr; (void)values;
-    CHECK(nvr == 0, inst, "fmi3SetClock: TwoLinkArm has no clocks");
+    CHECK(nvr == 0, inst, "fmi3SetClock: " MODEL_IDENTIFIER_STRING " has no clocks");
     return fmi3OK;
 }
 
@@ -299,11 +327,11 @@ fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte seriali
 PARTIAL_DERIVATIVE(fmi3GetDirectionalDerivative)
 PARTIAL_DERIVATIVE(fmi3GetAdjointDerivative)
 
-/* Functions of interfaces and features TwoLinkArm does not have: always an error. */
+/* Functions of interfaces and features these models do not have: always an error. */
 #define UNSUPPORTED(f) \
     fmi3Status f(fmi3Instance instance) { \
         ENTER(instance, #f, ANY_STATE); \
-        FAIL(inst, #f " is not supported by TwoLinkArm"); \
+        FAIL(inst, #f " is not supported by " MODEL_IDENTIFIER_STRING); \
     }
 UNSUPPORTED(fmi3EnterConfigurationMode)
 UNSUPPORTED(fmi3ExitConfigurationMode)
@@ -313,7 +341,7 @@ UNSUPPORTED(fmi3EnterContinuousTimeMode)
 #define UNSUPPORTED_ARGS(f, ...) \
     fmi3Status f(fmi3Instance instance, __VA_ARGS__) { \
         ENTER(instance, #f, ANY_STATE); \
-        FAIL(inst, #f " is not supported by TwoLinkArm"); \
+        FAIL(inst, #f " is not supported by " MODEL_IDENTIFIER_STRING); \
     }
 #if defined(__GNUC__)
 #define U __attribute__((unused))
@@ -343,7 +371,7 @@ UNSUPPORTED_ARGS(fmi3ActivateModelPartition, fmi3ValueReference c U, fmi3Float64
 
 fmi3Status fmi3EnterStepMode(fmi3Instance instance) {
     ENTER(instance, "fmi3EnterStepMode", ANY_STATE);
-    FAIL(inst, "fmi3EnterStepMode: TwoLinkArm has no event mode");
+    FAIL(inst, "fmi3EnterStepMode: " MODEL_IDENTIFIER_STRING " has no event mode");
 }
 
 fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,

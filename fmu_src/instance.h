@@ -1,4 +1,4 @@
-/* The part of a TwoLinkArm instance that does not depend on the FMI version: state machine,
+/* The part of an FMU instance that does not depend on the FMI version or the model: state machine,
  * initialisation, variable checks, FMU state snapshots, the communication step and reset.
  * Both wrappers are thin shells over these functions; nothing here knows which FMI version called.
  *
@@ -17,7 +17,6 @@
 #include <string.h>
 
 #include "model.h"
-#include "integrator.h"
 
 typedef enum {
     Instantiated = 1 << 0,
@@ -103,15 +102,37 @@ static int instance_get(Instance *inst, const char *f, unsigned int vr, double *
 }
 
 /* Inputs may be set in any state that allows setting; parameters only before initialisation ends. */
-static int instance_set(Instance *inst, const char *f, unsigned int vr, double value) {
+static int instance_may_set(Instance *inst, const char *f, unsigned int vr) {
     const int kind = model_variable_kind(vr);
     if (kind != VAR_INPUT && kind != VAR_PARAMETER)
         return instance_fail(inst, "%s: value reference %u is not an input or a parameter", f, vr);
     if (kind != VAR_INPUT && inst->state == StepMode)
         return instance_fail(inst, "%s: parameter %s is fixed after initialisation", f, model_variable_name(vr));
-    model_set(&inst->model, vr, value);
     return 0;
 }
+
+static int instance_set(Instance *inst, const char *f, unsigned int vr, double value) {
+    if (instance_may_set(inst, f, vr) != 0) return -1;
+    if (model_set(&inst->model, vr, value) != 0)
+        return instance_fail(inst, "%s: %s is not a real variable", f, model_variable_name(vr));
+    return 0;
+}
+
+#ifdef HAS_STRING_VARIABLES
+static int instance_get_string(Instance *inst, const char *f, unsigned int vr, const char **value) {
+    if (model_get_string(&inst->model, vr, value) != 0)
+        return instance_fail(inst, "%s: value reference %u is not a string variable", f, vr);
+    return 0;
+}
+
+static int instance_set_string(Instance *inst, const char *f, unsigned int vr, const char *value) {
+    if (instance_may_set(inst, f, vr) != 0) return -1;
+    if (model_set_string(&inst->model, vr, value) != 0)
+        return instance_fail(inst, "%s: %s is not a string variable, or the value is NULL or longer than %d characters",
+                             f, model_variable_name(vr), STRING_VALUE_SIZE - 1);
+    return 0;
+}
+#endif
 
 /* `name` is the FMU state argument's name, which the FMI versions spell differently. */
 static int instance_get_fmu_state(Instance *inst, const char *f, const char *name, void **fmu_state) {
@@ -193,7 +214,7 @@ static StepResult instance_do_step(Instance *inst, const char *f, double t, doub
         return STEP_REFUSED;
     }
     if (h == 0) return STEP_DONE;
-    if (integrator_advance(&inst->model, t, h, msg, sizeof(msg)) != 0) {
+    if (model_do_step(&inst->model, t, h, msg, sizeof(msg)) != 0) {
         inst->state = Error;
         instance_fail(inst, "%s", msg);
         return STEP_FAILED;

@@ -24,7 +24,7 @@ static int all_finite(const double x[4]) {
     return isfinite(x[0]) && isfinite(x[1]) && isfinite(x[2]) && isfinite(x[3]);
 }
 
-int integrator_advance(Model *m, double t_start, double h, char *msg, size_t msg_size) {
+int model_do_step(Model *m, double t_start, double h, char *msg, size_t msg_size) {
     const long n = integrator_substeps(h, m->h_max);
     const double hs = h / (double)n;
     double x[4] = { m->q[0], m->q[1], m->dq[0], m->dq[1] };

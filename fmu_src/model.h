@@ -55,6 +55,11 @@ void model_disturbance(const Model *m, double t, double d[2]);
  * x = (q1, q2, dq1, dq2) and the disturbance d. Writes ddq, and tau_f when not NULL. */
 void model_accelerations(const Model *m, const double x[4], const double d[2], double ddq[2], double tau_f[2]);
 
+/* One communication step [t_start, t_start + h] with the inputs held (integrator.c). The outputs
+ * are then those of the final state at the final time. Returns 0; or -1 when the state became
+ * non-finite: the state and time are left at the last finite sub-step and msg says where. */
+int model_do_step(Model *m, double t_start, double h, char *msg, size_t msg_size);
+
 /* Recompute ddq, tau_f and tau_d from the current state, inputs and time. */
 void model_update_outputs(Model *m);
 

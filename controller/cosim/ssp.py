@@ -1,0 +1,140 @@
+"""The closed loop of a scenario as an SSP 1.0 file: both FMUs, every parameter, the wiring.
+
+``export_ssp`` writes ``<stem>.ssp``: ``SystemStructure.ssd`` and the plant and controller FMUs
+in ``resources/``. Every parameter the scenario resolves is bound inline on its component, the
+plant's outputs q, dq feed the controller's inputs and its torques the plant's, the default
+experiment runs the scenario's duration with its control period as the fixed step, and the
+annotations that libcosim (``osp:FixedStepAlgorithm``) and OMSimulator (``oms:FixedStepMaster``)
+need to pick that step are there. Engines that step every FMU before they exchange values (SSP
+leaves the order to the engine) apply the torque one period late: docs/ssp.md.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import zipfile
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+from fmpy import read_model_description
+
+NAMESPACES = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+    # libcosim matches these prefixes literally, so they are declared once, on the root
+    "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+    "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd",
+}
+PLANT, CONTROLLER = "arm", "controller"
+# plant output -> controller input, controller output -> plant input
+WIRES = [(PLANT, n, CONTROLLER, n) for n in ("q1", "q2", "dq1", "dq2")] + \
+        [(CONTROLLER, n, PLANT, n) for n in ("tau1", "tau2")]
+
+
+def _number(x: float) -> str:
+    return repr(float(x))
+
+
+def _connectors(md) -> list[str]:
+    rows = []
+    for v in md.modelVariables:
+        if v.causality in ("input", "output"):
+            unit = f" unit={quoteattr(v.unit)}" if getattr(v, "unit", None) else ""
+            rows.append(f'          <ssd:Connector name={quoteattr(v.name)} kind="{v.causality}">'
+                        f"<ssc:Real{unit}/></ssd:Connector>")
+    return rows
+
+
+def _parameters(values: dict) -> list[str]:
+    rows = []
+    for name, value in values.items():
+        if isinstance(value, str):
+            typed = f"<ssv:String value={quoteattr(value)}/>"
+        else:
+            typed = f'<ssv:Real value="{_number(value)}"/>'
+        rows.append(f"                <ssv:Parameter name={quoteattr(name)}>{typed}</ssv:Parameter>")
+    return rows
+
+
+def _component(name: str, fmu_name: str, md, values: dict) -> list[str]:
+    return ([f'      <ssd:Component name="{name}" source="resources/{fmu_name}" type="application/x-fmu-sharedlibrary">',
+             "        <ssd:Connectors>", *_connectors(md), "        </ssd:Connectors>",
+             "        <ssd:ParameterBindings>", "          <ssd:ParameterBinding>",
+             "            <ssd:ParameterValues>",
+             f'              <ssv:ParameterSet version="1.0" name="{name}">', "                <ssv:Parameters>"]
+            + _parameters(values)
+            + ["                </ssv:Parameters>", "              </ssv:ParameterSet>",
+               "            </ssd:ParameterValues>", "          </ssd:ParameterBinding>",
+               "        </ssd:ParameterBindings>", "      </ssd:Component>"])
+
+
+def system_structure(scenario, plant_md, controller_md, plant_values: dict, controller_values: dict) -> str:
+    """The text of SystemStructure.ssd."""
+    run = scenario.run
+    xmlns = " ".join(f'xmlns:{k}="{v}"' for k, v in NAMESPACES.items())
+    lines = ['<?xml version="1.0" encoding="UTF-8"?>',
+             f'<ssd:SystemStructureDescription version="1.0" name={quoteattr(scenario.name)} {xmlns}>',
+             f'  <ssd:System name="closed_loop" description={quoteattr(scenario.description)}>',
+             "    <ssd:Elements>"]
+    lines += _component(PLANT, "TwoLinkArm.fmu", plant_md, plant_values)
+    lines += _component(CONTROLLER, "ArmController.fmu", controller_md, controller_values)
+    lines += ["    </ssd:Elements>", "    <ssd:Connections>"]
+    lines += [f'      <ssd:Connection startElement="{a}" startConnector="{b}" endElement="{c}" endConnector="{d}"/>'
+              for a, b, c, d in WIRES]
+    lines += ["    </ssd:Connections>",
+              "    <ssd:Annotations>",
+              '      <ssc:Annotation type="org.openmodelica">',
+              "        <oms:Annotations>",
+              "          <oms:SimulationInformation>",
+              f'            <oms:FixedStepMaster description="oms-ma" stepSize="{_number(run.period)}"/>',
+              "          </oms:SimulationInformation>",
+              "        </oms:Annotations>",
+              "      </ssc:Annotation>",
+              "    </ssd:Annotations>",
+              "  </ssd:System>",
+              f'  <ssd:DefaultExperiment startTime="0" stopTime="{_number(run.duration)}">',
+              "    <ssd:Annotations>",
+              '      <ssc:Annotation type="com.opensimulationplatform">',
+              f'        <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="{_number(run.period)}"/></osp:Algorithm>',
+              "      </ssc:Annotation>",
+              "    </ssd:Annotations>",
+              "  </ssd:DefaultExperiment>",
+              "</ssd:SystemStructureDescription>", ""]
+    return "\n".join(lines)
+
+
+def export_ssp(scenario, out_dir: Path | str, plant_fmu: Path, controller_fmu: Path) -> Path:
+    """Write ``out_dir/<scenario stem>.ssp`` (aside, then renamed in); return its path."""
+    from controller.controller_fmu import parameter_values
+
+    plant_md = read_model_description(str(plant_fmu))
+    controller_md = read_model_description(str(controller_fmu))
+    for md, fmu in ((plant_md, plant_fmu), (controller_md, controller_fmu)):
+        if md.fmiVersion != plant_md.fmiVersion:
+            raise ValueError(f"{fmu} is FMI {md.fmiVersion}, {plant_fmu} is FMI {plant_md.fmiVersion}")
+    ssd = system_structure(scenario, plant_md, controller_md, scenario.plant.resolved(),
+                           parameter_values(scenario))
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    target = out_dir / f"{scenario.name}.ssp"
+    fd, aside = tempfile.mkstemp(prefix=f".{scenario.name}.", suffix=".ssp.part", dir=out_dir)
+    os.close(fd)
+    try:
+        with zipfile.ZipFile(aside, "w", zipfile.ZIP_DEFLATED) as zf:
+            zf.writestr("SystemStructure.ssd", ssd)
+            zf.write(plant_fmu, "resources/TwoLinkArm.fmu")
+            zf.write(controller_fmu, "resources/ArmController.fmu")
+        os.chmod(aside, 0o666 & ~_umask())
+        os.replace(aside, target)
+    finally:
+        if os.path.exists(aside):
+            os.unlink(aside)
+    return target
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask

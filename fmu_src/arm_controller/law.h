@@ -1,0 +1,74 @@
+/* The control laws of the paper, one sampled step at a time, in plain C99 (no FMI here).
+ *
+ * The same arithmetic, in the same order, as the Numba kernels of controller/laws/_kernels.py
+ * and the fuzzy evaluator of controller/fuzzy/fast.py, so that a step gives the same doubles:
+ * Spong's robust law (eq. 36, 37), the proposed adaptive law (eq. 8, 13, 14) and its gains
+ * from the Table 1 scheduler (docs/paper.md §4, §5, §7). */
+#ifndef ARM_CONTROLLER_LAW_H
+#define ARM_CONTROLLER_LAW_H
+
+#define LAW_ROBUST 0
+#define LAW_ADAPTIVE 1
+#define LAW_FUZZY 2
+
+#define FUZZY_SETS 8
+#define FUZZY_OUTPUTS 4
+
+typedef struct {
+    int law;               /* LAW_ROBUST, LAW_ADAPTIVE or LAW_FUZZY */
+    double Lambda[2], K[2];
+    double pi0[6], rho[6];
+    double rho_norm;       /* ||rho||, computed once by the caller */
+    double eps_p[6];       /* per element; the norm form uses eps_p[0] */
+    double eps_d;
+    double g;
+    double period;         /* control period T = communication step */
+    int elementwise;       /* 1: element-wise robust term, 0: norm form */
+    int gain_squared;      /* 1: friction gain beta^2 alpha^2 (eq. 21), 0: beta^2 alpha (eq. 13) */
+    /* fixed gains of the adaptive law */
+    double alpha, beta, lambda, b1;
+    /* the fuzzy scheduler: output set per (e1 set, e2 set, output), 0-based; input lo and
+     * segment width, each output's lo and segment width; grid cells per output segment
+     * (0: the exact centroid) */
+    int rules[FUZZY_SETS][FUZZY_SETS][FUZZY_OUTPUTS];
+    double in_lo, in_width;
+    double out_lo[FUZZY_OUTPUTS], out_width[FUZZY_OUTPUTS];
+    int out_cells[FUZZY_OUTPUTS];
+    int steps_per_schedule; /* re-evaluate the fuzzy gains every N control steps (N >= 1) */
+} LawParameters;
+
+/* The law's sampled state x_k, the gains held since the last scheduler evaluation and k. */
+typedef struct {
+    double x[3];           /* integral sigma1, integral sigma2, omega_hat */
+    double held_gains[4];  /* alpha, beta, lambda, b1 of the last evaluation */
+    long step_index;       /* k */
+} LawState;
+
+/* What step k gives from (q, dq) at t_k: the torque, the logged signals (NaN where the law has
+ * none) and dx/dt, which law_commit applies. Computing it changes nothing, so an importer may
+ * set the inputs and read the outputs any number of times within a step. */
+typedef struct {
+    double tau[2];
+    double qd[2], e[2], gains[4], omega_hat, f_hat[2], d_hat[2];
+    double dx[3];
+} LawOutputs;
+
+/* Desired trajectory sample: qd, qd', qd'' per joint. */
+typedef struct {
+    double q[2], dq[2], ddq[2];
+} Desired;
+
+void law_reset(const LawParameters *p, LawState *s);
+
+/* Step k from measured (q, dq) and the desired sample at t_k: the torque to hold over
+ * [t_k, t_k + T) and the signals, from the state x_k. */
+void law_evaluate(const LawParameters *p, const LawState *s, const double q[2], const double dq[2],
+                  const Desired *d, LawOutputs *out);
+
+/* End of step k: x_{k+1} = x_k + T dx/dt (forward Euler), the gains used are held, k + 1. */
+void law_commit(const LawParameters *p, LawState *s, const LawOutputs *out);
+
+/* (alpha, beta, lambda, b1) of the fuzzy scheduler for errors (e1, e2). */
+void fuzzy_gains(const LawParameters *p, double e1, double e2, double out[4]);
+
+#endif

@@ -1,0 +1,232 @@
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+#include "model.h"
+#include "variables.h"
+
+typedef enum { RULE_NONE, RULE_FINITE, RULE_POSITIVE, RULE_NON_NEGATIVE } Rule;
+
+typedef struct {
+    const char *name;
+    VariableKind kind;
+    VariableType type;
+    size_t offset;
+    Rule rule;              /* real parameters: what a value must be */
+    const char *choices;    /* string parameters: the allowed values, separated by '|' */
+} Variable;
+
+#define REAL_ROW(vr, name, kind, field, start, rule) [vr] = { name, kind, TYPE_REAL, offsetof(Model, field), rule, NULL },
+#define STRING_ROW(vr, name, field, start, choices) [vr] = { name, VAR_PARAMETER, TYPE_STRING, offsetof(Model, field), RULE_NONE, choices },
+
+/* One row per value reference of variables.h. */
+static const Variable variables[VR_COUNT] = {
+    REAL_VARIABLES(REAL_ROW)
+    STRING_VARIABLES(STRING_ROW)
+};
+
+static const Variable *lookup(unsigned int vr) {
+    if (vr >= VR_COUNT || variables[vr].name == NULL) return NULL;
+    return &variables[vr];
+}
+
+const char *model_variable_name(unsigned int vr) {
+    const Variable *v = lookup(vr);
+    return v ? v->name : NULL;
+}
+
+int model_variable_kind(unsigned int vr) {
+    const Variable *v = lookup(vr);
+    return v ? (int)v->kind : -1;
+}
+
+int model_variable_type(unsigned int vr) {
+    const Variable *v = lookup(vr);
+    return v ? (int)v->type : -1;
+}
+
+static double *real_field(Model *m, const Variable *v) { return (double *)((char *)m + v->offset); }
+static char *string_field(Model *m, const Variable *v) { return (char *)m + v->offset; }
+
+/* --- the desired trajectory (docs/paper.md §6) ------------------------------------------- */
+
+static void desired(const Model *m, double t, Desired *d) {
+    /* qd_i = a_i cos(w_i t) + c_i: the expressions of controller/trajectory.py, so the same doubles */
+    int i;
+    for (i = 0; i < 2; i++) {
+        const double a = m->amplitude[i], w = m->frequency[i], c = m->offset[i];
+        const double cs = cos(w * t), sn = sin(w * t);
+        d->q[i] = a * cs + c;
+        d->dq[i] = -a * w * sn;
+        d->ddq[i] = -a * w * w * cs;
+    }
+}
+
+/* Step k's outputs from the inputs set now, the time t_k and the law's state x_k. */
+static void evaluate(Model *m) {
+    Desired d;
+    desired(m, m->time, &d);
+    law_evaluate(&m->law_parameters, &m->law_state, m->q, m->dq, &d, &m->out);
+    m->outputs_valid = 1;
+    m->outputs_step = m->law_state.step_index;
+}
+
+int model_get(Model *m, unsigned int vr, double *value) {
+    const Variable *v = lookup(vr);
+    if (!v || v->type != TYPE_REAL) return -1;
+    if (v->kind == VAR_OUTPUT && m->initialized && !m->outputs_valid) evaluate(m);
+    *value = *real_field(m, v);
+    return 0;
+}
+
+int model_set(Model *m, unsigned int vr, double value) {
+    const Variable *v = lookup(vr);
+    if (!v || v->type != TYPE_REAL || v->kind == VAR_OUTPUT || v->kind == VAR_INDEPENDENT) return -1;
+    *real_field(m, v) = value;
+    m->outputs_valid = 0;
+    return 0;
+}
+
+int model_get_string(Model *m, unsigned int vr, const char **value) {
+    const Variable *v = lookup(vr);
+    if (!v || v->type != TYPE_STRING) return -1;
+    *value = string_field(m, v);
+    return 0;
+}
+
+int model_set_string(Model *m, unsigned int vr, const char *value) {
+    const Variable *v = lookup(vr);
+    if (!v || v->type != TYPE_STRING || !value || strlen(value) >= STRING_VALUE_SIZE) return -1;
+    strcpy(string_field(m, v), value);
+    return 0;
+}
+
+void model_set_defaults(Model *m) {
+    static const Model zero;
+    int i;
+    *m = zero;
+#define REAL_START(vr, name, kind, field, start, rule) m->field = start;
+#define STRING_START(vr, name, field, start, choices) strcpy(m->field, start);
+    REAL_VARIABLES(REAL_START)
+    STRING_VARIABLES(STRING_START)
+    /* no outputs before initialisation */
+    m->out.tau[0] = m->out.tau[1] = NAN;
+    m->out.qd[0] = m->out.qd[1] = m->out.e[0] = m->out.e[1] = NAN;
+    for (i = 0; i < 4; i++) m->out.gains[i] = NAN;
+    m->out.omega_hat = m->out.f_hat[0] = m->out.f_hat[1] = m->out.d_hat[0] = m->out.d_hat[1] = NAN;
+}
+
+/* 1-based position of value in "a|b|c", or 0 */
+static int choice_index(const char *choices, const char *value) {
+    size_t n = strlen(value);
+    int index = 1;
+    const char *p = choices;
+    while (*p) {
+        const char *end = strchr(p, '|');
+        size_t len = end ? (size_t)(end - p) : strlen(p);
+        if (len == n && strncmp(p, value, n) == 0) return index;
+        if (!end) break;
+        p = end + 1;
+        index++;
+    }
+    return 0;
+}
+
+/* schedule_period / period as a whole number of steps (>= 1), or 0 when it is not one */
+static long whole_steps(double span, double period) {
+    const double ratio = span / period;
+    const double n = floor(ratio + 0.5);
+    return (n >= 1 && fabs(n - ratio) <= 1e-9 * ratio) ? (long)n : 0;
+}
+
+int model_check_parameters(const Model *m, char *msg, size_t msg_size) {
+    unsigned int vr;
+    for (vr = 0; vr < VR_COUNT; vr++) {
+        const Variable *v = lookup(vr);
+        const char *problem = NULL;
+        if (!v || v->kind != VAR_PARAMETER) continue;
+        if (v->type == TYPE_STRING) {
+            const char *value = (const char *)m + v->offset;
+            if (!choice_index(v->choices, value)) {
+                snprintf(msg, msg_size, "parameter %s = '%s': must be one of %s", v->name, value, v->choices);
+                return -1;
+            }
+            continue;
+        }
+        {
+            const double value = *(const double *)((const char *)m + v->offset);
+            if (!isfinite(value)) problem = "must be a finite number";
+            else if (v->rule == RULE_POSITIVE && !(value > 0)) problem = "must be > 0";
+            else if (v->rule == RULE_NON_NEGATIVE && !(value >= 0)) problem = "must be >= 0";
+            if (problem) {
+                snprintf(msg, msg_size, "parameter %s = %g: %s", v->name, value, problem);
+                return -1;
+            }
+        }
+    }
+    if (m->schedule_period != 0 && !whole_steps(m->schedule_period, m->period)) {
+        snprintf(msg, msg_size, "parameter controller.schedule_period = %g: must be 0 (every step) or a whole "
+                 "multiple of run.period = %g", m->schedule_period, m->period);
+        return -1;
+    }
+    return 0;
+}
+
+void model_initialize(Model *m, double t0) {
+    LawParameters *p = &m->law_parameters;
+    int i, j, o;
+    p->law = choice_index(LAW_CHOICES, m->law) - 1;        /* LAW_ROBUST, LAW_ADAPTIVE, LAW_FUZZY */
+    p->elementwise = strcmp(m->form, "elementwise") == 0;
+    p->gain_squared = strcmp(m->friction_gain, "eq21") == 0;
+    for (i = 0; i < 2; i++) {
+        p->Lambda[i] = m->Lambda[i];
+        p->K[i] = m->K[i];
+    }
+    for (i = 0; i < 6; i++) {
+        p->pi0[i] = m->pi0[i];
+        p->rho[i] = m->rho[i];
+        p->eps_p[i] = m->eps_p;
+    }
+    /* ||rho|| summed in index order, as the Python law does */
+    p->rho_norm = sqrt(m->rho[0] * m->rho[0] + m->rho[1] * m->rho[1] + m->rho[2] * m->rho[2]
+                       + m->rho[3] * m->rho[3] + m->rho[4] * m->rho[4] + m->rho[5] * m->rho[5]);
+    p->eps_d = m->eps_d;
+    p->g = m->g;
+    p->period = m->period;
+    p->alpha = m->alpha;
+    p->beta = m->beta;
+    p->lambda = m->lambda;
+    p->b1 = m->b1;
+    for (i = 0; i < FUZZY_SETS; i++)
+        for (j = 0; j < FUZZY_SETS; j++)
+            for (o = 0; o < FUZZY_OUTPUTS; o++) p->rules[i][j][o] = FUZZY_RULES[i][j][o];
+    p->in_lo = FUZZY_INPUT_LO;
+    p->in_width = FUZZY_INPUT_WIDTH;
+    for (o = 0; o < FUZZY_OUTPUTS; o++) {
+        p->out_lo[o] = FUZZY_OUTPUT_LO[o];
+        p->out_width[o] = FUZZY_OUTPUT_WIDTH[o];
+        p->out_cells[o] = FUZZY_OUTPUT_CELLS;
+    }
+    p->steps_per_schedule = m->schedule_period == 0 ? 1 : (int)whole_steps(m->schedule_period, m->period);
+    law_reset(p, &m->law_state);
+    m->start_time = t0;
+    m->time = t0;
+    m->initialized = 1;
+    m->outputs_valid = 0;
+}
+
+double model_time(const Model *m) { return m->time; }
+
+int model_do_step(Model *m, double t, double h, char *msg, size_t msg_size) {
+    (void)t; /* checked against the FMU's time by the caller */
+    if (fabs(h - m->period) > 1e-9 * m->period) {
+        snprintf(msg, msg_size, "communicationStepSize = %.17g differs from run.period = %.17g "
+                 "(the control period is the communication step)", h, m->period);
+        return -1;
+    }
+    if (!(m->outputs_valid && m->outputs_step == m->law_state.step_index)) evaluate(m);
+    law_commit(&m->law_parameters, &m->law_state, &m->out);
+    /* t_k = t0 + k T, counted, never summed */
+    m->time = m->start_time + (double)m->law_state.step_index * m->period;
+    /* the outputs stay those of the last measurement until the next one is set */
+    return 0;
+}
