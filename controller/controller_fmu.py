@@ -136,7 +136,7 @@ def parameter_values(scenario) -> dict[str, float | str]:
                       ("trajectory.amplitude", tr.amplitude), ("trajectory.frequency", tr.frequency),
                       ("trajectory.offset", tr.offset)):
         values.update({f"{key}[{i + 1}]": float(v) for i, v in enumerate(pair)})
-    for key, six in (("controller.pi0", c.pi0), ("controller.rho", c.rho)):
-        if six is not None:
-            values.update({f"{key}[{i + 1}]": float(v) for i, v in enumerate(six)})
+    for key, six in (("controller.pi0", PI0 if c.pi0 is None else c.pi0),
+                     ("controller.rho", RHO if c.rho is None else c.rho)):
+        values.update({f"{key}[{i + 1}]": float(v) for i, v in enumerate(six)})
     return values

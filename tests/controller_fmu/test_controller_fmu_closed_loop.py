@@ -1,7 +1,8 @@
 """Every scenario file, run by a plain FMPy loop of the plant and controller FMUs, against
 run-scenario (the Python law in our master): the same doubles in every logged row, and the same
-largest errors over every step. The runs are cut to their first 2 s (the transient, every law
-state and the scheduler in action) to keep the suite short; the full 10 s agree as well."""
+largest errors over every step. The runs are cut to their first 2 s, or 50 000 steps where the
+period is 10 us (the transient, every law state and the scheduler in action), to keep the suite
+short; the full 10 s agree as well."""
 
 import csv
 import json
@@ -23,7 +24,8 @@ SCENARIOS = sorted((Path(__file__).resolve().parents[2] / "scenarios").glob("fig
 @pytest.mark.parametrize("path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
 def test_the_two_fmus_in_a_plain_fmpy_loop_reproduce_run_scenario_bit_for_bit(
         path, version, plant_fmus, controller_fmus, tmp_path):
-    scenario = override(load_scenario(path), {"run.duration": 2.0})
+    scenario = load_scenario(path)
+    scenario = override(scenario, {"run.duration": min(2.0, 50_000 * scenario.run.period)})
     summary = run_scenario(scenario, tmp_path / "run", fmu_path=plant_fmus[version], fmi=version)
     assert summary["status"] == "ok"
     with open(tmp_path / "run" / "timeseries.csv", newline="") as f:

@@ -1,0 +1,57 @@
+"""``export-ssp SCENARIO.toml [--out DIR] [--fmi 2|3] [--set KEY=VALUE]...``: the scenario's
+closed loop as an SSP 1.0 file, ``DIR/<stem>.ssp`` (docs/ssp.md)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from controller.cli_common import command_parser
+from controller.cosim.cli import _parse_set
+from controller.cosim.scenario import ScenarioError, load_scenario, override
+from controller.cosim.ssp import export_ssp
+
+EXIT_CODES = {0: "the SSP was written", 2: "bad input (one line on stderr)", 3: "internal error"}
+
+
+def build_parser():
+    p = command_parser("export-ssp", "Write a scenario's closed loop (plant and controller FMUs, "
+                       "every parameter bound) as an SSP 1.0 file for other co-simulation engines.",
+                       EXIT_CODES)
+    p.add_argument("scenario", type=Path, help="scenario TOML file, e.g. scenarios/fig19.toml")
+    p.add_argument("--out", type=Path, default=Path("results") / "ssp",
+                   help="folder of the SSP file (default: results/ssp/)")
+    p.add_argument("--fmi", type=int, choices=(2, 3), default=None,
+                   help="FMI version of both FMUs (default: the scenario's run.fmi)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scenario key (TOML value syntax); may be repeated")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        scenario = load_scenario(args.scenario)
+        changes = _parse_set(args.set, scenario.source)
+        if args.fmi is not None:
+            changes["run.fmi"] = args.fmi
+        if changes:
+            scenario = override(scenario, changes)
+        if args.out.exists() and not args.out.is_dir():
+            raise ScenarioError(scenario.source, "--out", f"{args.out} is a file, not a folder")
+        from controller.cosim.engines import fmu_pair
+
+        plant, controller = fmu_pair(scenario.run.fmi, scenario.source)
+        path = export_ssp(scenario, args.out, plant, controller)
+    except ScenarioError as exc:
+        print(exc, file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"{args.scenario}: --out: {args.out}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
+    print(f"{scenario.name}: {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
