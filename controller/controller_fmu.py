@@ -1,9 +1,13 @@
-"""The controller FMU's variables, derived from the scenario schema and the logged signals.
+"""The controller FMU's variables, derived from the laws' and trajectories' schemas and the table
+of logged signals (docs/controller-fmu.md).
 
-Every parameter is a scenario key under its dotted name (``controller.alpha``, ``trajectory.
-amplitude[1]``, ``run.period``, ``plant.g``), with the Python law's default, so that a scenario
-binds to the FMU by name (``parameter_values``); the inputs are the measured joint state and the
-outputs the torque and the law's logged signals under their CSV names.
+Every parameter is a key of a scenario's ``[controller]`` or ``[trajectory]`` table under its
+dotted name, vectors element by element from 1 (``controller.Lambda[1]``), plus ``run.period``
+and ``plant.g``: the union of the keys of every shipped law (controller.laws.registry.SHIPPED)
+and trajectory kind (controller.trajectories.KINDS), read from their JSON schemas with their
+defaults and bounds. The inputs are the measured joint state; the outputs the torque and the
+law's signals of controller.signals, under their CSV names. `parameter_values` binds a scenario
+to these names (export-ssp, the tests' FMU loops).
 """
 
 from __future__ import annotations
@@ -11,132 +15,166 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from controller.dynamics import PI0, RHO
+from controller.signals import TABLE
 
-INPUTS = (("q1", "rad", "angle of joint 1"), ("q2", "rad", "angle of joint 2"),
-          ("dq1", "rad/s", "velocity of joint 1"), ("dq2", "rad/s", "velocity of joint 2"))
+INPUTS = (("q1", "rad", "measured angle of joint 1"), ("q2", "rad", "measured angle of joint 2"),
+          ("dq1", "rad/s", "measured velocity of joint 1"), ("dq2", "rad/s", "measured velocity of joint 2"))
+
+# The inputs each output feeds through from (ModelStructure); a test checks them by setting each
+# input and watching the outputs. The gains depend on the errors only with the fuzzy scheduler.
+FEEDTHROUGH = {"tau1": ("q1", "q2", "dq1", "dq2"), "tau2": ("q1", "q2", "dq1", "dq2"),
+               "e1": ("q1",), "e2": ("q2",),
+               "alpha": ("q1", "q2"), "beta": ("q1", "q2"), "lambda": ("q1", "q2"), "b1": ("q1", "q2")}
+
+# What a key whose Python default is None (or that a law requires) starts at in the FMU, which
+# must have a value for every parameter: None means "the paper's", "every step"; the adaptive
+# law's gains start at Fig. 11's and a quintic move at a 1 s move to the cosine's lowest point.
+FMU_STARTS = {
+    "controller.law": "fuzzy", "trajectory.kind": "cosine",
+    "controller.pi0": [float(x) for x in PI0], "controller.rho": [float(x) for x in RHO],
+    "controller.schedule_period": 0.0,
+    "controller.alpha": 100.0, "controller.beta": 10.0, "controller.lambda": -40.0,
+    "controller.b1": 120.0,
+    "trajectory.end": [-3.0, -3.0], "trajectory.duration": [1.0, 1.0],
+}
+# 0 is the FMU's "every control step" (None in a scenario).
+FMU_RULES = {"controller.schedule_period": "non_negative"}
+# In the FMU eps_p is always six numbers; one number (the norm form) is all six.
+VECTOR_SIZE = {"controller.eps_p": 6}
+UNITS = {"Lambda": "1/s", "K": "N.m.s/rad", "eps_d": "rad/s", "schedule_period": "s",
+         "amplitude": "rad", "frequency": "rad/s", "offset": "rad", "start": "rad", "end": "rad",
+         "duration": "s"}
 
 
 @dataclass(frozen=True)
 class FmuVariable:
     name: str
-    causality: str               # independent, input, output, parameter
-    field: str                   # the C Model member (model.h)
+    causality: str                  # independent, input, output, parameter
+    field: str                      # the C Model member (fmu_src/arm_controller/model.h)
     description: str
     unit: str | None = None
     start: float | str | None = None
-    rule: str | None = None      # finite, positive, non_negative (real parameters)
-    choices: tuple[str, ...] = ()  # string parameters
-    depends_on: tuple[str, ...] = ()  # outputs: the inputs they feed through from
+    rule: str | None = None         # finite, positive, non_negative (real parameters)
+    choices: tuple[str, ...] = ()   # string parameters
+    depends_on: tuple[str, ...] = ()  # outputs
 
     @property
     def type(self) -> str:
         return "String" if self.choices else "Real"
 
 
-def _outputs() -> list[FmuVariable]:
-    q = ("q1", "q2")
-    everything = ("q1", "q2", "dq1", "dq2")
-    rows = [
-        ("tau1", "out.tau[0]", "N.m", "torque of joint 1 to hold over the control period", everything),
-        ("tau2", "out.tau[1]", "N.m", "torque of joint 2 to hold over the control period", everything),
-        ("qd1", "out.qd[0]", "rad", "desired angle of joint 1", ()),
-        ("qd2", "out.qd[1]", "rad", "desired angle of joint 2", ()),
-        ("e1", "out.e[0]", "rad", "tracking error q1 - qd1", ("q1",)),
-        ("e2", "out.e[1]", "rad", "tracking error q2 - qd2", ("q2",)),
-        ("alpha", "out.gains[0]", None, "gain alpha in use (NaN for the robust law)", q),
-        ("beta", "out.gains[1]", None, "gain beta in use", q),
-        ("lambda", "out.gains[2]", None, "gain lambda in use", q),
-        ("b1", "out.gains[3]", None, "gain b1 in use", q),
-        ("omega_hat", "out.omega_hat", "N.m", "estimated disturbance bound omega_hat (eq. 13)", ()),
-        ("f_hat1", "out.f_hat[0]", "N.m", "estimated friction of joint 1 (eq. 13)", ()),
-        ("f_hat2", "out.f_hat[1]", "N.m", "estimated friction of joint 2 (eq. 13)", ()),
-        ("d_hat1", "out.d_hat[0]", "N.m", "estimated disturbance of joint 1 (eq. 13)", ()),
-        ("d_hat2", "out.d_hat[1]", "N.m", "estimated disturbance of joint 2 (eq. 13)", ()),
-    ]
-    return [FmuVariable(n, "output", f, d, unit=u, depends_on=dep) for n, f, u, d, dep in rows]
+@dataclass(frozen=True)
+class Key:
+    """One key of a scenario table as the FMU holds it: its dotted name, its C member, and its
+    size (0: a scalar), its start value(s), rule or choices."""
+
+    name: str
+    size: int
+    start: object
+    rule: str | None = None
+    choices: tuple[str, ...] = ()
+    description: str = ""
+
+    @property
+    def member(self) -> str:
+        return self.name.replace(".", "_")
 
 
-def _pair(key, field, unit, start, rule, what):
-    return [FmuVariable(f"{key}[{i + 1}]", "parameter", f"{field}[{i}]", f"{what}, joint {i + 1}",
-                        unit=unit, start=float(start[i]), rule=rule) for i in range(len(start))]
+def _rule(schema: dict) -> str:
+    if schema.get("exclusiveMinimum") == 0:
+        return "positive"
+    if schema.get("minimum") == 0:
+        return "non_negative"
+    return "finite"
+
+
+def _key(section: str, name: str, schema: dict, names_of_kinds: tuple[str, ...]) -> Key:
+    dotted = f"{section}.{name}"
+    if "anyOf" in schema:  # X | None
+        schema = {**next(s for s in schema["anyOf"] if s.get("type") != "null"), "default": schema.get("default")}
+    start = schema.get("default") if schema.get("default") is not None else FMU_STARTS.get(dotted)
+    if "const" in schema:  # the law or the kind: one of the registry's names
+        return Key(dotted, 0, FMU_STARTS[dotted], choices=names_of_kinds)
+    if "enum" in schema:
+        return Key(dotted, 0, start, choices=tuple(schema["enum"]))
+    if dotted in VECTOR_SIZE:
+        return Key(dotted, VECTOR_SIZE[dotted], [float(start)] * VECTOR_SIZE[dotted], "positive")
+    if schema.get("type") == "array":
+        return Key(dotted, schema["maxItems"], [float(x) for x in start], _rule(schema["items"]))
+    if start is None:
+        raise ValueError(f"{dotted}: no default and no start value for the FMU (FMU_STARTS)")
+    return Key(dotted, 0, float(start), FMU_RULES.get(dotted, _rule(schema)))
+
+
+def scenario_keys() -> tuple[Key, ...]:
+    """Every key of [controller] and [trajectory] over the shipped laws and kinds, in order."""
+    from controller.laws.registry import SHIPPED, law_name
+    from controller.trajectories import KINDS
+
+    tables = [("controller", cls.Config, tuple(law_name(c) for c in SHIPPED)) for cls in SHIPPED]
+    tables += [("trajectory", cls, tuple(KINDS)) for cls in KINDS.values()]
+    keys: dict[str, Key] = {}
+    for section, model, names in tables:
+        for name, schema in model.model_json_schema(by_alias=True)["properties"].items():
+            key = _key(section, name, schema, names)
+            if keys.setdefault(key.name, key) != key:
+                raise ValueError(f"{key.name}: two tables give it different types or defaults")
+    return tuple(keys.values())
 
 
 def _parameters() -> list[FmuVariable]:
-    P = "parameter"
-    rows = [
-        FmuVariable("controller.law", P, "law", "the control law", start="fuzzy",
-                    choices=("robust", "adaptive", "fuzzy")),
-        FmuVariable("controller.form", P, "form", "form of the robust term (eq. 37)", start="norm",
-                    choices=("norm", "elementwise")),
-        FmuVariable("controller.friction_gain", P, "friction_gain",
-                    "friction gain beta^2 alpha (eq13) or beta^2 alpha^2 (eq21)", start="eq13",
-                    choices=("eq13", "eq21")),
-        FmuVariable("trajectory.kind", P, "trajectory_kind", "kind of desired trajectory",
-                    start="cosine", choices=("cosine",)),
-        FmuVariable("run.period", P, "period", "control period = communication step", unit="s",
-                    start=1e-4, rule="positive"),
-        FmuVariable("plant.g", P, "g", "gravity the law's model assumes", unit="m/s2", start=9.81,
-                    rule="finite"),
-    ]
-    rows += _pair("controller.Lambda", "Lambda", "1/s", (30.0, 30.0), "positive", "Lambda")
-    rows += _pair("controller.K", "K", "N.m.s/rad", (60.0, 60.0), "positive", "K")
-    rows += [
-        FmuVariable("controller.eps_p", P, "eps_p", "boundary layer of the robust term", start=0.01,
-                    rule="positive"),
-        FmuVariable("controller.eps_d", P, "eps_d", "boundary layer of u_d", start=0.01,
-                    rule="positive"),
-    ]
-    rows += [FmuVariable(f"controller.pi0[{i + 1}]", P, f"pi0[{i}]", f"nominal parameter pi0_{i + 1}",
-                         start=float(PI0[i]), rule="finite") for i in range(6)]
-    rows += [FmuVariable(f"controller.rho[{i + 1}]", P, f"rho[{i}]", f"uncertainty bound rho_{i + 1}",
-                         start=float(RHO[i]), rule="non_negative") for i in range(6)]
-    rows += [
-        FmuVariable("controller.alpha", P, "alpha", "fixed gain alpha (law adaptive)", start=100.0,
-                    rule="non_negative"),
-        FmuVariable("controller.beta", P, "beta", "fixed gain beta (law adaptive)", start=10.0,
-                    rule="finite"),
-        FmuVariable("controller.lambda", P, "lambda", "fixed gain lambda (law adaptive)", start=-40.0,
-                    rule="finite"),
-        FmuVariable("controller.b1", P, "b1", "fixed gain b1 (law adaptive)", start=120.0,
-                    rule="non_negative"),
-        FmuVariable("controller.schedule_period", P, "schedule_period",
-                    "re-evaluate the fuzzy gains this often; 0: every control step", unit="s",
-                    start=0.0, rule="non_negative"),
-    ]
-    rows += _pair("trajectory.amplitude", "amplitude", "rad", (1.5, 1.5), "finite", "amplitude")
-    rows += _pair("trajectory.frequency", "frequency", "rad/s", (1.0, 1.0), "finite", "frequency")
-    rows += _pair("trajectory.offset", "offset", "rad", (-1.5, -1.5), "finite", "offset")
+    rows = [FmuVariable("run.period", "parameter", "parameters.run_period",
+                        "control period = the communication step", "s", 1e-4, "positive"),
+            FmuVariable("plant.g", "parameter", "parameters.plant_g",
+                        "gravity of the law's model of the arm", "m/s2", 9.81, "finite")]
+    for key in scenario_keys():
+        unit = UNITS.get(key.name.split(".")[1])
+        what = f"scenario key {key.name}"
+        if key.choices:
+            rows.append(FmuVariable(key.name, "parameter", f"parameters.{key.member}",
+                                    f"{what}: one of {', '.join(key.choices)}", start=key.start,
+                                    choices=key.choices))
+        elif key.size:
+            rows += [FmuVariable(f"{key.name}[{i + 1}]", "parameter", f"parameters.{key.member}[{i}]",
+                                 f"{what}, element {i + 1}", unit, key.start[i], key.rule)
+                     for i in range(key.size)]
+        else:
+            rows.append(FmuVariable(key.name, "parameter", f"parameters.{key.member}", what, unit,
+                                    key.start, key.rule))
     return rows
 
 
 def variables() -> tuple[FmuVariable, ...]:
     """Every variable in value-reference order: time, inputs, outputs, parameters."""
-    return tuple([FmuVariable("time", "independent", "time", "simulation time", unit="s")]
-                 + [FmuVariable(n, "input", f"{n[:-1]}[{int(n[-1]) - 1}]", d, unit=u, start=0.0,
-                                rule="finite") for n, u, d in INPUTS]
-                 + _outputs() + _parameters())
+    inputs = [FmuVariable(n, "input", f"{n[:-1]}[{int(n[-1]) - 1}]", d, u, 0.0, "finite") for n, u, d in INPUTS]
+    outputs = [FmuVariable(n, "output", f"out.tau[{i}]", TABLE.by_name[n].description, TABLE.by_name[n].unit,
+                           depends_on=FEEDTHROUGH.get(n, ())) for i, n in enumerate(TABLE.torque)]
+    outputs += [FmuVariable(n, "output", f"out.signals[SIG_{n}]", TABLE.by_name[n].description,
+                            None if TABLE.by_name[n].unit == "-" else TABLE.by_name[n].unit,
+                            depends_on=FEEDTHROUGH.get(n, ())) for n in TABLE.law]
+    return tuple([FmuVariable("time", "independent", "time", "simulation time", "s")]
+                 + inputs + outputs + _parameters())
 
 
 def parameter_values(scenario) -> dict[str, float | str]:
-    """The FMU parameters that carry a scenario's [controller], [trajectory], run.period and g."""
-    c, tr = scenario.controller, scenario.trajectory
-    values: dict[str, float | str] = {
-        "controller.law": c.law, "controller.form": c.form, "trajectory.kind": tr.kind,
-        "run.period": scenario.run.period, "plant.g": scenario.plant.resolved()["g"],
-        "controller.eps_p": c.eps_p,
-    }
-    if c.law != "robust":
-        values.update({"controller.eps_d": c.eps_d, "controller.friction_gain": c.friction_gain})
-    if c.law == "adaptive":
-        values.update({"controller.alpha": c.alpha, "controller.beta": c.beta,
-                       "controller.lambda": c.lam, "controller.b1": c.b1})
-    if c.law == "fuzzy" and c.schedule_period is not None:
-        values["controller.schedule_period"] = c.schedule_period
-    for key, pair in (("controller.Lambda", c.Lambda), ("controller.K", c.K),
-                      ("trajectory.amplitude", tr.amplitude), ("trajectory.frequency", tr.frequency),
-                      ("trajectory.offset", tr.offset)):
-        values.update({f"{key}[{i + 1}]": float(v) for i, v in enumerate(pair)})
-    for key, six in (("controller.pi0", PI0 if c.pi0 is None else c.pi0),
-                     ("controller.rho", RHO if c.rho is None else c.rho)):
-        values.update({f"{key}[{i + 1}]": float(v) for i, v in enumerate(six)})
+    """The FMU parameters that carry a scenario: its [controller] and [trajectory] keys (with
+    the FMU's start where the scenario leaves one at None), run.period and the plant's g."""
+    values: dict[str, float | str] = {"run.period": scenario.run.period,
+                                      "plant.g": scenario.plant.resolved()["g"]}
+    tables = {"controller": scenario.controller.model_dump(by_alias=True),
+              "trajectory": scenario.trajectory.model_dump(by_alias=True)}
+    for key in scenario_keys():
+        section, name = key.name.split(".")
+        if name not in tables[section]:
+            continue  # a key of another law or kind: the FMU keeps its start value
+        value = tables[section][name]
+        if value is None:
+            value = FMU_STARTS[key.name]
+        if key.choices:
+            values[key.name] = value
+        elif key.size:
+            items = value if isinstance(value, (list, tuple)) else [value] * key.size
+            values.update({f"{key.name}[{i + 1}]": float(v) for i, v in enumerate(items)})
+        else:
+            values[key.name] = float(value)
     return values

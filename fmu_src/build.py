@@ -198,13 +198,22 @@ def _newest_source_mtime() -> float:
                if p.is_file() and "__pycache__" not in p.parts)
 
 
-def ensure_fmu(version: int = 2, build_dir: Path | str | None = None) -> Path:
+def ensure_fmu(version: int = 2, build_dir: Path | str | None = None, model: str = MODEL_IDENTIFIER) -> Path:
     """Return the FMU of ``version`` under ``build_dir`` (default: `default_build_dir()`, the same from any
-    current directory), building it when missing or older than fmu_src/."""
+    current directory), building it when missing or older than fmu_src/. `model`: ``TwoLinkArm`` (the
+    plant) or ``ArmController`` (the controller, fmu_src/controller_build.py)."""
+    from fmu_src import controller_build
+
     build_dir = default_build_dir() if build_dir is None else Path(build_dir)
-    target = fmu_path(version, build_dir)
+    build = {MODEL_IDENTIFIER: (fmu_path, lambda: build_fmus((version,), build_dir)),
+             controller_build.MODEL_IDENTIFIER: (controller_build.fmu_path,
+                                                 lambda: controller_build.build_controller_fmu(version, build_dir))}
+    if model not in build:
+        raise ValueError(f"model must be one of {tuple(build)}, not {model!r}")
+    where, make = build[model]
+    target = where(version, build_dir)
     if not target.is_file() or target.stat().st_mtime < _newest_source_mtime():
-        build_fmus((version,), build_dir)
+        make()
     return target
 
 
@@ -216,7 +225,8 @@ def main(argv: list[str] | None = None) -> int:
     from controller.cli_common import command_parser
     from controller.errors import InputError
 
-    parser = command_parser("build-fmu", "Build the TwoLinkArm plant FMUs into DIR/fmi2 and DIR/fmi3.", EXIT_CODES)
+    parser = command_parser("build-fmu", "Build the TwoLinkArm plant and ArmController controller FMUs into "
+                            "DIR/fmi2 and DIR/fmi3.", EXIT_CODES)
     parser.add_argument("--fmi", choices=("2", "3", "all"), default="all", help="FMI version to build (default: all)")
     parser.add_argument("--out", default=None, metavar="DIR",
                         help=f"build folder (default: {default_build_dir()})")
@@ -224,14 +234,17 @@ def main(argv: list[str] | None = None) -> int:
     versions = VERSIONS if args.fmi == "all" else (int(args.fmi),)
     out = default_build_dir() if args.out is None else Path(args.out)
     try:
-        built = build_fmus(versions, out)
+        from fmu_src.controller_build import build_controller_fmu
+
+        built = [(v, p) for v, p in build_fmus(versions, out).items()]
+        built += [(v, build_controller_fmu(v, out)) for v in versions]
     except BuildError as error:
         print(f"build-fmu: {error}", file=sys.stderr)
         return 1
     except OSError as error:
         print(InputError(error.filename or out, "--out", error.strerror or str(error)), file=sys.stderr)
         return 2
-    for version, path in built.items():
+    for version, path in built:
         print(f"FMI {version}.0: {path}")
     return 0
 

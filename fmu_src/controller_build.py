@@ -15,9 +15,10 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from fmu_src.build import (CFLAGS, SOURCE_DIR, VERSIONS, ZIP_DATE, BuildError, binary_dir,
-                           fmi_headers_dir, package_version)
-from fmu_src.controller_sources import CONTROLLER_DIR, MODEL_IDENTIFIER, model_description
+from fmu_src.build import (CFLAGS, SOURCE_DIR, VERSIONS, ZIP_DATE, BuildError, _create_aside, binary_dir,
+                           default_build_dir, fmi_headers_dir, package_version)
+from fmu_src.controller_sources import (CONTROLLER_DIR, MODEL_IDENTIFIER, documentation_html,
+                                        model_description, variables_h)
 
 SHARED = ("fmi2_wrapper.c", "fmi3_wrapper.c", "instance.h")
 MODEL_SOURCES = ("model.c", "law.c")
@@ -55,15 +56,20 @@ def build_description() -> str:
 """
 
 
-def fmu_path(version: int, build_dir: Path | str = Path("build")) -> Path:
-    return Path(build_dir) / f"fmi{version}" / f"{MODEL_IDENTIFIER}.fmu"
+def fmu_path(version: int, build_dir: Path | str | None = None) -> Path:
+    """``build_dir/fmi{version}/ArmController.fmu``, beside the plant (default: `default_build_dir()`)."""
+    return Path(default_build_dir() if build_dir is None else build_dir) / f"fmi{version}" / f"{MODEL_IDENTIFIER}.fmu"
 
 
-def build_controller_fmu(version: int, build_dir: Path | str = Path("build")) -> Path:
+def build_controller_fmu(version: int, build_dir: Path | str | None = None) -> Path:
+    """Build ``build_dir/fmi{version}/ArmController.fmu``; return its path."""
     if version not in VERSIONS:
         raise ValueError(f"FMI version must be one of {VERSIONS}, not {version!r}")
     if shutil.which("gcc") is None:
         raise BuildError("C compiler 'gcc' not found on PATH")
+    if (CONTROLLER_DIR / "variables.h").read_text() != variables_h():
+        raise BuildError(f"{CONTROLLER_DIR / 'variables.h'}: out of date with controller/controller_fmu.py; "
+                         "run python -m fmu_src.controller_sources")
     target = fmu_path(version, build_dir)
     target.parent.mkdir(parents=True, exist_ok=True)
     files = source_files(version)
@@ -80,8 +86,7 @@ def build_controller_fmu(version: int, build_dir: Path | str = Path("build")) ->
         if done.returncode != 0:
             raise BuildError(f"compiling the {MODEL_IDENTIFIER} FMI {version} binary failed:\n"
                              f"{' '.join(command)}\n{done.stderr}")
-        fd, aside = tempfile.mkstemp(prefix=f".{MODEL_IDENTIFIER}.", suffix=".fmu.part", dir=target.parent)
-        os.close(fd)
+        aside = _create_aside(target.parent)
         try:
             with zipfile.ZipFile(aside, "w") as zf:
                 def add(name: str, data: bytes, executable: bool = False) -> None:
@@ -96,6 +101,7 @@ def build_controller_fmu(version: int, build_dir: Path | str = Path("build")) ->
                     add(f"sources/{name}", (src / name).read_bytes())
                 if version == 3:
                     add("sources/buildDescription.xml", build_description().encode())
+                add("documentation/index.html", documentation_html().encode())
             os.replace(aside, target)
         finally:
             if os.path.exists(aside):

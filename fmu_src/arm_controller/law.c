@@ -200,34 +200,34 @@ void law_reset(const LawParameters *p, LawState *s)
 void law_evaluate(const LawParameters *p, const LawState *s, const double q[2], const double dq[2],
                   const Desired *d, LawOutputs *out)
 {
+    double *sig = out->signals, gains[4];
     RobustPart r;
     int i;
     robust_part(p, q, dq, d, &r);
-    out->qd[0] = d->q[0];
-    out->qd[1] = d->q[1];
-    out->e[0] = r.e[0];
-    out->e[1] = r.e[1];
+    for (i = 0; i < SIG_COUNT; i++) sig[i] = NAN;  /* NaN where the law has no such signal */
+    sig[SIG_qd1] = d->q[0];
+    sig[SIG_qd2] = d->q[1];
+    sig[SIG_e1] = r.e[0];
+    sig[SIG_e2] = r.e[1];
+    out->dx[0] = out->dx[1] = out->dx[2] = 0.0;
     if (p->law == LAW_ROBUST) { /* tau = Y (pi0 + u) - K sigma (eq. 36) */
         out->tau[0] = r.yth[0] - p->K[0] * r.s[0];
         out->tau[1] = r.yth[1] - p->K[1] * r.s[1];
-        for (i = 0; i < 4; i++) out->gains[i] = NAN;
-        out->omega_hat = out->f_hat[0] = out->f_hat[1] = out->d_hat[0] = out->d_hat[1] = NAN;
-        out->dx[0] = out->dx[1] = out->dx[2] = 0.0;
         return;
     }
     if (p->law == LAW_ADAPTIVE) {
-        out->gains[0] = p->alpha;
-        out->gains[1] = p->beta;
-        out->gains[2] = p->lambda;
-        out->gains[3] = p->b1;
+        gains[0] = p->alpha;
+        gains[1] = p->beta;
+        gains[2] = p->lambda;
+        gains[3] = p->b1;
     } else if (s->step_index % p->steps_per_schedule == 0) {
-        fuzzy_gains(p, q[0] - d->q[0], q[1] - d->q[1], out->gains);
+        fuzzy_gains(p, q[0] - d->q[0], q[1] - d->q[1], gains);
     } else {
-        for (i = 0; i < 4; i++) out->gains[i] = s->held_gains[i];
+        for (i = 0; i < 4; i++) gains[i] = s->held_gains[i];
     }
     {
         /* the proposed law (eq. 8, 13, 14; docs/paper.md §5) from the state x_k */
-        const double alpha = out->gains[0], beta = out->gains[1], lam = out->gains[2], b1 = out->gains[3];
+        const double alpha = gains[0], beta = gains[1], lam = gains[2], b1 = gains[3];
         const double gain_f = p->gain_squared ? beta * beta * alpha * alpha  /* eq. 21 (§A3) */
                                               : beta * beta * alpha;         /* eq. 13 */
         const double z1 = alpha * s->x[0], z2 = alpha * s->x[1];
@@ -239,11 +239,15 @@ void law_evaluate(const LawParameters *p, const LawState *s, const double q[2], 
         const double ud1 = k * r.s[0], ud2 = k * r.s[1];
         out->tau[0] = r.yth[0] - fh1 + dh1 + ud1 - p->K[0] * r.s[0];
         out->tau[1] = r.yth[1] - fh2 + dh2 + ud2 - p->K[1] * r.s[1];
-        out->omega_hat = s->x[2];
-        out->f_hat[0] = fh1;
-        out->f_hat[1] = fh2;
-        out->d_hat[0] = dh1;
-        out->d_hat[1] = dh2;
+        sig[SIG_alpha] = alpha;
+        sig[SIG_beta] = beta;
+        sig[SIG_lambda] = lam;
+        sig[SIG_b1] = b1;
+        sig[SIG_omega_hat] = s->x[2];
+        sig[SIG_f_hat1] = fh1;
+        sig[SIG_f_hat2] = fh2;
+        sig[SIG_d_hat1] = dh1;
+        sig[SIG_d_hat2] = dh2;
         /* dx/dt = (sigma1, sigma2, b1 ||sigma||) */
         out->dx[0] = r.s[0];
         out->dx[1] = r.s[1];
@@ -254,12 +258,14 @@ void law_evaluate(const LawParameters *p, const LawState *s, const double q[2], 
 void law_commit(const LawParameters *p, LawState *s, const LawOutputs *out)
 {
     const double h = p->period;
-    int i;
     if (p->law != LAW_ROBUST) {
         s->x[0] += h * out->dx[0];
         s->x[1] += h * out->dx[1];
         s->x[2] += h * out->dx[2];
-        for (i = 0; i < 4; i++) s->held_gains[i] = out->gains[i];
+        s->held_gains[0] = out->signals[SIG_alpha];
+        s->held_gains[1] = out->signals[SIG_beta];
+        s->held_gains[2] = out->signals[SIG_lambda];
+        s->held_gains[3] = out->signals[SIG_b1];
     }
     s->step_index++;
 }

@@ -11,6 +11,8 @@
 #define LAW_ADAPTIVE 1
 #define LAW_FUZZY 2
 
+#include "variables.h"  /* SIG_*: the logged signals */
+
 #define FUZZY_SETS 8
 #define FUZZY_OUTPUTS 4
 
@@ -49,7 +51,7 @@ typedef struct {
  * set the inputs and read the outputs any number of times within a step. */
 typedef struct {
     double tau[2];
-    double qd[2], e[2], gains[4], omega_hat, f_hat[2], d_hat[2];
+    double signals[SIG_COUNT];  /* by the names of controller/signals.py: signals[SIG_e1] */
     double dx[3];
 } LawOutputs;
 

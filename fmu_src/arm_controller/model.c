@@ -2,7 +2,6 @@
 #include <stdio.h>
 #include <string.h>
 #include "model.h"
-#include "variables.h"
 
 typedef enum { RULE_NONE, RULE_FINITE, RULE_POSITIVE, RULE_NON_NEGATIVE } Rule;
 
@@ -49,15 +48,38 @@ static char *string_field(Model *m, const Variable *v) { return (char *)m + v->o
 
 /* --- the desired trajectory (docs/paper.md §6) ------------------------------------------- */
 
+#define KIND_COSINE 1   /* positions in TRAJECTORY_KIND_CHOICES */
+#define KIND_QUINTIC 2
+
+static int choice_index(const char *choices, const char *value);
+
+static void quintic_joint(double t, double q0, double q1, double T, double *q, double *dq, double *ddq) {
+    double s, d;
+    if (t <= 0.0) { *q = q0; *dq = 0.0; *ddq = 0.0; return; }
+    if (t >= T) { *q = q1; *dq = 0.0; *ddq = 0.0; return; }
+    s = t / T;
+    d = q1 - q0;
+    *q = q0 + d * (s * s * s) * (10.0 + s * (-15.0 + s * 6.0));
+    *dq = d / T * (s * s) * (30.0 + s * (-60.0 + s * 30.0));
+    *ddq = d / (T * T) * s * (60.0 + s * (-180.0 + s * 120.0));
+}
+
+/* The expressions of controller/trajectories/, in their order, so the same doubles. */
 static void desired(const Model *m, double t, Desired *d) {
-    /* qd_i = a_i cos(w_i t) + c_i: the expressions of controller/trajectory.py, so the same doubles */
+    const Parameters *p = &m->parameters;
     int i;
     for (i = 0; i < 2; i++) {
-        const double a = m->amplitude[i], w = m->frequency[i], c = m->offset[i];
-        const double cs = cos(w * t), sn = sin(w * t);
-        d->q[i] = a * cs + c;
-        d->dq[i] = -a * w * sn;
-        d->ddq[i] = -a * w * w * cs;
+        if (m->trajectory_kind == KIND_QUINTIC) {
+            quintic_joint(t, p->trajectory_start[i], p->trajectory_end[i], p->trajectory_duration[i],
+                          &d->q[i], &d->dq[i], &d->ddq[i]);
+        } else { /* qd_i = a_i cos(w_i t) + c_i */
+            const double a = p->trajectory_amplitude[i], w = p->trajectory_frequency[i];
+            const double c = p->trajectory_offset[i];
+            const double cs = cos(w * t), sn = sin(w * t);
+            d->q[i] = a * cs + c;
+            d->dq[i] = -a * w * sn;
+            d->ddq[i] = -a * w * w * cs;
+        }
     }
 }
 
@@ -110,9 +132,7 @@ void model_set_defaults(Model *m) {
     STRING_VARIABLES(STRING_START)
     /* no outputs before initialisation */
     m->out.tau[0] = m->out.tau[1] = NAN;
-    m->out.qd[0] = m->out.qd[1] = m->out.e[0] = m->out.e[1] = NAN;
-    for (i = 0; i < 4; i++) m->out.gains[i] = NAN;
-    m->out.omega_hat = m->out.f_hat[0] = m->out.f_hat[1] = m->out.d_hat[0] = m->out.d_hat[1] = NAN;
+    for (i = 0; i < SIG_COUNT; i++) m->out.signals[i] = NAN;
 }
 
 /* 1-based position of value in "a|b|c", or 0 */
@@ -163,39 +183,42 @@ int model_check_parameters(const Model *m, char *msg, size_t msg_size) {
             }
         }
     }
-    if (m->schedule_period != 0 && !whole_steps(m->schedule_period, m->period)) {
+    if (m->parameters.controller_schedule_period != 0
+        && !whole_steps(m->parameters.controller_schedule_period, m->parameters.run_period)) {
         snprintf(msg, msg_size, "parameter controller.schedule_period = %g: must be 0 (every step) or a whole "
-                 "multiple of run.period = %g", m->schedule_period, m->period);
+                 "multiple of run.period = %g", m->parameters.controller_schedule_period, m->parameters.run_period);
         return -1;
     }
     return 0;
 }
 
 void model_initialize(Model *m, double t0) {
+    const Parameters *q = &m->parameters;
     LawParameters *p = &m->law_parameters;
     int i, j, o;
-    p->law = choice_index(LAW_CHOICES, m->law) - 1;        /* LAW_ROBUST, LAW_ADAPTIVE, LAW_FUZZY */
-    p->elementwise = strcmp(m->form, "elementwise") == 0;
-    p->gain_squared = strcmp(m->friction_gain, "eq21") == 0;
+    p->law = choice_index(CONTROLLER_LAW_CHOICES, q->controller_law) - 1;  /* LAW_ROBUST, LAW_ADAPTIVE, LAW_FUZZY */
+    p->elementwise = strcmp(q->controller_form, "elementwise") == 0;
+    p->gain_squared = strcmp(q->controller_friction_gain, "eq21") == 0;
+    m->trajectory_kind = choice_index(TRAJECTORY_KIND_CHOICES, q->trajectory_kind);
     for (i = 0; i < 2; i++) {
-        p->Lambda[i] = m->Lambda[i];
-        p->K[i] = m->K[i];
+        p->Lambda[i] = q->controller_Lambda[i];
+        p->K[i] = q->controller_K[i];
     }
     for (i = 0; i < 6; i++) {
-        p->pi0[i] = m->pi0[i];
-        p->rho[i] = m->rho[i];
-        p->eps_p[i] = m->eps_p;
+        p->pi0[i] = q->controller_pi0[i];
+        p->rho[i] = q->controller_rho[i];
+        p->eps_p[i] = q->controller_eps_p[i];
     }
     /* ||rho|| summed in index order, as the Python law does */
-    p->rho_norm = sqrt(m->rho[0] * m->rho[0] + m->rho[1] * m->rho[1] + m->rho[2] * m->rho[2]
-                       + m->rho[3] * m->rho[3] + m->rho[4] * m->rho[4] + m->rho[5] * m->rho[5]);
-    p->eps_d = m->eps_d;
-    p->g = m->g;
-    p->period = m->period;
-    p->alpha = m->alpha;
-    p->beta = m->beta;
-    p->lambda = m->lambda;
-    p->b1 = m->b1;
+    p->rho_norm = sqrt(p->rho[0] * p->rho[0] + p->rho[1] * p->rho[1] + p->rho[2] * p->rho[2]
+                       + p->rho[3] * p->rho[3] + p->rho[4] * p->rho[4] + p->rho[5] * p->rho[5]);
+    p->eps_d = q->controller_eps_d;
+    p->g = q->plant_g;
+    p->period = q->run_period;
+    p->alpha = q->controller_alpha;
+    p->beta = q->controller_beta;
+    p->lambda = q->controller_lambda;
+    p->b1 = q->controller_b1;
     for (i = 0; i < FUZZY_SETS; i++)
         for (j = 0; j < FUZZY_SETS; j++)
             for (o = 0; o < FUZZY_OUTPUTS; o++) p->rules[i][j][o] = FUZZY_RULES[i][j][o];
@@ -206,7 +229,8 @@ void model_initialize(Model *m, double t0) {
         p->out_width[o] = FUZZY_OUTPUT_WIDTH[o];
         p->out_cells[o] = FUZZY_OUTPUT_CELLS;
     }
-    p->steps_per_schedule = m->schedule_period == 0 ? 1 : (int)whole_steps(m->schedule_period, m->period);
+    p->steps_per_schedule = q->controller_schedule_period == 0
+                            ? 1 : (int)whole_steps(q->controller_schedule_period, q->run_period);
     law_reset(p, &m->law_state);
     m->start_time = t0;
     m->time = t0;
@@ -218,15 +242,16 @@ double model_time(const Model *m) { return m->time; }
 
 int model_do_step(Model *m, double t, double h, char *msg, size_t msg_size) {
     (void)t; /* checked against the FMU's time by the caller */
-    if (fabs(h - m->period) > 1e-9 * m->period) {
+    const double period = m->parameters.run_period;
+    if (fabs(h - period) > 1e-9 * period) {
         snprintf(msg, msg_size, "communicationStepSize = %.17g differs from run.period = %.17g "
-                 "(the control period is the communication step)", h, m->period);
+                 "(the control period is the communication step)", h, period);
         return -1;
     }
     if (!(m->outputs_valid && m->outputs_step == m->law_state.step_index)) evaluate(m);
     law_commit(&m->law_parameters, &m->law_state, &m->out);
     /* t_k = t0 + k T, counted, never summed */
-    m->time = m->start_time + (double)m->law_state.step_index * m->period;
+    m->time = m->start_time + (double)m->law_state.step_index * period;
     /* the outputs stay those of the last measurement until the next one is set */
     return 0;
 }

@@ -11,19 +11,15 @@
 #include "config.h"
 #include "law.h"
 
-#define STRING_VALUE_SIZE 16 /* room for a string parameter's value ("elementwise" and a NUL) */
-
 typedef struct {
     /* inputs: the measured joint state at t_k */
     double q[2], dq[2];
-    /* parameters, as named in a scenario file (variables.h) */
-    char law[STRING_VALUE_SIZE], form[STRING_VALUE_SIZE], friction_gain[STRING_VALUE_SIZE], trajectory_kind[STRING_VALUE_SIZE];
-    double period, g, Lambda[2], K[2], eps_p, eps_d, pi0[6], rho[6];
-    double alpha, beta, lambda, b1, schedule_period;
-    double amplitude[2], frequency[2], offset[2];
+    /* parameters, named as the scenario keys they are (variables.h) */
+    Parameters parameters;
     /* derived at initialisation, and the law's state */
     LawParameters law_parameters;
     LawState law_state;
+    int trajectory_kind;   /* KIND_COSINE or KIND_QUINTIC (model.c) */
     /* the law's response to the last measurement set: the outputs of step outputs_step. Setting
      * an input makes them stale; they are evaluated again when read or when the step ends. */
     LawOutputs out;

@@ -2,6 +2,52 @@
 #ifndef ARM_CONTROLLER_VARIABLES_H
 #define ARM_CONTROLLER_VARIABLES_H
 
+#define STRING_VALUE_SIZE 16 /* room for a string parameter's value and its NUL */
+
+/* The law's logged signals (controller/signals.py), as indices of LawOutputs.signals */
+typedef enum {
+    SIG_qd1,
+    SIG_qd2,
+    SIG_e1,
+    SIG_e2,
+    SIG_alpha,
+    SIG_beta,
+    SIG_lambda,
+    SIG_b1,
+    SIG_omega_hat,
+    SIG_f_hat1,
+    SIG_f_hat2,
+    SIG_d_hat1,
+    SIG_d_hat2,
+    SIG_COUNT
+} Signal;
+
+/* The parameters: run.period, plant.g and the keys of [controller] and [trajectory] */
+typedef struct {
+    double run_period, plant_g;
+    char controller_law[STRING_VALUE_SIZE];
+    double controller_Lambda[2];
+    double controller_K[2];
+    char controller_form[STRING_VALUE_SIZE];
+    double controller_eps_p[6];
+    double controller_pi0[6];
+    double controller_rho[6];
+    double controller_eps_d;
+    char controller_friction_gain[STRING_VALUE_SIZE];
+    double controller_alpha;
+    double controller_beta;
+    double controller_lambda;
+    double controller_b1;
+    double controller_schedule_period;
+    char trajectory_kind[STRING_VALUE_SIZE];
+    double trajectory_amplitude[2];
+    double trajectory_frequency[2];
+    double trajectory_offset[2];
+    double trajectory_start[2];
+    double trajectory_end[2];
+    double trajectory_duration[2];
+} Parameters;
+
 typedef enum {
     VR_time = 0,
     VR_q1 = 1,
@@ -23,41 +69,52 @@ typedef enum {
     VR_f_hat2 = 17,
     VR_d_hat1 = 18,
     VR_d_hat2 = 19,
-    VR_controller_law = 20,
-    VR_controller_form = 21,
-    VR_controller_friction_gain = 22,
-    VR_trajectory_kind = 23,
-    VR_run_period = 24,
-    VR_plant_g = 25,
-    VR_controller_Lambda_1 = 26,
-    VR_controller_Lambda_2 = 27,
-    VR_controller_K_1 = 28,
-    VR_controller_K_2 = 29,
-    VR_controller_eps_p = 30,
-    VR_controller_eps_d = 31,
-    VR_controller_pi0_1 = 32,
-    VR_controller_pi0_2 = 33,
-    VR_controller_pi0_3 = 34,
-    VR_controller_pi0_4 = 35,
-    VR_controller_pi0_5 = 36,
-    VR_controller_pi0_6 = 37,
-    VR_controller_rho_1 = 38,
-    VR_controller_rho_2 = 39,
-    VR_controller_rho_3 = 40,
-    VR_controller_rho_4 = 41,
-    VR_controller_rho_5 = 42,
-    VR_controller_rho_6 = 43,
-    VR_controller_alpha = 44,
-    VR_controller_beta = 45,
-    VR_controller_lambda = 46,
-    VR_controller_b1 = 47,
-    VR_controller_schedule_period = 48,
-    VR_trajectory_amplitude_1 = 49,
-    VR_trajectory_amplitude_2 = 50,
-    VR_trajectory_frequency_1 = 51,
-    VR_trajectory_frequency_2 = 52,
-    VR_trajectory_offset_1 = 53,
-    VR_trajectory_offset_2 = 54,
+    VR_run_period = 20,
+    VR_plant_g = 21,
+    VR_controller_law = 22,
+    VR_controller_Lambda_1 = 23,
+    VR_controller_Lambda_2 = 24,
+    VR_controller_K_1 = 25,
+    VR_controller_K_2 = 26,
+    VR_controller_form = 27,
+    VR_controller_eps_p_1 = 28,
+    VR_controller_eps_p_2 = 29,
+    VR_controller_eps_p_3 = 30,
+    VR_controller_eps_p_4 = 31,
+    VR_controller_eps_p_5 = 32,
+    VR_controller_eps_p_6 = 33,
+    VR_controller_pi0_1 = 34,
+    VR_controller_pi0_2 = 35,
+    VR_controller_pi0_3 = 36,
+    VR_controller_pi0_4 = 37,
+    VR_controller_pi0_5 = 38,
+    VR_controller_pi0_6 = 39,
+    VR_controller_rho_1 = 40,
+    VR_controller_rho_2 = 41,
+    VR_controller_rho_3 = 42,
+    VR_controller_rho_4 = 43,
+    VR_controller_rho_5 = 44,
+    VR_controller_rho_6 = 45,
+    VR_controller_eps_d = 46,
+    VR_controller_friction_gain = 47,
+    VR_controller_alpha = 48,
+    VR_controller_beta = 49,
+    VR_controller_lambda = 50,
+    VR_controller_b1 = 51,
+    VR_controller_schedule_period = 52,
+    VR_trajectory_kind = 53,
+    VR_trajectory_amplitude_1 = 54,
+    VR_trajectory_amplitude_2 = 55,
+    VR_trajectory_frequency_1 = 56,
+    VR_trajectory_frequency_2 = 57,
+    VR_trajectory_offset_1 = 58,
+    VR_trajectory_offset_2 = 59,
+    VR_trajectory_start_1 = 60,
+    VR_trajectory_start_2 = 61,
+    VR_trajectory_end_1 = 62,
+    VR_trajectory_end_2 = 63,
+    VR_trajectory_duration_1 = 64,
+    VR_trajectory_duration_2 = 65,
     VR_COUNT
 } ValueReference;
 
@@ -70,59 +127,73 @@ typedef enum {
     X(VR_dq2, "dq2", VAR_INPUT, dq[1], 0.0, RULE_FINITE) \
     X(VR_tau1, "tau1", VAR_OUTPUT, out.tau[0], 0.0, RULE_NONE) \
     X(VR_tau2, "tau2", VAR_OUTPUT, out.tau[1], 0.0, RULE_NONE) \
-    X(VR_qd1, "qd1", VAR_OUTPUT, out.qd[0], 0.0, RULE_NONE) \
-    X(VR_qd2, "qd2", VAR_OUTPUT, out.qd[1], 0.0, RULE_NONE) \
-    X(VR_e1, "e1", VAR_OUTPUT, out.e[0], 0.0, RULE_NONE) \
-    X(VR_e2, "e2", VAR_OUTPUT, out.e[1], 0.0, RULE_NONE) \
-    X(VR_alpha, "alpha", VAR_OUTPUT, out.gains[0], 0.0, RULE_NONE) \
-    X(VR_beta, "beta", VAR_OUTPUT, out.gains[1], 0.0, RULE_NONE) \
-    X(VR_lambda, "lambda", VAR_OUTPUT, out.gains[2], 0.0, RULE_NONE) \
-    X(VR_b1, "b1", VAR_OUTPUT, out.gains[3], 0.0, RULE_NONE) \
-    X(VR_omega_hat, "omega_hat", VAR_OUTPUT, out.omega_hat, 0.0, RULE_NONE) \
-    X(VR_f_hat1, "f_hat1", VAR_OUTPUT, out.f_hat[0], 0.0, RULE_NONE) \
-    X(VR_f_hat2, "f_hat2", VAR_OUTPUT, out.f_hat[1], 0.0, RULE_NONE) \
-    X(VR_d_hat1, "d_hat1", VAR_OUTPUT, out.d_hat[0], 0.0, RULE_NONE) \
-    X(VR_d_hat2, "d_hat2", VAR_OUTPUT, out.d_hat[1], 0.0, RULE_NONE) \
-    X(VR_run_period, "run.period", VAR_PARAMETER, period, 0.0001, RULE_POSITIVE) \
-    X(VR_plant_g, "plant.g", VAR_PARAMETER, g, 9.81, RULE_FINITE) \
-    X(VR_controller_Lambda_1, "controller.Lambda[1]", VAR_PARAMETER, Lambda[0], 30.0, RULE_POSITIVE) \
-    X(VR_controller_Lambda_2, "controller.Lambda[2]", VAR_PARAMETER, Lambda[1], 30.0, RULE_POSITIVE) \
-    X(VR_controller_K_1, "controller.K[1]", VAR_PARAMETER, K[0], 60.0, RULE_POSITIVE) \
-    X(VR_controller_K_2, "controller.K[2]", VAR_PARAMETER, K[1], 60.0, RULE_POSITIVE) \
-    X(VR_controller_eps_p, "controller.eps_p", VAR_PARAMETER, eps_p, 0.01, RULE_POSITIVE) \
-    X(VR_controller_eps_d, "controller.eps_d", VAR_PARAMETER, eps_d, 0.01, RULE_POSITIVE) \
-    X(VR_controller_pi0_1, "controller.pi0[1]", VAR_PARAMETER, pi0[0], 13.333333333333334, RULE_FINITE) \
-    X(VR_controller_pi0_2, "controller.pi0[2]", VAR_PARAMETER, pi0[1], 8.956666666666667, RULE_FINITE) \
-    X(VR_controller_pi0_3, "controller.pi0[3]", VAR_PARAMETER, pi0[2], 8.75, RULE_FINITE) \
-    X(VR_controller_pi0_4, "controller.pi0[4]", VAR_PARAMETER, pi0[3], 5.0, RULE_FINITE) \
-    X(VR_controller_pi0_5, "controller.pi0[5]", VAR_PARAMETER, pi0[4], 10.0, RULE_FINITE) \
-    X(VR_controller_pi0_6, "controller.pi0[6]", VAR_PARAMETER, pi0[5], 8.75, RULE_FINITE) \
-    X(VR_controller_rho_1, "controller.rho[1]", VAR_PARAMETER, rho[0], 5.0, RULE_NON_NEGATIVE) \
-    X(VR_controller_rho_2, "controller.rho[2]", VAR_PARAMETER, rho[1], 7.29, RULE_NON_NEGATIVE) \
-    X(VR_controller_rho_3, "controller.rho[3]", VAR_PARAMETER, rho[2], 6.25, RULE_NON_NEGATIVE) \
-    X(VR_controller_rho_4, "controller.rho[4]", VAR_PARAMETER, rho[3], 0.0, RULE_NON_NEGATIVE) \
-    X(VR_controller_rho_5, "controller.rho[5]", VAR_PARAMETER, rho[4], 5.0, RULE_NON_NEGATIVE) \
-    X(VR_controller_rho_6, "controller.rho[6]", VAR_PARAMETER, rho[5], 6.25, RULE_NON_NEGATIVE) \
-    X(VR_controller_alpha, "controller.alpha", VAR_PARAMETER, alpha, 100.0, RULE_NON_NEGATIVE) \
-    X(VR_controller_beta, "controller.beta", VAR_PARAMETER, beta, 10.0, RULE_FINITE) \
-    X(VR_controller_lambda, "controller.lambda", VAR_PARAMETER, lambda, -40.0, RULE_FINITE) \
-    X(VR_controller_b1, "controller.b1", VAR_PARAMETER, b1, 120.0, RULE_NON_NEGATIVE) \
-    X(VR_controller_schedule_period, "controller.schedule_period", VAR_PARAMETER, schedule_period, 0.0, RULE_NON_NEGATIVE) \
-    X(VR_trajectory_amplitude_1, "trajectory.amplitude[1]", VAR_PARAMETER, amplitude[0], 1.5, RULE_FINITE) \
-    X(VR_trajectory_amplitude_2, "trajectory.amplitude[2]", VAR_PARAMETER, amplitude[1], 1.5, RULE_FINITE) \
-    X(VR_trajectory_frequency_1, "trajectory.frequency[1]", VAR_PARAMETER, frequency[0], 1.0, RULE_FINITE) \
-    X(VR_trajectory_frequency_2, "trajectory.frequency[2]", VAR_PARAMETER, frequency[1], 1.0, RULE_FINITE) \
-    X(VR_trajectory_offset_1, "trajectory.offset[1]", VAR_PARAMETER, offset[0], -1.5, RULE_FINITE) \
-    X(VR_trajectory_offset_2, "trajectory.offset[2]", VAR_PARAMETER, offset[1], -1.5, RULE_FINITE) \
+    X(VR_qd1, "qd1", VAR_OUTPUT, out.signals[SIG_qd1], 0.0, RULE_NONE) \
+    X(VR_qd2, "qd2", VAR_OUTPUT, out.signals[SIG_qd2], 0.0, RULE_NONE) \
+    X(VR_e1, "e1", VAR_OUTPUT, out.signals[SIG_e1], 0.0, RULE_NONE) \
+    X(VR_e2, "e2", VAR_OUTPUT, out.signals[SIG_e2], 0.0, RULE_NONE) \
+    X(VR_alpha, "alpha", VAR_OUTPUT, out.signals[SIG_alpha], 0.0, RULE_NONE) \
+    X(VR_beta, "beta", VAR_OUTPUT, out.signals[SIG_beta], 0.0, RULE_NONE) \
+    X(VR_lambda, "lambda", VAR_OUTPUT, out.signals[SIG_lambda], 0.0, RULE_NONE) \
+    X(VR_b1, "b1", VAR_OUTPUT, out.signals[SIG_b1], 0.0, RULE_NONE) \
+    X(VR_omega_hat, "omega_hat", VAR_OUTPUT, out.signals[SIG_omega_hat], 0.0, RULE_NONE) \
+    X(VR_f_hat1, "f_hat1", VAR_OUTPUT, out.signals[SIG_f_hat1], 0.0, RULE_NONE) \
+    X(VR_f_hat2, "f_hat2", VAR_OUTPUT, out.signals[SIG_f_hat2], 0.0, RULE_NONE) \
+    X(VR_d_hat1, "d_hat1", VAR_OUTPUT, out.signals[SIG_d_hat1], 0.0, RULE_NONE) \
+    X(VR_d_hat2, "d_hat2", VAR_OUTPUT, out.signals[SIG_d_hat2], 0.0, RULE_NONE) \
+    X(VR_run_period, "run.period", VAR_PARAMETER, parameters.run_period, 0.0001, RULE_POSITIVE) \
+    X(VR_plant_g, "plant.g", VAR_PARAMETER, parameters.plant_g, 9.81, RULE_FINITE) \
+    X(VR_controller_Lambda_1, "controller.Lambda[1]", VAR_PARAMETER, parameters.controller_Lambda[0], 30.0, RULE_POSITIVE) \
+    X(VR_controller_Lambda_2, "controller.Lambda[2]", VAR_PARAMETER, parameters.controller_Lambda[1], 30.0, RULE_POSITIVE) \
+    X(VR_controller_K_1, "controller.K[1]", VAR_PARAMETER, parameters.controller_K[0], 60.0, RULE_POSITIVE) \
+    X(VR_controller_K_2, "controller.K[2]", VAR_PARAMETER, parameters.controller_K[1], 60.0, RULE_POSITIVE) \
+    X(VR_controller_eps_p_1, "controller.eps_p[1]", VAR_PARAMETER, parameters.controller_eps_p[0], 0.01, RULE_POSITIVE) \
+    X(VR_controller_eps_p_2, "controller.eps_p[2]", VAR_PARAMETER, parameters.controller_eps_p[1], 0.01, RULE_POSITIVE) \
+    X(VR_controller_eps_p_3, "controller.eps_p[3]", VAR_PARAMETER, parameters.controller_eps_p[2], 0.01, RULE_POSITIVE) \
+    X(VR_controller_eps_p_4, "controller.eps_p[4]", VAR_PARAMETER, parameters.controller_eps_p[3], 0.01, RULE_POSITIVE) \
+    X(VR_controller_eps_p_5, "controller.eps_p[5]", VAR_PARAMETER, parameters.controller_eps_p[4], 0.01, RULE_POSITIVE) \
+    X(VR_controller_eps_p_6, "controller.eps_p[6]", VAR_PARAMETER, parameters.controller_eps_p[5], 0.01, RULE_POSITIVE) \
+    X(VR_controller_pi0_1, "controller.pi0[1]", VAR_PARAMETER, parameters.controller_pi0[0], 13.333333333333334, RULE_FINITE) \
+    X(VR_controller_pi0_2, "controller.pi0[2]", VAR_PARAMETER, parameters.controller_pi0[1], 8.956666666666667, RULE_FINITE) \
+    X(VR_controller_pi0_3, "controller.pi0[3]", VAR_PARAMETER, parameters.controller_pi0[2], 8.75, RULE_FINITE) \
+    X(VR_controller_pi0_4, "controller.pi0[4]", VAR_PARAMETER, parameters.controller_pi0[3], 5.0, RULE_FINITE) \
+    X(VR_controller_pi0_5, "controller.pi0[5]", VAR_PARAMETER, parameters.controller_pi0[4], 10.0, RULE_FINITE) \
+    X(VR_controller_pi0_6, "controller.pi0[6]", VAR_PARAMETER, parameters.controller_pi0[5], 8.75, RULE_FINITE) \
+    X(VR_controller_rho_1, "controller.rho[1]", VAR_PARAMETER, parameters.controller_rho[0], 5.0, RULE_NON_NEGATIVE) \
+    X(VR_controller_rho_2, "controller.rho[2]", VAR_PARAMETER, parameters.controller_rho[1], 7.29, RULE_NON_NEGATIVE) \
+    X(VR_controller_rho_3, "controller.rho[3]", VAR_PARAMETER, parameters.controller_rho[2], 6.25, RULE_NON_NEGATIVE) \
+    X(VR_controller_rho_4, "controller.rho[4]", VAR_PARAMETER, parameters.controller_rho[3], 0.0, RULE_NON_NEGATIVE) \
+    X(VR_controller_rho_5, "controller.rho[5]", VAR_PARAMETER, parameters.controller_rho[4], 5.0, RULE_NON_NEGATIVE) \
+    X(VR_controller_rho_6, "controller.rho[6]", VAR_PARAMETER, parameters.controller_rho[5], 6.25, RULE_NON_NEGATIVE) \
+    X(VR_controller_eps_d, "controller.eps_d", VAR_PARAMETER, parameters.controller_eps_d, 0.01, RULE_POSITIVE) \
+    X(VR_controller_alpha, "controller.alpha", VAR_PARAMETER, parameters.controller_alpha, 100.0, RULE_NON_NEGATIVE) \
+    X(VR_controller_beta, "controller.beta", VAR_PARAMETER, parameters.controller_beta, 10.0, RULE_FINITE) \
+    X(VR_controller_lambda, "controller.lambda", VAR_PARAMETER, parameters.controller_lambda, -40.0, RULE_FINITE) \
+    X(VR_controller_b1, "controller.b1", VAR_PARAMETER, parameters.controller_b1, 120.0, RULE_NON_NEGATIVE) \
+    X(VR_controller_schedule_period, "controller.schedule_period", VAR_PARAMETER, parameters.controller_schedule_period, 0.0, RULE_NON_NEGATIVE) \
+    X(VR_trajectory_amplitude_1, "trajectory.amplitude[1]", VAR_PARAMETER, parameters.trajectory_amplitude[0], 1.5, RULE_FINITE) \
+    X(VR_trajectory_amplitude_2, "trajectory.amplitude[2]", VAR_PARAMETER, parameters.trajectory_amplitude[1], 1.5, RULE_FINITE) \
+    X(VR_trajectory_frequency_1, "trajectory.frequency[1]", VAR_PARAMETER, parameters.trajectory_frequency[0], 1.0, RULE_FINITE) \
+    X(VR_trajectory_frequency_2, "trajectory.frequency[2]", VAR_PARAMETER, parameters.trajectory_frequency[1], 1.0, RULE_FINITE) \
+    X(VR_trajectory_offset_1, "trajectory.offset[1]", VAR_PARAMETER, parameters.trajectory_offset[0], -1.5, RULE_FINITE) \
+    X(VR_trajectory_offset_2, "trajectory.offset[2]", VAR_PARAMETER, parameters.trajectory_offset[1], -1.5, RULE_FINITE) \
+    X(VR_trajectory_start_1, "trajectory.start[1]", VAR_PARAMETER, parameters.trajectory_start[0], 0.0, RULE_FINITE) \
+    X(VR_trajectory_start_2, "trajectory.start[2]", VAR_PARAMETER, parameters.trajectory_start[1], 0.0, RULE_FINITE) \
+    X(VR_trajectory_end_1, "trajectory.end[1]", VAR_PARAMETER, parameters.trajectory_end[0], -3.0, RULE_FINITE) \
+    X(VR_trajectory_end_2, "trajectory.end[2]", VAR_PARAMETER, parameters.trajectory_end[1], -3.0, RULE_FINITE) \
+    X(VR_trajectory_duration_1, "trajectory.duration[1]", VAR_PARAMETER, parameters.trajectory_duration[0], 1.0, RULE_POSITIVE) \
+    X(VR_trajectory_duration_2, "trajectory.duration[2]", VAR_PARAMETER, parameters.trajectory_duration[1], 1.0, RULE_POSITIVE) \
 
 /* X(vr, name, Model field, start, choices) */
 #define STRING_VARIABLES(X) \
-    X(VR_controller_law, "controller.law", law, "fuzzy", "robust|adaptive|fuzzy") \
-    X(VR_controller_form, "controller.form", form, "norm", "norm|elementwise") \
-    X(VR_controller_friction_gain, "controller.friction_gain", friction_gain, "eq13", "eq13|eq21") \
-    X(VR_trajectory_kind, "trajectory.kind", trajectory_kind, "cosine", "cosine") \
+    X(VR_controller_law, "controller.law", parameters.controller_law, "fuzzy", "robust|adaptive|fuzzy") \
+    X(VR_controller_form, "controller.form", parameters.controller_form, "norm", "norm|elementwise") \
+    X(VR_controller_friction_gain, "controller.friction_gain", parameters.controller_friction_gain, "eq13", "eq13|eq21") \
+    X(VR_trajectory_kind, "trajectory.kind", parameters.trajectory_kind, "cosine", "cosine|quintic") \
 
-#define LAW_CHOICES "robust|adaptive|fuzzy"
+#define CONTROLLER_LAW_CHOICES "robust|adaptive|fuzzy"
+#define CONTROLLER_FORM_CHOICES "norm|elementwise"
+#define CONTROLLER_FRICTION_GAIN_CHOICES "eq13|eq21"
+#define TRAJECTORY_KIND_CHOICES "cosine|quintic"
 
 /* Table 1: output set (0-based) per (e1 set, e2 set) for alpha, beta, lambda, b1 */
 static const int FUZZY_RULES[8][8][4] = {

@@ -12,20 +12,30 @@ import pytest
 
 from controller.controller_fmu import parameter_values
 from controller.cosim import run_scenario
-from controller.cosim.scenario import load_scenario, override
+from controller.cosim.scenario import load_scenario, override, scenario_from_dict
 
 from fmu_loop import closed_loop, same
 
 SCENARIOS = sorted((Path(__file__).resolve().parents[2] / "scenarios").glob("fig*.toml"),
                    key=lambda p: int(p.stem[3:]))
+# The other trajectory kind, under each law: a quintic move instead of the cosine.
+QUINTIC = {"trajectory": {"kind": "quintic", "start": [0.0, 0.0], "end": [-1.0, 0.5], "duration": [1.5, 0.8]}}
+
+
+CASES = [(p, None) for p in SCENARIOS] + [(SCENARIOS[i], QUINTIC) for i in (0, 6, 12)]
 
 
 @pytest.mark.parametrize("version", [2, 3])
-@pytest.mark.parametrize("path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
+@pytest.mark.parametrize("path, changes", CASES,
+                         ids=[p.stem + ("-quintic" if c else "") for p, c in CASES])
 def test_the_two_fmus_in_a_plain_fmpy_loop_reproduce_run_scenario_bit_for_bit(
-        path, version, plant_fmus, controller_fmus, tmp_path):
+        path, changes, version, plant_fmus, controller_fmus, tmp_path):
     scenario = load_scenario(path)
     scenario = override(scenario, {"run.duration": min(2.0, 50_000 * scenario.run.period)})
+    if changes:
+        raw = scenario.to_dict()
+        raw.update(changes)
+        scenario = scenario_from_dict(raw, scenario.source)
     summary = run_scenario(scenario, tmp_path / "run", fmu_path=plant_fmus[version], fmi=version)
     assert summary["status"] == "ok"
     with open(tmp_path / "run" / "timeseries.csv", newline="") as f:

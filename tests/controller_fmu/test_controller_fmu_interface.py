@@ -12,9 +12,6 @@ from fmpy import extract, instantiate_fmu, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
-from controller.controller_fmu import variables
-from controller.laws import FuzzyAdaptiveLaw
-from controller.trajectory import CosineTrajectory
 from fmu_src.controller_sources import CONTROLLER_DIR, variables_h
 
 from fmu_loop import CONTROLLER_OUT
@@ -87,35 +84,51 @@ def test_the_model_description_validates_and_declares_which_outputs_feed_through
     assert deps["qd1"] == deps["omega_hat"] == deps["f_hat1"] == []
 
 
-def test_every_scenario_key_of_a_law_is_a_parameter_with_the_python_default(controller_fmus):
+def test_every_key_of_every_law_and_trajectory_kind_is_a_parameter_with_the_python_default(controller_fmus):
+    from controller.dynamics import PI0, RHO
+    from controller.laws.registry import SHIPPED, law_name
+    from controller.trajectories import KINDS
+
     md = read_model_description(str(controller_fmus[2]))
     start = {v.name: v.start for v in md.modelVariables if v.causality == "parameter"}
-    law = FuzzyAdaptiveLaw(CosineTrajectory(), period=1e-4)
-    # the law's own defaults, read from the constructed law (Lambda, K, pi0, rho as it holds them)
-    from controller.laws import _kernels as k
-    assert [float(start[f"controller.Lambda[{i}]"]) for i in (1, 2)] == list(law._p[k.P_LAMBDA:k.P_LAMBDA + 2])
-    assert [float(start[f"controller.K[{i}]"]) for i in (1, 2)] == list(law._p[k.P_K:k.P_K + 2])
-    assert [float(start[f"controller.pi0[{i}]"]) for i in range(1, 7)] == list(law._p[k.P_PI0:k.P_PI0 + 6])
-    assert [float(start[f"controller.rho[{i}]"]) for i in range(1, 7)] == list(law._p[k.P_RHO:k.P_RHO + 6])
-    assert float(start["controller.eps_p"]) == law._p[k.P_EPS_P] and float(start["controller.eps_d"]) == law._p[k.P_EPS_D]
-    assert start["controller.law"] == "fuzzy" and start["controller.form"] == law.form
+    assert start["controller.law"] in [law_name(c) for c in SHIPPED]
+    assert start["trajectory.kind"] in KINDS
+    none_means = {"pi0": list(PI0), "rho": list(RHO), "schedule_period": 0.0}
+    tables = [("controller", c.Config) for c in SHIPPED] + [("trajectory", c) for c in KINDS.values()]
+    for section, model in tables:
+        for name, field in model.model_fields.items():
+            key = f"{section}.{field.alias or name}"
+            if field.is_required() or name in ("law", "kind"):
+                assert any(n == key or n.startswith(key + "[") for n in start), key
+                continue
+            default = none_means.get(name) if field.default is None else field.default
+            if isinstance(default, str):
+                assert start[key] == default, key
+            elif isinstance(default, (list, tuple)):
+                assert [float(start[f"{key}[{i + 1}]"]) for i in range(len(default))] == [float(x) for x in default], key
+            elif key == "controller.eps_p":  # one number: all six elements of the FMU's
+                assert {float(start[f"{key}[{i}]"]) for i in range(1, 7)} == {float(default)}
+            else:
+                assert float(start[key]) == float(default), key
 
 
 BAD = [
     ("controller.law", "pid", "must be one of robust|adaptive|fuzzy"),
     ("controller.form", "sign", "must be one of norm|elementwise"),
     ("controller.friction_gain", "eq22", "must be one of eq13|eq21"),
-    ("trajectory.kind", "line", "must be one of"),
+    ("trajectory.kind", "line", "must be one of cosine|quintic"),
     ("run.period", 0.0, "must be > 0"),
     ("run.period", -1e-4, "must be > 0"),
     ("controller.Lambda[2]", 0.0, "must be > 0"),
     ("controller.K[1]", -60.0, "must be > 0"),
-    ("controller.eps_p", 0.0, "must be > 0"),
+    ("controller.eps_p[4]", 0.0, "must be > 0"),
+    ("trajectory.duration[2]", 0.0, "must be > 0"),
     ("controller.rho[3]", -1.0, "must be >= 0"),
     ("controller.b1", -1.0, "must be >= 0"),
     ("controller.alpha", math.nan, "must be a finite number"),
     ("trajectory.amplitude[1]", math.inf, "must be a finite number"),
     ("controller.schedule_period", 1.5e-4, "whole multiple of run.period"),
+    ("controller.schedule_period", -1e-3, "must be >= 0"),
 ]
 
 

@@ -108,7 +108,8 @@ def test_build_fmu_command_writes_the_requested_version_only(tmp_path):
     assert done.returncode == 0, done.stderr
     assert (tmp_path / "out" / "fmi3" / "TwoLinkArm.fmu").is_file()
     assert not (tmp_path / "out" / "fmi2").exists()
-    assert [p.name for p in (tmp_path / "out" / "fmi3").iterdir()] == ["TwoLinkArm.fmu"]  # nothing left aside
+    # the plant and the controller, nothing left aside
+    assert sorted(p.name for p in (tmp_path / "out" / "fmi3").iterdir()) == ["ArmController.fmu", "TwoLinkArm.fmu"]
 
 
 def test_build_fmu_answers_version_and_lists_its_exit_codes():
