@@ -1,5 +1,6 @@
-"""Session fixtures shared by every test folder: the plant FMUs, built from fmu_src/ once per
-pytest(-xdist) worker into that worker's own temporary folder (never into the repository's build/)."""
+"""Session fixtures shared by every test folder: the plant and controller FMUs, built from fmu_src/
+once per pytest(-xdist) worker into that worker's own temporary folder (never into the
+repository's build/)."""
 
 import pytest
 
@@ -20,3 +21,18 @@ def fmu2_path(tmp_path_factory):
 def fmu3_path(tmp_path_factory):
     """Path of a freshly built FMI 3.0 Co-Simulation TwoLinkArm.fmu."""
     return _build(tmp_path_factory, 3)
+
+
+@pytest.fixture(scope="session")
+def plant_fmus(fmu2_path, fmu3_path):
+    """{2: path, 3: path} of the plant FMUs."""
+    return {2: fmu2_path, 3: fmu3_path}
+
+
+@pytest.fixture(scope="session")
+def controller_fmus(tmp_path_factory):
+    """{2: path, 3: path} of freshly built ArmController FMUs, in this worker's own folder."""
+    from fmu_src.controller_build import build_controller_fmu
+
+    folder = tmp_path_factory.mktemp("controller")
+    return {version: build_controller_fmu(version, folder) for version in (2, 3)}

@@ -1,0 +1,79 @@
+"""export-ssp: an SSP 1.0 file that the schema accepts, with both FMUs, every parameter of the
+scenario bound on its component, and the wiring of the closed loop."""
+
+import subprocess
+import sys
+import zipfile
+from importlib.resources import files
+
+import pytest
+from lxml import etree
+
+from controller.controller_fmu import parameter_values
+from controller.cosim.scenario import load_scenario
+from controller.cosim.ssp import export_ssp
+
+from pathlib import Path
+
+SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
+
+NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+      "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+      "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+      "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+      "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"}
+SSD_SCHEMA = files("pyssp_standard") / "resources" / "SystemStructureDescription.xsd"
+
+
+def _ssd(path):
+    with zipfile.ZipFile(path) as zf:
+        return etree.fromstring(zf.read("SystemStructure.ssd")), sorted(zf.namelist())
+
+
+@pytest.mark.parametrize("name", ["fig11", "fig19", "fig4"])
+@pytest.mark.parametrize("version", [2, 3])
+def test_the_exported_ssp_is_valid_ssp_1_0_with_every_parameter_bound(name, version, plant_fmus, controller_fmus, tmp_path):
+    scenario = load_scenario(SCENARIOS / f"{name}.toml")
+    path = export_ssp(scenario, tmp_path, plant_fmus[version], controller_fmus[version])
+    assert path == tmp_path / f"{name}.ssp"
+    root, names = _ssd(path)
+    schema = etree.XMLSchema(etree.parse(str(SSD_SCHEMA)))
+    assert schema.validate(root), schema.error_log
+    assert names == ["SystemStructure.ssd", "resources/ArmController.fmu", "resources/TwoLinkArm.fmu"]
+
+    def bound(component):
+        params = root.findall(f".//ssd:Component[@name='{component}']//ssv:Parameter", NS)
+        return {p.get("name"): (p[0].get("value"), etree.QName(p[0]).localname) for p in params}
+
+    plant = bound("arm")
+    assert {k: float(v) for k, (v, _) in plant.items()} == scenario.plant.resolved()
+    controller = bound("controller")
+    expected = parameter_values(scenario)
+    assert set(controller) == set(expected)
+    for key, value in expected.items():
+        text, kind = controller[key]
+        assert (text, kind) == (value, "String") if isinstance(value, str) else float(text) == value
+    wires = {(c.get("startElement"), c.get("startConnector"), c.get("endElement"), c.get("endConnector"))
+             for c in root.findall(".//ssd:Connection", NS)}
+    assert wires == {("arm", n, "controller", n) for n in ("q1", "q2", "dq1", "dq2")} | \
+                    {("controller", n, "arm", n) for n in ("tau1", "tau2")}
+    experiment = root.find("ssd:DefaultExperiment", NS)
+    assert float(experiment.get("stopTime")) == scenario.run.duration
+    step = float(experiment.find(".//osp:FixedStepAlgorithm", NS).get("baseStepSize"))
+    oms = float(root.find(".//oms:FixedStepMaster", NS).get("stepSize"))
+    assert step == oms == scenario.run.period
+
+
+def test_export_ssp_writes_the_file_and_refuses_bad_input_in_one_line(tmp_path):
+    command = [sys.executable, "-m", "controller.cosim.export_cli"]
+    done = subprocess.run([*command, str(SCENARIOS / "fig19.toml"), "--out", str(tmp_path / "ssp")],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "ssp" / "fig19.ssp").is_file()
+    (tmp_path / "afile").write_text("x")
+    bad = [([str(SCENARIOS / "fig19.toml"), "--out", str(tmp_path / "afile")], "is a file"),
+           ([str(tmp_path / "missing.toml")], "no such file"),
+           ([str(SCENARIOS / "fig19.toml"), "--set", "controller.alpha=5"], "not used by law 'fuzzy'")]
+    for args, problem in bad:
+        done = subprocess.run([*command, *args], capture_output=True, text=True, timeout=300)
+        assert done.returncode == 2 and problem in done.stderr and len(done.stderr.strip().splitlines()) == 1, done.stderr
