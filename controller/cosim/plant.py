@@ -1,12 +1,12 @@
-"""A narrow wrapper around the plant FMU (contracts.md §1), on FMPy's FMU2Slave / FMU3Slave.
+"""A narrow wrapper around the plant FMU (docs/fmu.md), on FMPy's FMU2Slave / FMU3Slave.
 
 The master needs only: set the parameters once, then per communication step set the two
 torques, do the step, read the outputs. Any Co-Simulation FMU with the contract's variable
 names fits. The value references and the ctypes buffers are made once, and each step is one
-set call, one doStep and one get call on the FMU's C functions (shared/pitfalls.md: FMPy's
-convenience methods build new ctypes arrays on every call). A status above Warning raises
-FMPy's `FMICallException`, as FMPy itself does, with the FMU's last log message kept in
-`FmuPlant.messages`.
+set call, one doStep and one get call on the FMU's C functions, because FMPy's convenience
+methods build new ctypes arrays on every call (docs/dependencies.md; the cost per step is
+measured by benchmarks/bench_fmu.py). A status above Warning raises FMPy's `FMICallException`,
+as FMPy itself does, with the FMU's last log message kept in `FmuPlant.messages`.
 """
 
 from __future__ import annotations
@@ -46,21 +46,102 @@ def sha256(path: Path) -> str:
 def _holding_the_gil(function):
     """The same C function, called without releasing the GIL (ctypes.PYFUNCTYPE).
 
-    ctypes releases and retakes the GIL around every call of a CDLL function, FMPy's kind. At
-    three calls per step of a few microseconds each, that cost ~5 % of a Fig. 11 run here
-    (the bare FMU loop of benchmarks/bench_scenario.py went from 2.95 to 2.64 us per step); in
-    a thread beside an event loop (a Dask worker) every release also lets the loop cut in, and
-    the run waits for the GIL back. The calls are short and do not block, so holding the GIL
-    is what a C extension would do; the FMU's logger callback still works (ctypes callbacks
-    re-enter a thread that holds the GIL)."""
+    ctypes releases and retakes the GIL around every call of a CDLL function, FMPy's kind: at
+    three short calls per step that is a measurable part of a run (benchmarks/bench_scenario.py,
+    bare FMU loop), and beside an event loop (a Dask worker) every release lets the loop cut in
+    while the run waits for the GIL back. The calls do not block, so holding the GIL is what a
+    C extension would do; the FMU's logger callback still works (a ctypes callback re-enters
+    the thread that holds the GIL)."""
     prototype = ctypes.PYFUNCTYPE(function.restype, *function.argtypes)
     return prototype(ctypes.cast(function, ctypes.c_void_p).value)
+
+
+class _Fmi2:
+    """FMI 2.0 Co-Simulation: how to start an instance and the C functions of a step."""
+
+    step_functions = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal")
+    counts_values = False  # fmi2SetReal(c, vr, nvr, value): no value count after the array
+
+    @staticmethod
+    def slave(args: dict):
+        from fmpy.fmi2 import FMU2Slave
+
+        return FMU2Slave(**args)
+
+    @staticmethod
+    def instantiate(fmu, log):
+        """Instantiate with `log` as the logger; returns what must stay alive with the instance."""
+        from fmpy import calloc, free
+        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+
+        # Our own Python logger, without FMPy's native proxy (fmpy.logging.addLoggerProxy): the
+        # proxy formats the variadic arguments but keeps ONE logger for the whole process, so it
+        # would send every FMU's messages to the last plant made, and to a freed callback once
+        # that plant is gone (a crash, tests/cosim/test_cosim_plant_logging.py). ctypes cannot
+        # read the variadic arguments: the message is the format as the FMU passed it.
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(lambda env, instance, status, category, message:
+                                                  log(status, category, message))
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        fmu.instantiate(callbacks=callbacks, loggingOn=False)
+        return callbacks
+
+    @staticmethod
+    def initialise(fmu, refs: list[int], values: list[float], stop_time: float) -> None:
+        if refs:
+            fmu.setReal(refs, values)
+        fmu.setupExperiment(startTime=0.0, stopTime=stop_time)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+
+    @staticmethod
+    def do_step_tail() -> tuple:
+        """doStep's arguments after (instance, t, h): noSetFMUStatePriorToCurrentPoint."""
+        return (1,)
+
+
+class _Fmi3:
+    """FMI 3.0 Co-Simulation: the same, with value counts and doStep's four output flags."""
+
+    step_functions = ("fmi3SetFloat64", "fmi3DoStep", "fmi3GetFloat64")
+    counts_values = True  # fmi3SetFloat64(c, vr, nvr, value, nValues)
+
+    @staticmethod
+    def slave(args: dict):
+        from fmpy.fmi3 import FMU3Slave
+
+        return FMU3Slave(**args)
+
+    @staticmethod
+    def instantiate(fmu, log):
+        fmu.instantiate(loggingOn=False,
+                        logMessage=lambda env, status, category, message: log(status, category, message))
+
+    @staticmethod
+    def initialise(fmu, refs: list[int], values: list[float], stop_time: float) -> None:
+        if refs:
+            fmu.setFloat64(refs, values)
+        fmu.enterInitializationMode(startTime=0.0, stopTime=stop_time)
+        fmu.exitInitializationMode()
+
+    @staticmethod
+    def do_step_tail() -> tuple:
+        """noSetFMUStatePriorToCurrentPoint, then where doStep writes eventHandlingNeeded,
+        terminateSimulation, earlyReturn and lastSuccessfulTime (byref keeps them alive)."""
+        from fmpy.fmi3 import fmi3Boolean, fmi3Float64
+
+        return (True, *(ctypes.byref(v) for v in (fmi3Boolean(), fmi3Boolean(), fmi3Boolean(), fmi3Float64())))
+
+
+_FMI = {2: _Fmi2, 3: _Fmi3}
 
 
 class FmuPlant:
     """One instance of the plant FMU for one run, from t = 0.
 
-    `parameters` are set before initialisation (names of contracts.md §1). `fmi` (2 or 3)
+    `parameters` are set before initialisation (names of docs/fmu.md). `fmi` (2 or 3)
     checks that the file is of that version. Use as a context manager, or call `close()`.
     """
 
@@ -82,24 +163,32 @@ class FmuPlant:
         refs = {v.name: v.valueReference for v in md.modelVariables}
         for name in INPUTS + OUTPUTS:
             if name not in refs:
-                raise PlantError("fmu", f"{self.path} has no variable {name!r} (contracts.md §1)")
+                raise PlantError("fmu", f"{self.path} has no variable {name!r} (docs/fmu.md)")
         for name in parameters:
             if name not in refs:
                 raise PlantError(f"plant.{name}", f"the FMU has no parameter {name!r}")
 
         n_in, n_out = len(INPUTS), len(OUTPUTS)
-        self._vr_in = (ctypes.c_uint32 * n_in)(*[refs[n] for n in INPUTS])
-        self._vr_out = (ctypes.c_uint32 * n_out)(*[refs[n] for n in OUTPUTS])
         self._in = (ctypes.c_double * n_in)()
         self._out = (ctypes.c_double * n_out)()
+        vr_in = (ctypes.c_uint32 * n_in)(*[refs[n] for n in INPUTS])
+        vr_out = (ctypes.c_uint32 * n_out)(*[refs[n] for n in OUTPUTS])
         self._unzip_dir = extract(str(self.path))
         args = dict(guid=md.guid, unzipDirectory=self._unzip_dir,
                     modelIdentifier=md.coSimulation.modelIdentifier, instanceName="arm")
+        version = _FMI[self.fmi_version]
         try:
-            if self.fmi_version == 2:
-                self._open_fmi2(args, refs, parameters, stop_time)
-            else:
-                self._open_fmi3(args, refs, parameters, stop_time)
+            self._fmu = version.slave(args)
+            self._callbacks = version.instantiate(self._fmu, self._log)
+            self._instantiated = True
+            version.initialise(self._fmu, [refs[n] for n in parameters], list(parameters.values()), stop_time)
+            c = self._c = self._fmu.component
+            self._names = version.step_functions
+            self._functions = tuple(_holding_the_gil(self._fmu._functions[n]) for n in self._names)
+            counted = version.counts_values
+            self._set_args = (c, vr_in, n_in, self._in) + ((n_in,) if counted else ())
+            self._get_args = (c, vr_out, n_out, self._out) + ((n_out,) if counted else ())
+            self._do_tail = version.do_step_tail()
             self.read_outputs()
         except FMICallException as exc:
             self.close()
@@ -111,74 +200,12 @@ class FmuPlant:
             self.close()
             raise
 
-    # --- set-up, per FMI version -----------------------------------------------------------
-
     def _log(self, status: int, category: bytes | None, message: bytes | None) -> None:
         text = (message or b"").decode("utf-8", "replace")
         if self.fmi_version == 2:  # a printf format: our FMU passes it formatted, '%' doubled
             text = text.replace("%%", "%")
         self.messages.append(text)
         del self.messages[:-50]
-
-    def _open_fmi2(self, args, refs, parameters, stop_time):
-        from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-        from fmpy import calloc, free
-
-        # Our own Python logger, without FMPy's native proxy (fmpy.logging.addLoggerProxy): the
-        # proxy formats the variadic arguments but keeps ONE logger for the whole process, so it
-        # would send every FMU's messages to the last plant made, and to a freed callback once
-        # that plant is gone (a crash, tests/cosim/test_cosim_plant_logging.py). ctypes cannot
-        # read the variadic arguments: the message is the format as the FMU passed it.
-        self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = fmi2CallbackLoggerTYPE(
-            lambda env, instance, status, category, message: self._log(status, category, message))
-        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-
-        fmu = self._fmu = FMU2Slave(**args)
-        fmu.instantiate(callbacks=self._callbacks, loggingOn=False)
-        self._instantiated = True
-        if parameters:
-            fmu.setReal([refs[n] for n in parameters], list(parameters.values()))
-        fmu.setupExperiment(startTime=0.0, stopTime=stop_time)
-        fmu.enterInitializationMode()
-        fmu.exitInitializationMode()
-        comp = fmu.component
-        f_set, f_do, f_get = (_holding_the_gil(fmu._functions[n])
-                              for n in ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal"))
-        vr_in, vin, n_in = self._vr_in, self._in, len(self._in)
-        vr_out, out, n_out = self._vr_out, self._out, len(self._out)
-        self._set = lambda: f_set(comp, vr_in, n_in, vin)
-        self._do = lambda t, h: f_do(comp, t, h, 1)
-        self._get = lambda: f_get(comp, vr_out, n_out, out)
-        self._names = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal")
-        self._raw = (f_set, f_do, f_get, comp, None)
-
-    def _open_fmi3(self, args, refs, parameters, stop_time):
-        from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64
-
-        fmu = self._fmu = FMU3Slave(**args)
-        fmu.instantiate(loggingOn=False,
-                        logMessage=lambda env, status, category, message: self._log(status, category, message))
-        self._instantiated = True
-        if parameters:
-            fmu.setFloat64([refs[n] for n in parameters], list(parameters.values()))
-        fmu.enterInitializationMode(startTime=0.0, stopTime=stop_time)
-        fmu.exitInitializationMode()
-        inst = fmu.component
-        f_set, f_do, f_get = (_holding_the_gil(fmu._functions[n])
-                              for n in ("fmi3SetFloat64", "fmi3DoStep", "fmi3GetFloat64"))
-        event, terminate, early = fmi3Boolean(), fmi3Boolean(), fmi3Boolean()
-        last = fmi3Float64()
-        flags = (ctypes.byref(event), ctypes.byref(terminate), ctypes.byref(early), ctypes.byref(last))
-        vr_in, vin, n_in = self._vr_in, self._in, len(self._in)
-        vr_out, out, n_out = self._vr_out, self._out, len(self._out)
-        self._set = lambda: f_set(inst, vr_in, n_in, vin, n_in)
-        self._do = lambda t, h: f_do(inst, t, h, True, *flags)
-        self._get = lambda: f_get(inst, vr_out, n_out, out, n_out)
-        self._names = ("fmi3SetFloat64", "fmi3DoStep", "fmi3GetFloat64")
-        self._raw = (f_set, f_do, f_get, inst, flags)
 
     # --- stepping --------------------------------------------------------------------------
 
@@ -194,7 +221,7 @@ class FmuPlant:
 
     def read_outputs(self) -> list[float]:
         """The outputs (OUTPUTS order) at the current communication point."""
-        status = self._get()
+        status = self._functions[2](*self._get_args)
         if status > _WARNING:
             raise self._failure(self._names[2], status)
         return self._out[:]
@@ -205,42 +232,23 @@ class FmuPlant:
         It holds (tau1, tau2) over [t, t + h]: one set call, one doStep, one get call, with
         everything bound locally for the master's hot loop.
         """
-        vin, out, vr_in, vr_out = self._in, self._out, self._vr_in, self._vr_out
-        n_in, n_out = len(vin), len(out)
-        f_set, f_do, f_get, c, flags = self._raw
-        set_name, do_name, get_name = self._names
-        fail = self._failure
+        vin, out, c, fail = self._in, self._out, self._c, self._failure
+        (f_set, f_do, f_get), (set_name, do_name, get_name) = self._functions, self._names
+        set_args, get_args, do_tail = self._set_args, self._get_args, self._do_tail
 
-        if flags is None:  # FMI 2: fmi2SetReal(c, vr, nvr, value), fmi2DoStep(c, t, h, noSetPrior)
-            def step(t: float, h: float, tau1: float, tau2: float) -> list[float]:
-                vin[0] = tau1
-                vin[1] = tau2
-                s = f_set(c, vr_in, n_in, vin)
-                if s > _WARNING:
-                    raise fail(set_name, s)
-                s = f_do(c, t, h, 1)
-                if s > _WARNING:
-                    raise fail(do_name, s)
-                s = f_get(c, vr_out, n_out, out)
-                if s > _WARNING:
-                    raise fail(get_name, s)
-                return out[:]
-        else:  # FMI 3: value counts after the arrays, and doStep's four output flags
-            event, terminate, early, last = flags
-
-            def step(t: float, h: float, tau1: float, tau2: float) -> list[float]:
-                vin[0] = tau1
-                vin[1] = tau2
-                s = f_set(c, vr_in, n_in, vin, n_in)
-                if s > _WARNING:
-                    raise fail(set_name, s)
-                s = f_do(c, t, h, True, event, terminate, early, last)
-                if s > _WARNING:
-                    raise fail(do_name, s)
-                s = f_get(c, vr_out, n_out, out, n_out)
-                if s > _WARNING:
-                    raise fail(get_name, s)
-                return out[:]
+        def step(t: float, h: float, tau1: float, tau2: float) -> list[float]:
+            vin[0] = tau1
+            vin[1] = tau2
+            s = f_set(*set_args)
+            if s > _WARNING:
+                raise fail(set_name, s)
+            s = f_do(c, t, h, *do_tail)
+            if s > _WARNING:
+                raise fail(do_name, s)
+            s = f_get(*get_args)
+            if s > _WARNING:
+                raise fail(get_name, s)
+            return out[:]
 
         return step
 

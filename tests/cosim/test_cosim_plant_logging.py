@@ -75,7 +75,7 @@ def test_a_step_refused_inside_the_c_call_still_logs_its_reason(fmu2_path, fmu3_
 
     path = fmu2_path if version == 2 else fmu3_path
     with FmuPlant(path, {}, stop_time=1.0, fmi=version) as plant:
-        assert all(f._flags_ & ctypes._FUNCFLAG_PYTHONAPI for f in plant._raw[:3])
+        assert all(f._flags_ & ctypes._FUNCFLAG_PYTHONAPI for f in plant._functions)
         step = plant.stepper()
         assert len(step(0.0, 1e-3, 0.0, 0.0)) == len(plant.read_outputs())
         with pytest.raises(FMICallException):
