@@ -13,7 +13,7 @@ import sys
 import time
 from pathlib import Path
 
-from controller.analysis.paths import QUICK_ENV, project_root, reports_dir
+from controller.analysis.paths import QUICK_ENV, RESULTS_ENV, project_root, reports_dir
 
 
 def execute_notebook(path: Path, *, timeout: int = 3600, kernel_name: str = "python3"):
@@ -86,6 +86,8 @@ def main(argv: list[str] | None = None) -> int:
     chosen = [available[Path(n).stem] for n in args.only] if args.only else list(available.values())
     if args.quick:
         os.environ[QUICK_ENV] = "1"  # inherited by the kernels nbclient starts
+    # The kernels run in the project root; their results go where run-scenario's would.
+    os.environ.setdefault(RESULTS_ENV, str(Path.cwd().resolve() / "results"))
     out = args.out or reports_dir()
 
     from nbclient.exceptions import CellExecutionError

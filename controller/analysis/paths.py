@@ -9,7 +9,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-RESULTS_ENV = "ARM_RESULTS_DIR"
+from controller.cosim.results import RESULTS_ENV
+
 FMU_ENV = "ARM_FMU_PATH"
 QUICK_ENV = "ARM_QUICK"
 
@@ -31,7 +32,8 @@ def project_root(start: Path | None = None) -> Path:
 
 
 def results_dir() -> Path:
-    """$ARM_RESULTS_DIR if set, else `<project>/results`."""
+    """$ARM_RESULTS_DIR if set, else `<project>/results` (run-notebooks sets it to
+    `results/` of its own current directory, where run-scenario writes)."""
     value = os.environ.get(RESULTS_ENV)
     return Path(value) if value else project_root() / "results"
 

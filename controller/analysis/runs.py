@@ -1,10 +1,11 @@
-"""Run a scenario, or reuse its results when `results/<stem>/` already holds a complete run
-of exactly the same scenario (its scenario.toml resolves to the same dict)."""
+"""Run a scenario, or reuse its results when its folder already holds a complete run of
+exactly the same scenario (its scenario.toml resolves to the same dict). The folder is named
+as run-scenario names it (docs/results.md): `results/<stem>/` for the file as it is,
+`results/<stem>-<tag>/` with overrides."""
 
 from __future__ import annotations
 
-import hashlib
-import json
+import os
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -54,15 +55,6 @@ def load_with_overrides(name: str | Path, overrides: dict | None = None):
     return override(scenario, overrides) if overrides else scenario
 
 
-def default_stem(name: str | Path, overrides: dict | None = None) -> str:
-    """The scenario's file stem, plus a short hash of the overrides when there are any."""
-    stem = scenario_path(name).stem
-    if not overrides:
-        return stem
-    digest = hashlib.sha1(json.dumps(overrides, sort_keys=True, default=str).encode()).hexdigest()
-    return f"{stem}-{digest[:8]}"
-
-
 def _matches(folder: Path, scenario) -> bool:
     from controller.cosim.scenario import ScenarioError, load_scenario
 
@@ -88,11 +80,14 @@ def run(
     folder aside and swaps it in complete, so an interrupted run never leaves a mixed one)."""
     from controller.cosim import run_scenario
 
+    from controller.cosim.results import default_folder
+
     scenario = load_with_overrides(name, overrides)
     results = Path(results) if results is not None else paths.results_dir()
-    folder = results / (stem or default_stem(name, overrides))
+    chosen = fmu or os.environ.get(paths.FMU_ENV)  # an FMU of the user's own is part of the name
+    folder = results / (stem or default_folder(scenario, chosen).name)
     if not force and _matches(folder, scenario):
         return Run(folder, scenario, load_summary(folder), reused=True)
     fmu = fmu or paths.fmu_path(scenario.run.fmi)
-    summary = run_scenario(scenario, folder, fmu_path=fmu)
+    summary = run_scenario(scenario, folder, fmu_path=fmu, index=True)
     return Run(folder, scenario, summary, reused=False)

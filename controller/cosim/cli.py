@@ -1,21 +1,29 @@
-"""`run-scenario SCENARIO.toml [--out DIR] [--fmu PATH] [--fmi 2|3] [--set KEY=VALUE] [--quiet]`
+"""`run-scenario SCENARIO.toml [--out DIR] [--fmu PATH] [--fmi 2|3] [--set KEY=VALUE]... [--quiet]`
 
-A thin layer over `controller.cosim.run_scenario` (contracts.md §2). Exit status: 0 ok,
-1 diverged, 2 bad input (one line on stderr, no traceback), 3 internal error (a bug: with its
-traceback), 128 + signal number when interrupted (130 for Ctrl-C, 143 for SIGTERM).
+A thin layer over `controller.cosim.run_scenario` (docs/commands.md); where the results go is
+docs/results.md.
 """
 
 from __future__ import annotations
 
-import argparse
 import signal
 import sys
 import tomllib
 import traceback
 from pathlib import Path
 
+from controller.cli_common import command_parser
+from controller.cosim import results
 from controller.cosim.master import RunInterrupted, run_scenario
 from controller.cosim.scenario import ScenarioError, load_scenario, override
+
+EXIT_CODES = {
+    0: "ok",
+    1: "the run diverged (summary.json says why; everything up to that step is logged)",
+    2: "bad input (one line on stderr: file: key: problem)",
+    3: "internal error (a bug: with its traceback)",
+    130: "interrupted by Ctrl-C (SIGINT); 143 by SIGTERM (the partial results in <folder>.interrupted/)",
+}
 
 
 def _parse_set(items: list[str], source: str) -> dict:
@@ -32,16 +40,20 @@ def _parse_set(items: list[str], source: str) -> dict:
     return changes
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="run-scenario", description="Run one co-simulation scenario "
-                                "(plant FMU + controller) and write its MCAP, CSV and summary.")
+def build_parser():
+    p = command_parser("run-scenario", "Run one co-simulation scenario (plant FMU + controller) and "
+                       "write its MCAP, CSV and summary.", EXIT_CODES)
     p.add_argument("scenario", type=Path, help="scenario TOML file, e.g. scenarios/fig19.toml")
-    p.add_argument("--out", type=Path, default=None, help="results folder (default: results/<scenario stem>/)")
+    p.add_argument("--out", type=Path, default=None,
+                   help="results folder, written exactly there (default: results/<scenario stem>/ for the "
+                   "file as it is, results/<stem>-<tag>/ with --set, --fmi or --fmu; $ARM_RESULTS_DIR "
+                   "instead of results/ when set)")
     p.add_argument("--fmu", type=Path, default=None,
                    help="plant FMU to use (default: build/fmi<N>/TwoLinkArm.fmu, built when missing or stale)")
     p.add_argument("--fmi", type=int, choices=(2, 3), default=None, help="FMI version (default: the scenario's run.fmi, 2)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a scenario key, e.g. --set run.duration=1.0 (TOML value syntax)")
+                   help="override a scenario key, e.g. --set run.duration=1.0 (TOML value syntax); "
+                   "may be repeated")
     p.add_argument("--quiet", action="store_true", help="no progress bar and no summary line")
     return p
 
@@ -53,8 +65,10 @@ def main(argv: list[str] | None = None) -> int:
         scenario = load_scenario(args.scenario)
         if args.set:
             scenario = override(scenario, _parse_set(args.set, scenario.source))
-        out = args.out if args.out is not None else Path("results") / scenario.name
-        summary = run_scenario(scenario, out, fmu_path=args.fmu, fmi=args.fmi, quiet=args.quiet)
+        if args.fmi is not None:
+            scenario = override(scenario, {"run.fmi": args.fmi})
+        out = args.out if args.out is not None else results.default_folder(scenario, args.fmu)
+        summary = run_scenario(scenario, out, fmu_path=args.fmu, quiet=args.quiet, index=args.out is None)
     except ScenarioError as exc:
         print(exc, file=sys.stderr)
         return 2

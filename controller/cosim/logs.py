@@ -1,9 +1,7 @@
 """The files of one run (contracts.md §4): timeseries.csv, run.mcap, summary.json, scenario.toml.
 
-Everything is written into a temporary sibling folder first; `ResultFolder.commit()` puts a
-complete result in place of the old one (rename aside, rename in, delete the old), so a
-previous complete result is never half overwritten. An interrupted run is moved to
-``<out>.interrupted/`` instead, leaving the previous complete result alone.
+The folder they are written into, aside and then put in place complete, is
+`controller.cosim.results.ResultFolder`.
 
 Rows arrive in blocks (lists of tuples in CSV column order) so that the per-step cost of the
 master stays small: the CSV gets one write per block, the MCAP one message per topic per row.
@@ -19,11 +17,9 @@ import multiprocessing
 import operator
 import os
 import re
-import shutil
 import signal
 from pathlib import Path
 
-import tomli_w
 from mcap.writer import CompressionType, Writer
 
 # contracts.md §4, in this order, `t` first.
@@ -266,53 +262,3 @@ def open_row_logs(csv_path: Path, mcap_path: Path, metadata: dict[str, str] | No
         except Exception:  # e.g. no way to start a process here: write in this one
             pass
     return RowLogs(csv_path, mcap_path, metadata)
-
-
-class ResultFolder:
-    """The results folder of one run, written aside and put in place only when complete."""
-
-    def __init__(self, out_dir: Path):
-        self.out_dir = Path(out_dir)
-        if self.out_dir.exists() and not self.out_dir.is_dir():
-            raise NotADirectoryError(f"{self.out_dir} exists and is not a directory")
-        self.out_dir.parent.mkdir(parents=True, exist_ok=True)
-        self.work_dir = self.out_dir.with_name(f"{self.out_dir.name}.partial-{os.getpid()}")
-        if self.work_dir.exists():
-            shutil.rmtree(self.work_dir)
-        self.work_dir.mkdir()
-
-    @property
-    def interrupted_dir(self) -> Path:
-        return self.out_dir.with_name(self.out_dir.name + ".interrupted")
-
-    def path(self, name: str) -> Path:
-        return self.work_dir / name
-
-    def write_scenario(self, scenario_dict: dict) -> None:
-        self.path("scenario.toml").write_text(tomli_w.dumps(scenario_dict))
-
-    def write_summary(self, summary: dict) -> None:
-        write_json(self.path("summary.json"), summary)
-
-    def commit(self) -> Path:
-        """Replace the old result (if any) by this complete one."""
-        return self._move_to(self.out_dir)
-
-    def keep_interrupted(self) -> Path:
-        """Move an interrupted run beside the result folder, which stays as it was."""
-        return self._move_to(self.interrupted_dir)
-
-    def _move_to(self, target: Path) -> Path:
-        old = None
-        if target.exists():
-            old = target.with_name(f"{target.name}.old-{os.getpid()}")
-            if old.exists():
-                shutil.rmtree(old)
-            os.rename(target, old)
-        os.rename(self.work_dir, target)
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
-        return target
-
-    def discard(self) -> None:
-        shutil.rmtree(self.work_dir, ignore_errors=True)

@@ -1,6 +1,6 @@
 """The co-simulation master: the sampled controller closes the loop around the plant FMU.
 
-One control period = one FMI communication step h (reading.md §5: the period is a scenario
+One control period = one FMI communication step h (docs/paper.md §5: the period is a scenario
 parameter). At t_k = k h the master reads the plant's outputs, runs the law once
 (`ControlLaw.step`), and holds its torque over [t_k, t_k + h] while the FMU integrates
 (zero-order hold). Row k of the logs is the state at t_k, the law's signals computed from it,
@@ -18,16 +18,17 @@ import math
 import signal
 import sys
 import threading
-import time
+from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from fmpy.fmi1 import FMICallException
 
-from controller.cosim.logs import ResultFolder, finite_or_none, open_row_logs
+from controller.cosim import results
 from controller.cosim.plant import FmuPlant, PlantError, sha256
-from controller.cosim.stats import RunStatistics
-from controller.cosim.scenario import Scenario, ScenarioError, load_scenario, override
+from controller.cosim.recorder import RunRecorder
+from controller.cosim.scenario import RunSection, Scenario, ScenarioError, load_scenario, override
 
 ROW_BLOCK = 2000      # logged rows kept in memory before they are written
 STAT_BLOCK = 20000    # control steps between reductions of the statistics (and progress)
@@ -91,20 +92,29 @@ class _StopOnSignal:
             signal.signal(s, old)
 
 
-class _Outcome:
-    """How the loop ended; kept up to date so that it is right even when the loop raises."""
+@dataclass(frozen=True)
+class Outcome:
+    """How the loop ended: "ok", "diverged" or "interrupted", why, and the steps it made."""
 
-    def __init__(self):
-        self.status, self.reason, self.steps = "interrupted", None, 0
+    status: str
+    reason: str | None
+    steps: int
 
 
-def _simulate(law, step_plant, y, steps, h, bound, log_every, emit_rows, emit_stats, stop, progress, outcome):
-    """The loop; fills `outcome` (status, reason, steps done).
+def _stopped_by(exc: BaseException, t: float) -> str:
+    return f"{type(exc).__name__}: {exc}".rstrip(": ") + f" at t = {t:.6g} s"
+
+
+def simulate(law, step_plant, y, run: RunSection, recorder: RunRecorder, stop: _StopOnSignal) -> Outcome:
+    """The loop, from the plant's outputs `y` at t = 0; returns how it ended. An exception
+    (a second signal, a bug in a law) leaves it with the Outcome as its `outcome` attribute.
+    Either way every row and statistic made so far has reached `recorder`.
 
     The law's signals are read only for the rows that are logged; the statistics and the
     divergence check need only (e1, e2), which `step_errors` returns with the torque.
     """
     law_step, signals = law.step_errors, law.signals
+    steps, h, bound, log_every = run.steps, run.period, run.error_bound, run.log_every
     rows, stats = [], []
     rows_append, stats_append = rows.append, stats.append
     next_log, next_block = 0, STAT_BLOCK
@@ -120,7 +130,7 @@ def _simulate(law, step_plant, y, steps, h, bound, log_every, emit_rows, emit_st
                 rows_append((t, y, signals(), tau1, tau2))
                 next_log += log_every
                 if len(rows) >= ROW_BLOCK:
-                    emit_rows(rows)
+                    recorder.rows(rows)
             check = y[0] + y[1] + y[2] + y[3] + tau1 + tau2
             if check - check != 0.0 or not (abs(e1) <= bound and abs(e2) <= bound):
                 status, reason = "diverged", _divergence_reason(t, y, tau1, tau2, e1, e2, bound)
@@ -141,17 +151,16 @@ def _simulate(law, step_plant, y, steps, h, bound, log_every, emit_rows, emit_st
                 reason = f"signal: {signal.Signals(stop.signum).name} at t = {k * h:.6g} s"
                 break
             if k == next_block:
-                emit_stats(stats)
-                progress(k)
+                recorder.statistics(stats)
+                recorder.progress(k)
                 next_block += STAT_BLOCK
     except BaseException as exc:  # KeyboardInterrupt without our handler, or a bug
-        status = "interrupted"
-        reason = f"{type(exc).__name__}: {exc}".rstrip(": ") + f" at t = {k * h:.6g} s"
+        exc.outcome = Outcome("interrupted", _stopped_by(exc, k * h), k)
         raise
     finally:
-        outcome.status, outcome.reason, outcome.steps = status, reason, k
-        emit_stats(stats)
-        emit_rows(rows)
+        recorder.statistics(stats)
+        recorder.rows(rows)
+    return Outcome(status, reason, k)
 
 
 def _divergence_reason(t, y, tau1, tau2, e1, e2, bound) -> str:
@@ -177,17 +186,59 @@ def _resolve_fmu(fmu_path, fmi: int, source: str) -> Path:
         raise ScenarioError(source, "--fmu", f"none given, and building build/fmi{fmi}/TwoLinkArm.fmu failed: {exc}") from None
 
 
-def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, quiet=True,
-                 log_process=True) -> dict:
-    """Run one scenario and write its results into `out_dir` (contracts.md §4).
+def _open(scenario: Scenario, fmu: Path) -> FmuPlant:
+    try:
+        return FmuPlant(fmu, scenario.plant.overrides(), stop_time=scenario.run.duration, fmi=scenario.run.fmi)
+    except PlantError as exc:
+        raise ScenarioError(scenario.source, exc.key, exc.problem) from None
 
-    `scenario`: a Scenario or the path of a TOML file. `out_dir`: default
-    ``results/<scenario stem>/``; with ``logs=False`` only summary.json is written there
-    (``out_dir=None`` with ``logs=False``: nothing is written). `fmu_path`: the plant FMU
-    (default: ``fmu_src.build.ensure_fmu`` under ./build). `fmi`: 2 or 3, overrides run.fmi.
-    `quiet=False` shows a progress bar when stderr is a terminal. `log_process`: write the CSV
-    and MCAP in a second process beside the loop (the default; in-process where a process
-    cannot be started, or with False).
+
+@contextmanager
+def _bad_out(scenario: Scenario):
+    """An output folder that cannot be written is bad input, named as the user gave it."""
+    try:
+        yield
+    except OSError as exc:
+        raise ScenarioError(scenario.source, "--out", str(exc)) from None
+
+
+def _summary_head(scenario: Scenario, fmu: Path) -> dict:
+    """summary.json's keys known before the run, in their order in the file."""
+    from controller import __version__
+
+    run = scenario.run
+    return {"scenario": scenario.name, "status": "interrupted", "reason": None,
+            "description": scenario.description, "t_end": 0.0, "steps": 0, "fmi": run.fmi,
+            "period": run.period, "log_every": run.log_every, "logged_rows": 0,
+            "fmu_path": str(fmu.resolve()), "fmu_sha256": sha256(fmu), "package_version": __version__}
+
+
+def _say_what_was_replaced(folder: results.ResultFolder | None, summary: dict, scenario: Scenario) -> None:
+    """A result replaced by a diverged run, or by a run of an edited scenario file, is named
+    on the terminal (docs/results.md)."""
+    old = folder.replaced if folder is not None else None
+    if not old:
+        return
+    if old["summary"].get("status") == "ok" and summary["status"] == "diverged":
+        print(f"{scenario.name}: this diverged run replaced the complete ok result in {folder.out_dir}",
+              file=sys.stderr)
+    elif old["scenario"] != scenario.to_dict():
+        print(f"{scenario.name}: replaced the result in {folder.out_dir}, a run of another version of "
+              f"{scenario.source}", file=sys.stderr)
+
+
+def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, quiet=True,
+                 log_process=True, index=None) -> dict:
+    """Run one scenario and write its results into `out_dir` (docs/formats.md).
+
+    `scenario`: a Scenario or the path of a TOML file. `out_dir`: default the folder that says
+    what ran, under `results.results_root()` (docs/results.md); with ``logs=False`` only
+    summary.json is written there (``out_dir=None`` with ``logs=False``: nothing is written).
+    `fmu_path`: the plant FMU (default: ``fmu_src.build.ensure_fmu`` under ./build). `fmi`: 2
+    or 3, overrides run.fmi. `quiet=False` shows a progress bar when stderr is a terminal.
+    `log_process`: write the CSV and MCAP in a second process beside the loop (the default;
+    in-process where a process cannot be started, or with False). `index`: refresh the
+    index.csv beside the result (default: only in the default folder).
 
     Returns the summary (summary.json's content; a figure that does not exist, such as
     ss_max_abs_e1 of a run shorter than its settling time, is None). Bad input raises ScenarioError before
@@ -195,113 +246,33 @@ def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, 
     after the logs are finished and moved to ``<out_dir>.interrupted/``; any other exception
     does the same and then propagates.
     """
-    from controller import __version__
-
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
     if fmi is not None:
         scenario = override(scenario, {"run.fmi": fmi})
-    run = scenario.run
     if out_dir is None and logs:
-        out_dir = Path("results") / scenario.name
-    if out_dir is not None and Path(out_dir).exists() and not Path(out_dir).is_dir():
-        raise ScenarioError(scenario.source, "--out", f"{out_dir} exists and is not a directory")
-    fmu = _resolve_fmu(fmu_path, run.fmi, scenario.source)
-    try:
-        plant = FmuPlant(fmu, scenario.plant.overrides(), stop_time=run.duration, fmi=run.fmi)
-    except PlantError as exc:
-        raise ScenarioError(scenario.source, exc.key, exc.problem) from None
-    try:
+        out_dir, index = results.default_folder(scenario, fmu_path), index is not False
+    if out_dir is not None:
+        with _bad_out(scenario):
+            results.check_writable(Path(out_dir))
+    fmu = _resolve_fmu(fmu_path, scenario.run.fmi, scenario.source)
+    head = _summary_head(scenario, fmu)
+    stop, error = _StopOnSignal(), None
+    with _open(scenario, fmu) as plant:
         law = build_law(scenario)
-    except BaseException:
-        plant.close()
-        raise
-
-    summary = {
-        "scenario": scenario.name,
-        "status": "interrupted",
-        "reason": None,
-        "description": scenario.description,
-        "t_end": 0.0,
-        "steps": 0,
-        "fmi": run.fmi,
-        "period": run.period,
-        "log_every": run.log_every,
-        "logged_rows": 0,
-        "fmu_path": str(fmu.resolve()),
-        "fmu_sha256": sha256(fmu),
-        "package_version": __version__,
-    }
-    stats = RunStatistics(run.period, run.settling_time)
-    outcome = _Outcome()
-    folder = row_logs = bar = None
-    logged = [0]
-    interrupted = None
-    started = time.perf_counter()
-    try:
-        with _StopOnSignal() as stop:
-            if out_dir is not None:
-                try:
-                    folder = ResultFolder(Path(out_dir))
-                except OSError as exc:
-                    raise ScenarioError(scenario.source, "--out", str(exc)) from None
-                if logs:
-                    folder.write_scenario(scenario.to_dict())
-                    row_logs = open_row_logs(folder.path("timeseries.csv"), folder.path("run.mcap"), metadata={
-                        "scenario": scenario.name, "description": scenario.description,
-                        "fmu_sha256": summary["fmu_sha256"], "package_version": __version__,
-                    }, separate_process=log_process)
-
-            def emit_rows(rows):
-                if rows and row_logs is not None:
-                    row_logs.write(list(rows))
-                logged[0] += len(rows)
-                rows.clear()
-
-            def emit_stats(block):
-                stats.add(block)
-                block.clear()
-
-            if not quiet and sys.stderr.isatty():
-                from tqdm import tqdm
-
-                bar = tqdm(total=run.steps, unit="step", unit_scale=True, desc=scenario.name,
-                           file=sys.stderr, leave=False)
-
-            def progress(k):
-                if bar is not None:
-                    bar.update(k - bar.n)
-
-            law.reset()
-            _simulate(law, plant.stepper(), plant.read_outputs(), run.steps, run.period,
-                      run.error_bound, run.log_every, emit_rows, emit_stats, stop, progress, outcome)
-    except KeyboardInterrupt as exc:
-        interrupted = exc
-    finally:
-        plant.close()
-        if bar is not None:
-            bar.close()
-        log_error = None
-        if row_logs is not None:
-            try:
-                row_logs.close()  # waits for the writer process: part of the run's wall time
-            except Exception as exc:  # e.g. disk full: the logs are not complete
-                log_error = exc
-                outcome.status, outcome.reason = "interrupted", f"log writer failed: {exc}"
-        summary.update(status=outcome.status, reason=outcome.reason, steps=outcome.steps,
-                       t_end=outcome.steps * run.period, logged_rows=logged[0],
-                       wall_time_s=time.perf_counter() - started, **stats.as_dict())
-        summary["us_per_step"] = summary["wall_time_s"] / max(outcome.steps, 1) * 1e6
-        summary = finite_or_none(summary)  # as in summary.json: JSON has no NaN
-        if folder is not None:
-            folder.write_summary(summary)
-            if outcome.status == "interrupted":
-                folder.keep_interrupted()
-            else:
-                folder.commit()
-        if log_error is not None:
-            raise log_error
+        with _bad_out(scenario):
+            folder = results.ResultFolder(Path(out_dir), index=bool(index)) if out_dir is not None else None
+        recorder = RunRecorder(scenario, folder, head, logs=logs, log_process=log_process, progress_bar=not quiet)
+        try:
+            with stop:
+                law.reset()
+                outcome = simulate(law, plant.stepper(), plant.read_outputs(), scenario.run, recorder, stop)
+        except BaseException as exc:
+            error, outcome = exc, getattr(exc, "outcome", Outcome("interrupted", _stopped_by(exc, 0.0), 0))
+    summary = recorder.finish(outcome)
+    _say_what_was_replaced(folder, summary, scenario)
+    if error is not None and not isinstance(error, KeyboardInterrupt):
+        raise error
     if outcome.status == "interrupted":
-        results_dir = folder.interrupted_dir if folder is not None else None
-        raise RunInterrupted(summary, results_dir, stop.signum) from interrupted
+        raise RunInterrupted(summary, folder.interrupted_dir if folder else None, stop.signum) from error
     return summary

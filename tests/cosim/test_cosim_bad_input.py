@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import subprocess
+from pathlib import Path
 
 import pytest
 
@@ -79,59 +80,73 @@ def test_bad_scenario_file_gives_one_line_and_exit_2(name, tmp_path, previous_re
     _assert_one_line_and_untouched(capsys, rc, path, key, word, previous_result)
 
 
-def test_missing_scenario_file(tmp_path, previous_result, fmu2_path, capsys):
-    path = tmp_path / "nowhere.toml"
-    rc = main([str(path), "--out", str(previous_result), "--fmu", str(fmu2_path)])
-    _assert_one_line_and_untouched(capsys, rc, path, "(file)", "no such file", previous_result)
+# name -> (scenario file content, None for no file; arguments after the scenario, "{tmp}"
+# standing for the test's folder, --fmu the FMI 2 FMU unless given; key named; a word of the problem)
+BAD_RUNS = {
+    "missing_scenario_file": (None, [], "(file)", "no such file"),
+    "scenario_not_utf8": (b'description = "d\xe9j\xe0"\n', [], "(file)", "UTF-8"),
+    "missing_fmu": (GOOD, ["--fmu", "{tmp}/no/TwoLinkArm.fmu"], "--fmu", "does not exist"),
+    "fmu_that_is_a_folder": (GOOD, ["--fmu", "{tmp}"], "--fmu", "is not a file"),
+    "file_that_is_not_an_fmu": (GOOD, ["--fmu", "{tmp}/garbage.fmu"], "fmu", "not a readable FMU"),
+    "fmi_version_that_is_not_the_fmus": (GOOD, ["--fmi", "3"], "fmi", "not FMI 3"),
+    "bad_override": (GOOD, ["--set", "run.period=-1"], "run.period", "greater than 0"),
+    "override_without_a_value": (GOOD, ["--set", "run.period"], "--set", "is not KEY=VALUE"),
+    "override_of_an_unknown_key": (GOOD, ["--set", "run.durration=1.0"], "run.durration", "unknown key"),
+}
 
 
-def test_scenario_that_is_not_utf8(tmp_path, previous_result, fmu2_path, capsys):
-    path = tmp_path / "latin1.toml"
-    path.write_bytes(b'description = "d\xe9j\xe0"\n')
-    rc = main([str(path), "--out", str(previous_result), "--fmu", str(fmu2_path)])
-    _assert_one_line_and_untouched(capsys, rc, path, "(file)", "UTF-8", previous_result)
+@pytest.mark.parametrize("name", sorted(BAD_RUNS))
+def test_bad_command_line_gives_one_line_and_exit_2(name, tmp_path, previous_result, fmu2_path, capsys):
+    content, extra, key, word = BAD_RUNS[name]
+    path = tmp_path / "case.toml"
+    if content is not None:
+        path.write_bytes(content.encode() if isinstance(content, str) else content)
+    (tmp_path / "garbage.fmu").write_bytes(b"this is not a zip archive")
+    extra = [arg.replace("{tmp}", str(tmp_path)) for arg in extra]
+    fmu = [] if "--fmu" in extra else ["--fmu", str(fmu2_path)]
+    rc = main([str(path), "--out", str(previous_result), *fmu, *extra, "--quiet"])
+    _assert_one_line_and_untouched(capsys, rc, path, key, word, previous_result)
 
 
-def test_missing_fmu(tmp_path, previous_result, capsys):
+def _unwritable(tmp_path: Path) -> Path:
+    """A folder no result can be written into: read-only for a user, /sys for root."""
+    if os.geteuid() != 0:
+        locked = tmp_path / "locked"
+        locked.mkdir(mode=0o500)
+        return locked / "out"
+    out = Path("/sys/twolink-results")
+    try:
+        out.mkdir()
+    except OSError:
+        return out
+    out.rmdir()
+    pytest.skip("/sys is writable here")
+
+
+# name -> (--out relative to the test's folder, where "taken" is a file; the problem named)
+BAD_OUTS = {
+    "a_file": ("taken", "{tmp}/taken is a file, not a folder"),
+    "below_a_file": ("taken/sub", "{tmp}/taken is a file, not a folder"),
+    "below_a_file_deeper": ("taken/sub/deeper", "{tmp}/taken is a file, not a folder"),
+    "unwritable": (None, "{out}: cannot write"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(BAD_OUTS))
+def test_an_out_that_cannot_be_written_is_named_as_given(name, tmp_path, fmu2_path, capsys):
+    relative, problem = BAD_OUTS[name]
     path = tmp_path / "good.toml"
     path.write_text(GOOD)
-    fmu = tmp_path / "no" / "TwoLinkArm.fmu"
-    rc = main([str(path), "--out", str(previous_result), "--fmu", str(fmu)])
-    _assert_one_line_and_untouched(capsys, rc, path, "--fmu", "does not exist", previous_result)
-
-
-def test_file_that_is_not_an_fmu(tmp_path, previous_result, capsys):
-    path = tmp_path / "good.toml"
-    path.write_text(GOOD)
-    fmu = tmp_path / "garbage.fmu"
-    fmu.write_bytes(b"this is not a zip archive")
-    rc = main([str(path), "--out", str(previous_result), "--fmu", str(fmu)])
-    _assert_one_line_and_untouched(capsys, rc, path, "fmu", "not a readable FMU", previous_result)
-
-
-def test_fmi_version_that_is_not_the_fmus(tmp_path, previous_result, fmu2_path, capsys):
-    path = tmp_path / "good.toml"
-    path.write_text(GOOD)
-    rc = main([str(path), "--out", str(previous_result), "--fmu", str(fmu2_path), "--fmi", "3"])
-    _assert_one_line_and_untouched(capsys, rc, path, "fmi", "not FMI 3", previous_result)
-
-
-def test_bad_override_on_the_command_line(tmp_path, previous_result, fmu2_path, capsys):
-    path = tmp_path / "good.toml"
-    path.write_text(GOOD)
-    rc = main([str(path), "--out", str(previous_result), "--fmu", str(fmu2_path), "--set", "run.period=-1"])
-    _assert_one_line_and_untouched(capsys, rc, path, "run.period", "greater than 0", previous_result)
-
-
-def test_out_that_is_a_file(tmp_path, fmu2_path, capsys):
-    path = tmp_path / "good.toml"
-    path.write_text(GOOD)
-    out = tmp_path / "taken"
-    out.write_text("a file, not a folder")
+    (tmp_path / "taken").write_text("a file, not a folder")
+    out = tmp_path / relative if relative else _unwritable(tmp_path)
     rc = main([str(path), "--out", str(out), "--fmu", str(fmu2_path)])
-    err = capsys.readouterr().err.strip().splitlines()
-    assert rc == 2 and len(err) == 1 and err[0].startswith(f"{path}: --out: ")
-    assert out.read_text() == "a file, not a folder"
+    captured = capsys.readouterr()
+    err = captured.err.strip().splitlines()
+    assert rc == 2 and len(err) == 1, captured.err
+    assert err[0].startswith(f"{path}: --out: {problem.format(tmp=tmp_path, out=out)}"), err[0]
+    assert ".partial" not in err[0] and "Errno" not in err[0]
+    assert (tmp_path / "taken").read_text() == "a file, not a folder"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["good.toml", "taken"] + (["locked"] if "locked" in str(out) else [])
 
 
 @pytest.mark.parametrize("name", ["empty", "wrong_type_string", "period_does_not_divide_duration"])

@@ -4,6 +4,7 @@ it leaves alone. Every message that was in the file before the signal is in the 
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import time
@@ -68,8 +69,11 @@ def test_hard_killed_master_still_leaves_a_finished_mcap(scenario_copy, fmu2_pat
 
     path = scenario_copy("fig8", {"run.log_every": 10})
     out = tmp_path / "results" / "fig8"
+    private_tmp = tmp_path / "tmp"  # the killed master cannot remove its unzipped FMU
+    private_tmp.mkdir()
     proc = subprocess.Popen([*RUN_SCENARIO, str(path), "--out", str(out), "--fmu", str(fmu2_path)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            env={**os.environ, "TMPDIR": str(private_tmp)})
     partial = out.with_name(f"fig8.partial-{proc.pid}")
     before = {}
     deadline = time.monotonic() + 300

@@ -24,12 +24,12 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from controller.cosim.plant import FmuPlant
 
-path = sys.argv[1]
+path, unzipdir = sys.argv[1], sys.argv[2]
 with FmuPlant(path, {{}}, stop_time=1.0, fmi=2) as plant:
     plant.read_outputs()
 del plant
 gc.collect()
-fmu = FMU2Slave(guid="{WRONG}", unzipDirectory=extract(path),
+fmu = FMU2Slave(guid="{WRONG}", unzipDirectory=extract(path, unzipdir=unzipdir),
                 modelIdentifier=read_model_description(path).coSimulation.modelIdentifier)
 try:
     fmu.instantiate()
@@ -38,8 +38,8 @@ except Exception as exc:
 """
 
 
-def test_fmpy_default_logger_still_works_after_a_plant_is_gone(fmu2_path):
-    proc = subprocess.run([sys.executable, "-c", AFTER_A_PLANT, str(fmu2_path)],
+def test_fmpy_default_logger_still_works_after_a_plant_is_gone(fmu2_path, tmp_path):
+    proc = subprocess.run([sys.executable, "-c", AFTER_A_PLANT, str(fmu2_path), str(tmp_path)],
                           capture_output=True, text=True, timeout=120, cwd=REPO)
     assert proc.returncode == 0, (proc.returncode, proc.stderr[-2000:])
     assert f"[ERROR] wrong GUID {WRONG}" in proc.stdout, proc.stdout

@@ -17,12 +17,13 @@ _extracted: dict[str, tuple] = {}
 
 
 def _unpacked(path):
-    """Extract each FMU once per process (into a temporary folder) and read its description."""
+    """Extract each FMU once per process (into a temporary folder, removed when the process
+    ends) and read its description."""
     key = str(path)
     if key not in _extracted:
-        folder = tempfile.mkdtemp(prefix="twolinkarm-unzip-")
-        _extracted[key] = (extract(key, unzipdir=folder), read_model_description(key))
-    return _extracted[key]
+        folder = tempfile.TemporaryDirectory(prefix="twolinkarm-unzip-")
+        _extracted[key] = (extract(key, unzipdir=folder.name), read_model_description(key), folder)
+    return _extracted[key][:2]
 
 
 class Arm:

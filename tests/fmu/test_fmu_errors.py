@@ -94,7 +94,7 @@ def test_a_step_from_the_wrong_communication_point_is_refused(fmu2_path, fmu3_pa
 
 
 @pytest.mark.parametrize("version", [2, 3])
-def test_wrong_instantiation_token_is_refused(fmu2_path, fmu3_path, version):
+def test_wrong_instantiation_token_is_refused(fmu2_path, fmu3_path, version, tmp_path):
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
     from fmpy.fmi3 import FMU3Slave
@@ -106,7 +106,7 @@ def test_wrong_instantiation_token_is_refused(fmu2_path, fmu3_path, version):
     path = fmu2_path if version == 2 else fmu3_path
     cls = FMU2Slave if version == 2 else FMU3Slave
     wrong = "{00000000-0000-0000-0000-000000000000}"
-    fmu = cls(guid=wrong, unzipDirectory=extract(path),
+    fmu = cls(guid=wrong, unzipDirectory=extract(path, unzipdir=tmp_path / "unzipped"),
               modelIdentifier=read_model_description(path).coSimulation.modelIdentifier)
     messages = []
     # Our own logger, to read the message back (FMPy's default one prints it). The crash once

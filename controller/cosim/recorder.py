@@ -1,0 +1,95 @@
+"""What a run hands over as it goes, and what is made of it at the end.
+
+The master's loop gives one object three things: blocks of logged rows (to the CSV and MCAP
+writers), blocks of per-step (e1, e2, tau1, tau2) (to the statistics) and its step count (to a
+progress bar). At the end `finish` closes the writers, writes summary.json and puts the result
+folder in place, or beside it as ``<out>.interrupted/``.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+from controller.cosim.logs import finite_or_none, open_row_logs
+from controller.cosim.results import ResultFolder, scenario_text
+from controller.cosim.stats import RunStatistics
+
+
+class RunRecorder:
+    """The receiver of one run. `folder`: a ResultFolder, or None to write nothing; `logs`:
+    write timeseries.csv and run.mcap there (else only summary.json); `head`: the summary's
+    keys known before the run; `progress_bar`: show one on a terminal."""
+
+    def __init__(self, scenario, folder: ResultFolder | None, head: dict, *, logs: bool,
+                 log_process: bool, progress_bar: bool):
+        self.started = time.perf_counter()
+        self.folder, self.head, self.period = folder, head, scenario.run.period
+        self.stats = RunStatistics(scenario.run.period, scenario.run.settling_time)
+        self.logged = 0
+        self._row_logs = self._bar = None
+        try:
+            if folder is not None and logs:
+                folder.write_scenario(scenario_text(scenario))
+                self._row_logs = open_row_logs(folder.path("timeseries.csv"), folder.path("run.mcap"), metadata={
+                    key: head[key] for key in ("scenario", "description", "fmu_sha256", "package_version")
+                }, separate_process=log_process)
+            if progress_bar and sys.stderr.isatty():
+                from tqdm import tqdm
+
+                self._bar = tqdm(total=scenario.run.steps, unit="step", unit_scale=True, desc=scenario.name,
+                                 file=sys.stderr, leave=False)
+        except BaseException:
+            self.close()
+            if folder is not None:
+                folder.discard()
+            raise
+
+    def rows(self, block: list) -> None:
+        """Logged rows as (t, y, signals, tau1, tau2), in step order; empties `block`."""
+        if block and self._row_logs is not None:
+            self._row_logs.write(list(block))
+        self.logged += len(block)
+        block.clear()
+
+    def statistics(self, block: list) -> None:
+        """(e1, e2, tau1, tau2) of consecutive steps; empties `block`."""
+        self.stats.add(block)
+        block.clear()
+
+    def progress(self, steps: int) -> None:
+        if self._bar is not None:
+            self._bar.update(steps - self._bar.n)
+
+    def close(self) -> None:
+        """Close the progress bar and the writers (which wait for the writer process)."""
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
+        row_logs, self._row_logs = self._row_logs, None
+        if row_logs is not None:
+            row_logs.close()
+
+    def finish(self, outcome) -> dict:
+        """The summary of a run that ended with `outcome` (status, reason, steps), written into
+        the folder, which is then put in place (or moved to ``<out>.interrupted/``). A writer
+        that failed (e.g. a full disk) makes the run "interrupted" and is raised afterwards."""
+        status, reason, log_error = outcome.status, outcome.reason, None
+        try:
+            self.close()  # part of the run's wall time
+        except Exception as exc:
+            status, reason, log_error = "interrupted", f"log writer failed: {exc}", exc
+        summary = dict(self.head, status=status, reason=reason, steps=outcome.steps,
+                       t_end=outcome.steps * self.period, logged_rows=self.logged,
+                       wall_time_s=time.perf_counter() - self.started, **self.stats.as_dict())
+        summary["us_per_step"] = summary["wall_time_s"] / max(outcome.steps, 1) * 1e6
+        summary = finite_or_none(summary)  # as in summary.json: JSON has no NaN
+        if self.folder is not None:
+            self.folder.write_summary(summary)
+            if status == "interrupted":
+                self.folder.keep_interrupted()
+            else:
+                self.folder.commit()
+        if log_error is not None:
+            raise log_error
+        return summary
