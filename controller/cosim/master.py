@@ -223,8 +223,9 @@ def _say_what_was_replaced(folder: results.ResultFolder | None, summary: dict, s
         print(f"{scenario.name}: this diverged run replaced the complete ok result in {folder.out_dir}",
               file=sys.stderr)
     elif old["scenario"] != scenario.to_dict():
-        print(f"{scenario.name}: replaced the result in {folder.out_dir}, a run of another version of "
-              f"{scenario.source}", file=sys.stderr)
+        what = (f"another version of {scenario.source}" if old["summary"].get("scenario") == scenario.name
+                else f"scenario {old['summary'].get('scenario')!r}")
+        print(f"{scenario.name}: replaced the result in {folder.out_dir}, a run of {what}", file=sys.stderr)
 
 
 def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, quiet=True,

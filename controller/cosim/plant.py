@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
+import os
 import shutil
+import tempfile
 from pathlib import Path
 
 from fmpy import extract, read_model_description
@@ -24,6 +26,7 @@ OUTPUTS: tuple[str, ...] = (
     "q1", "q2", "dq1", "dq2", "ddq1", "ddq2", "tau_f1", "tau_f2", "tau_d1", "tau_d2",
 )
 _WARNING = 1
+_UNZIP_PREFIX = "twolinkarm-plant-"  # + pid + "-": the process that unzipped the FMU there
 
 
 class PlantError(Exception):
@@ -41,6 +44,27 @@ def sha256(path: Path) -> str:
         for block in iter(lambda: f.read(1 << 20), b""):
             digest.update(block)
     return digest.hexdigest()
+
+
+def _unzip(path: Path) -> str:
+    """FMPy's extract of the FMU, into a temporary folder named after this process. close()
+    removes it; a process killed hard (SIGKILL, a Dask worker lost) cannot, so the folders of
+    processes that no longer exist are removed here first."""
+    for folder in Path(tempfile.gettempdir()).glob(f"{_UNZIP_PREFIX}*-*"):
+        pid = folder.name[len(_UNZIP_PREFIX):].split("-")[0]
+        if pid.isdigit() and not _alive(int(pid)):
+            shutil.rmtree(folder, ignore_errors=True)
+    return extract(str(path), unzipdir=tempfile.mkdtemp(prefix=f"{_UNZIP_PREFIX}{os.getpid()}-"))
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
 
 
 def _holding_the_gil(function):
@@ -173,7 +197,7 @@ class FmuPlant:
         self._out = (ctypes.c_double * n_out)()
         vr_in = (ctypes.c_uint32 * n_in)(*[refs[n] for n in INPUTS])
         vr_out = (ctypes.c_uint32 * n_out)(*[refs[n] for n in OUTPUTS])
-        self._unzip_dir = extract(str(self.path))
+        self._unzip_dir = _unzip(self.path)
         args = dict(guid=md.guid, unzipDirectory=self._unzip_dir,
                     modelIdentifier=md.coSimulation.modelIdentifier, instanceName="arm")
         version = _FMI[self.fmi_version]

@@ -125,10 +125,13 @@ def test_run_scenario_and_the_notebooks_use_the_same_folder(project, monkeypatch
     assert "fig5-run.duration=0.03" in index(project / "results")  # the notebooks' runs are indexed too
 
 
-def test_a_run_leaves_nothing_in_the_temporary_folder(project):
+def test_a_run_leaves_nothing_in_the_temporary_folder_and_removes_what_a_killed_one_left(project):
     private = project / "tmp"
     private.mkdir()
     env = {"TMPDIR": str(private)}
+    ended = subprocess.Popen(["true"])
+    ended.wait()  # its pid names no process now
+    (private / f"twolinkarm-plant-{ended.pid}-abc123" / "binaries").mkdir(parents=True)  # as a SIGKILL leaves it
     assert run_in(project, "scenarios/fig5.toml", env=env).returncode == 0
     assert run_in(project, "scenarios/fig5.toml", "--fmi", "3", env=env).returncode == 0
     assert run_in(project, "scenarios/fig5.toml", "--set", "run.error_bound=1e-9", env=env).returncode == 1
