@@ -9,7 +9,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-RESULTS_ENV = "ARM_RESULTS_DIR"
+from controller.cosim.results import RESULTS_ENV
+
 FMU_ENV = "ARM_FMU_PATH"
 QUICK_ENV = "ARM_QUICK"
 
@@ -31,7 +32,8 @@ def project_root(start: Path | None = None) -> Path:
 
 
 def results_dir() -> Path:
-    """$ARM_RESULTS_DIR if set, else `<project>/results`."""
+    """$ARM_RESULTS_DIR if set, else `<project>/results` (run-notebooks sets it to
+    `results/` of its own current directory, where run-scenario writes)."""
     value = os.environ.get(RESULTS_ENV)
     return Path(value) if value else project_root() / "results"
 
@@ -49,10 +51,11 @@ def is_quick() -> bool:
 
 
 def fmu_path(version: int = 2) -> Path:
-    """$ARM_FMU_PATH if set, else the FMU built (when missing or stale) under `<project>/build`."""
+    """$ARM_FMU_PATH if set, else the FMU run-scenario uses, built when missing or stale
+    (fmu_src.build.ensure_fmu: the checkout's build/, or a per-user cache for an installed copy)."""
     value = os.environ.get(FMU_ENV)
     if value:
         return Path(value)
     from fmu_src.build import ensure_fmu
 
-    return ensure_fmu(version=version, build_dir=project_root() / "build")
+    return ensure_fmu(version)
