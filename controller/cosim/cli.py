@@ -54,6 +54,10 @@ def build_parser():
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scenario key, e.g. --set run.duration=1.0 (TOML value syntax); "
                    "may be repeated")
+    p.add_argument("--engine", choices=("master", "libcosim"), default=None,
+                   help="who runs the loop: our master with the Python law (default), or libcosim with the "
+                   "scenario's SSP of both FMUs (FMI 2; sets run.engine, run.exchange = jacobi and "
+                   "run.clock = nanoseconds; docs/ssp.md)")
     p.add_argument("--quiet", action="store_true", help="no progress bar and no summary line")
     return p
 
@@ -69,6 +73,9 @@ def main(argv: list[str] | None = None) -> int:
                                 note=lambda line: print(line, file=sys.stderr))
         if args.fmi is not None:
             scenario = override(scenario, {"run.fmi": args.fmi})
+        if args.engine == "libcosim":
+            scenario = override(scenario, {"run.engine": "libcosim", "run.exchange": "jacobi",
+                                           "run.clock": "nanoseconds"})
         out = args.out if args.out is not None else results.default_folder(scenario, args.fmu)
         summary = run_scenario(scenario, out, fmu_path=args.fmu, quiet=args.quiet, index=args.out is None)
     except ScenarioError as exc:

@@ -1,59 +1,76 @@
-"""A scenario's SSP run in libcosim (libcosimpy), step by step, as rows like our master's.
+"""A scenario run in libcosim (libcosimpy): its exported SSP, stepped by libcosim, seen by the
+master's loop as a law and a plant.
 
-libcosim steps every FMU and then exchanges values (Jacobi), on a clock of whole nanoseconds: the
-plant gets the torque computed at t_{k-1} over [t_k, t_{k+1}] (at k = 0 the one computed from
-the initial state, which libcosim exchanges after initialisation), and its communication points
-are t_k = k n / 1e9 s for a period of n ns. Row k holds what our master logs at t_k: the plant's
-outputs at t_k, the controller's response to them, and the torque the plant applied over the
-step. libcosim runs FMI 2 FMUs only (docs/dependencies.md).
+libcosim steps every FMU and then exchanges values (Jacobi) on a clock of whole nanoseconds, so
+the loop's rows are those of our master with ``run.exchange = "jacobi"`` and ``run.clock =
+"nanoseconds"`` (docs/ssp.md): row k holds the plant's outputs at t_k, the controller FMU's
+response to them (torque and signals) and the plant's friction and disturbance at t_k. The
+controller's step does libcosim's step; the plant's step then hands over the outputs libcosim
+reached. libcosim runs FMI 2 FMUs only (docs/dependencies.md).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-PLANT_OUTPUTS = ("q1", "q2", "dq1", "dq2", "ddq1", "ddq2", "tau_f1", "tau_f2", "tau_d1", "tau_d2")
+from fmpy.fmi1 import FMICallException
 
-
-class LibcosimRun:
-    """An execution of one exported SSP; `step()` returns (y_k, signals_k, applied torque)."""
-
-    def __init__(self, ssp_path: Path, signal_names: tuple[str, ...]):
-        from libcosimpy.CosimExecution import CosimExecution
-        from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-        from libcosimpy.CosimObserver import CosimObserver
-
-        log_output_level(CosimLogLevel.ERROR)
-        self._execution = CosimExecution.from_ssp_file(str(ssp_path))
-        index = {_text(info.name): info.index for info in self._execution.slave_infos()}
-        self._plant, self._controller = index["arm"], index["controller"]
-        plant_vr = self._references(self._plant)
-        controller_vr = self._references(self._controller)
-        self._y_refs = [plant_vr[n] for n in PLANT_OUTPUTS]
-        self._tau_refs = [plant_vr[n] for n in ("tau1", "tau2")]
-        self._signal_refs = [controller_vr[n] for n in signal_names]
-        self._observer = CosimObserver.create_last_value()
-        self._execution.add_observer(observer=self._observer)
-        self._y = None
-
-    def _references(self, slave: int) -> dict[str, int]:
-        return {_text(v.name): v.reference for v in self._execution.slave_variables(slave)}
-
-    def step(self):
-        """Do one step of every FMU: (plant outputs at t_k, controller outputs at t_k, torque
-        applied over [t_k, t_{k+1}]); raises RuntimeError when libcosim reports a failure."""
-        if not self._execution.step():
-            raise RuntimeError("libcosim: the step failed (an FMU returned an error)")
-        read = self._observer.last_real_values
-        y_next = read(self._plant, self._y_refs)
-        y = self._y if self._y is not None else self._initial_outputs
-        self._y = y_next
-        return y, read(self._controller, self._signal_refs), read(self._plant, self._tau_refs)
-
-    @property
-    def _initial_outputs(self):
-        raise NotImplementedError
+from controller.cosim.plant import OUTPUTS
+from controller.laws.base import SIGNAL_NAMES
+from controller.signals import TABLE
 
 
 def _text(value) -> str:
     return value.decode() if isinstance(value, bytes) else str(value)
+
+
+class LibcosimLoop:
+    """libcosim's execution of one SSP, as the (law, step_plant) pair `simulate` drives."""
+
+    def __init__(self, ssp_path: Path):
+        from libcosimpy.CosimExecution import CosimExecution
+        from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+        from libcosimpy.CosimObserver import CosimObserver
+
+        # FATAL: FMI Library reports the `time` variable's missing start (which FMI forbids an
+        # independent variable to have) as an error, on stdout, for every FMU it reads
+        log_output_level(CosimLogLevel.FATAL)
+        self._execution = CosimExecution.from_ssp_file(str(ssp_path))
+        index = {_text(info.name): info.index for info in self._execution.slave_infos()}
+        self._plant, self._controller = index["arm"], index["controller"]
+        plant_vr, controller_vr = (
+            {_text(v.name): v.reference for v in self._execution.slave_variables(i)}
+            for i in (self._plant, self._controller))
+        self._y_refs = [plant_vr[n] for n in OUTPUTS]
+        self._out_refs = [controller_vr[n] for n in TABLE.torque + SIGNAL_NAMES]
+        self._observer = CosimObserver.create_last_value()
+        self._execution.add_observer(observer=self._observer)
+        self._signals = None
+        self._failed = False
+
+    # --- the law: one libcosim step of every FMU, and the controller's outputs of it -------
+
+    def reset(self) -> None:
+        pass
+
+    def step_errors(self, t, q1, q2, dq1, dq2):
+        if not self._execution.step():
+            self._failed = True
+        out = self._observer.last_real_values(self._controller, self._out_refs)
+        self._signals = out[2:]
+        named = dict(zip(SIGNAL_NAMES, self._signals))
+        return out[0], out[1], named["e1"], named["e2"]
+
+    def signals(self):
+        from controller.signals import LawSignals
+
+        return LawSignals(self._signals)
+
+    # --- the plant: the outputs libcosim's step reached ------------------------------------
+
+    def step_plant(self, t, h, tau1, tau2):
+        if self._failed:
+            exc = FMICallException("libcosim step", 3)
+            exc.fmu_message = "libcosim reported a failed step (an FMU returned an error)"
+            raise exc
+        return self._observer.last_real_values(self._plant, self._y_refs)

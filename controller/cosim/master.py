@@ -139,6 +139,63 @@ def simulate(law, step_plant, y, run: RunSection, recorder: RunRecorder, stop: _
     return Outcome(status, reason, k)
 
 
+def jacobi(step_plant):
+    """The plant stepped as by an engine that steps every FMU before it exchanges values: over
+    step k it applies the torque the law computed at t_{k-1} (at k = 0 the one of t_0, which
+    such an engine exchanges after initialisation). docs/ssp.md."""
+    held = None
+
+    def step(t, h, tau1, tau2):
+        nonlocal held
+        applied = (tau1, tau2) if held is None else held
+        held = (tau1, tau2)
+        return step_plant(t, h, *applied)
+
+    return step
+
+
+def nanosecond_clock(step_plant, period: float):
+    """The plant stepped on a clock of whole nanoseconds, as libcosim counts time: step k goes
+    from t_k = k n / 1e9 to t_{k+1}, with n = the period in ns. The law keeps t_k = k h. At the
+    level of one rounding the closed loop is chaotic (the robust terms switch), so two engines
+    agree to the last digit only on the same clock (docs/ssp.md)."""
+    n = round(period * 1e9)
+    k = 0
+
+    def step(t, h, tau1, tau2):
+        nonlocal k
+        start, end = (k * n) / 1e9, ((k + 1) * n) / 1e9
+        k += 1
+        return step_plant(start, end - start, tau1, tau2)
+
+    return step
+
+
+def _stepper(plant: FmuPlant, run: RunSection):
+    """The plant's step function in the scenario's exchange order and clock."""
+    step = plant.stepper()
+    if run.exchange == "jacobi":
+        step = jacobi(step)
+    if run.clock == "nanoseconds":
+        step = nanosecond_clock(step, run.period)
+    return step
+
+
+def _libcosim(scenario: Scenario, plant_fmu: Path):
+    """libcosim's execution of the scenario's SSP (written beside the build, with both FMUs);
+    the plant instance the master also opens gives the outputs at t_0 and checks the set-up."""
+    import tempfile
+
+    from controller.cosim.engines import fmu_pair
+    from controller.cosim.libcosim_engine import LibcosimLoop
+    from controller.cosim.ssp import export_ssp
+
+    _, controller = fmu_pair(2, scenario.source)
+    with tempfile.TemporaryDirectory(prefix="twolink-ssp-") as tmp:
+        ssp = export_ssp(scenario, Path(tmp), plant_fmu, controller)
+        return LibcosimLoop(ssp)  # libcosim has unpacked the SSP: the file may go
+
+
 def _divergence_reason(t, y, tau1, tau2, e1, e2, bound) -> str:
     if not all(math.isfinite(v) for v in y[:4]):
         return f"non_finite_state: q = ({y[0]}, {y[1]}), dq = ({y[2]}, {y[3]}) at t = {t:.6g} s"
@@ -235,15 +292,17 @@ def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, 
     fmu = _resolve_fmu(fmu_path, scenario.run.fmi, scenario.source)
     head = _summary_head(scenario, fmu)
     stop, error = _StopOnSignal(), None
+    engine = _libcosim(scenario, fmu) if scenario.run.engine == "libcosim" else None
     with _open(scenario, fmu) as plant:
-        law = build_law(scenario)
+        law = build_law(scenario) if engine is None else engine
         with _bad_out(scenario):
             folder = results.ResultFolder(Path(out_dir), index=bool(index)) if out_dir is not None else None
         recorder = RunRecorder(scenario, folder, head, logs=logs, log_process=log_process, progress_bar=not quiet)
         try:
             with stop:
                 law.reset()
-                outcome = simulate(law, plant.stepper(), plant.read_outputs(), scenario.run, recorder, stop)
+                step = _stepper(plant, scenario.run) if engine is None else engine.step_plant
+                outcome = simulate(law, step, plant.read_outputs(), scenario.run, recorder, stop)
         except BaseException as exc:
             error, outcome = exc, getattr(exc, "outcome", Outcome("interrupted", _stopped_by(exc, 0.0), 0))
     summary = recorder.finish(outcome)

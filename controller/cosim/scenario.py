@@ -80,6 +80,15 @@ class RunSection(_Section):
     settling_time: NonNegative = 2.0
     error_bound: Positive = 1.0
     fmi: Literal[2, 3] = 2
+    # The master's order (docs/ssp.md): the law first, then the plant (gauss-seidel), or both
+    # stepped before the torque is exchanged (jacobi: applied one period late, as libcosim does).
+    exchange: Literal["gauss-seidel", "jacobi"] = "gauss-seidel"
+    # The plant's communication points: k h (float), or a clock of whole nanoseconds
+    # (t_k = k n / 1e9 s for a period of n ns, steps t_{k+1} - t_k), as libcosim counts time.
+    clock: Literal["float", "nanoseconds"] = "float"
+    # Who runs the loop: our master with the Python law, or libcosim with the scenario's SSP
+    # (both FMUs; FMI 2, jacobi, nanoseconds: what libcosim does).
+    engine: Literal["master", "libcosim"] = "master"
 
     @property
     def steps(self) -> int:
@@ -234,6 +243,15 @@ def _check_consistency(s: Scenario) -> None:
         )
     if run.steps > MAX_STEPS:
         raise ScenarioError(src, "run.period", f"{run.steps} control steps is more than {MAX_STEPS}")
+    if run.engine == "libcosim":
+        for key, value, why in (("fmi", 2, "libcosim runs FMI 2 FMUs only"),
+                                ("exchange", "jacobi", "libcosim exchanges values after every FMU has stepped"),
+                                ("clock", "nanoseconds", "libcosim counts time in whole nanoseconds")):
+            if getattr(run, key) != value:
+                raise ScenarioError(src, f"run.{key}", f"must be {value!r} with run.engine = 'libcosim' ({why})")
+    if run.clock == "nanoseconds" and abs(run.period * 1e9 - round(run.period * 1e9)) > 1e-6:
+        raise ScenarioError(src, "run.period", f"{run.period:g} s is not a whole number of nanoseconds "
+                            "(run.clock = 'nanoseconds')")
     # A law whose keys depend on the control period says so (e.g. the fuzzy schedule_period).
     check = getattr(c, "period_problem", None)
     found = check(run.period) if check is not None else None
