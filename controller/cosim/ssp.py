@@ -37,10 +37,13 @@ def _number(x: float) -> str:
     return repr(float(x))
 
 
-def _connectors(md) -> list[str]:
+def _connectors(md, component: str) -> list[str]:
+    """Every output, and the inputs the loop connects: an unconnected input (the plant's d_ext)
+    keeps its start value, and FMPy's SSP runner would feed a listed one another connector's value."""
+    wired = {b for a, b, c, d in WIRES if a == component} | {d for a, b, c, d in WIRES if c == component}
     rows = []
     for v in md.modelVariables:
-        if v.causality in ("input", "output"):
+        if v.causality == "output" or (v.causality == "input" and v.name in wired):
             unit = f" unit={quoteattr(v.unit)}" if getattr(v, "unit", None) else ""
             rows.append(f'          <ssd:Connector name={quoteattr(v.name)} kind="{v.causality}">'
                         f"<ssc:Real{unit}/></ssd:Connector>")
@@ -60,7 +63,7 @@ def _parameters(values: dict) -> list[str]:
 
 def _component(name: str, fmu_name: str, md, values: dict) -> list[str]:
     return ([f'      <ssd:Component name="{name}" source="resources/{fmu_name}" type="application/x-fmu-sharedlibrary">',
-             "        <ssd:Connectors>", *_connectors(md), "        </ssd:Connectors>",
+             "        <ssd:Connectors>", *_connectors(md, name), "        </ssd:Connectors>",
              "        <ssd:ParameterBindings>", "          <ssd:ParameterBinding>",
              "            <ssd:ParameterValues>",
              f'              <ssv:ParameterSet version="1.0" name="{name}">', "                <ssv:Parameters>"]

@@ -1,0 +1,119 @@
+"""The closed loop in other engines: libcosim (run-scenario --engine libcosim) and FMPy's SSP
+runner, against our master in the same exchange order; and that order itself."""
+
+import json
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from lxml import etree
+
+from controller.cosim import run_scenario
+from controller.cosim.master import jacobi, nanosecond_clock
+from controller.cosim.plant import FmuPlant
+from controller.cosim.scenario import ScenarioError, load_scenario, override
+from controller.cosim.ssp import export_ssp
+from controller.laws.registry import build_law
+
+SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
+RUN = [sys.executable, "-m", "controller.cosim.cli"]
+NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+      "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}
+
+
+def _run(tmp_path, name, *args):
+    out = tmp_path / name
+    done = subprocess.run([*RUN, str(SCENARIOS / f"{name.split('-')[0]}.toml"), "--out", str(out), "--quiet",
+                           "--set", "run.duration=2.0", *args], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    return out
+
+
+@pytest.mark.parametrize("name", ["fig11", "fig19"])
+def test_libcosim_runs_the_ssp_exactly_as_our_master_in_its_order_and_on_its_clock(name, tmp_path):
+    ours = _run(tmp_path, f"{name}-jacobi", "--set", "run.exchange=jacobi", "--set", "run.clock=nanoseconds")
+    theirs = _run(tmp_path, f"{name}-libcosim", "--engine", "libcosim")
+    assert (theirs / "timeseries.csv").read_bytes() == (ours / "timeseries.csv").read_bytes()
+    assert (theirs / "run.mcap").read_bytes() == (ours / "run.mcap").read_bytes()
+    a, b = (json.loads((f / "summary.json").read_text()) for f in (ours, theirs))
+    for key in ("wall_time_s", "us_per_step"):
+        a.pop(key), b.pop(key)
+    assert a == b
+    assert "engine = \"libcosim\"" in (theirs / "scenario.toml").read_text()
+
+
+def test_the_jacobi_order_applies_each_torque_one_control_period_late(plant_fmus, tmp_path):
+    scenario = override(load_scenario(SCENARIOS / "fig11.toml"),
+                        {"run.duration": 0.05, "run.log_every": 1, "run.exchange": "jacobi"})
+    run_scenario(scenario, tmp_path / "run", fmu_path=plant_fmus[2])
+    logged = np.loadtxt(tmp_path / "run" / "timeseries.csv", delimiter=",", skiprows=1)
+    # the same loop written again: the law at t_k on y_k, the plant over step k with tau_{k-1}
+    law = build_law(scenario)
+    law.reset()
+    with FmuPlant(plant_fmus[2], scenario.plant.overrides(), stop_time=1.0, fmi=2) as plant:
+        step, y, previous, h = plant.stepper(), plant.read_outputs(), None, scenario.run.period
+        for k in range(scenario.run.steps):
+            tau = law.step(k * h, *y[:4])
+            assert list(logged[k, 1:5]) == list(y[:4]) and tuple(logged[k, 9:11]) == tau
+            y = step(k * h, h, *(tau if previous is None else previous))
+            previous = tau
+
+
+def test_the_nanosecond_clock_steps_the_plant_between_whole_nanoseconds():
+    calls = []
+    step = nanosecond_clock(lambda t, h, a, b: calls.append((t, h)), 1e-4)
+    for k in range(4):
+        step(k * 1e-4, 1e-4, 0.0, 0.0)
+    assert calls == [((k * 100_000) / 1e9, ((k + 1) * 100_000) / 1e9 - (k * 100_000) / 1e9) for k in range(4)]
+    assert calls[3][0] != 3 * 1e-4  # 0.0003 against 0.00030000000000000003: not the float clock
+    held = []
+    delayed = jacobi(lambda t, h, a, b: held.append((a, b)))
+    for tau in ((1.0, 2.0), (3.0, 4.0), (5.0, 6.0)):
+        delayed(0.0, 1e-4, *tau)
+    assert held == [(1.0, 2.0), (1.0, 2.0), (3.0, 4.0)]
+
+
+BAD = [({"run.engine": "libcosim", "run.exchange": "jacobi", "run.clock": "nanoseconds", "run.fmi": 3},
+        "run.fmi", "libcosim runs FMI 2 FMUs only"),
+       ({"run.engine": "libcosim", "run.clock": "nanoseconds", "run.exchange": "gauss-seidel"},
+        "run.exchange", "must be 'jacobi'"),
+       ({"run.clock": "nanoseconds", "run.period": 1.5e-10, "run.duration": 3e-10},
+        "run.period", "not a whole number of nanoseconds"),
+       ({"run.exchange": "parallel"}, "run.exchange", "'gauss-seidel' or 'jacobi'")]
+
+
+@pytest.mark.parametrize("changes, key, problem", BAD, ids=[b[1] for b in BAD])
+def test_an_engine_that_cannot_run_the_scenario_is_refused_naming_the_key(changes, key, problem):
+    with pytest.raises(ScenarioError) as err:
+        override(load_scenario(SCENARIOS / "fig19.toml"), changes)
+    assert err.value.key == key and problem in err.value.problem, str(err.value)
+
+
+def test_fmpy_s_ssp_runner_runs_the_exported_ssp_close_to_our_jacobi_master(plant_fmus, controller_fmus, tmp_path):
+    """FMPy's runner (FMI 2, Jacobi) ignores the SSD's parameter bindings and cannot set strings: it
+    gets the SSP's own real parameters as a parameter set (Fig. 19's strings are the FMU's
+    defaults). Its connectors start at 0 (no torque over the first step) and it sums its time, so
+    it agrees with our master only in the figures: the transient's peaks move by up to 10 % with
+    that first torque (Fig. 19, 1 s: 2.83e-5 / 2.52e-5 against 2.87e-5 / 2.77e-5 rad), the RMS
+    errors by about 1 %."""
+    from fmpy.ssp.simulation import simulate_ssp
+
+    scenario = override(load_scenario(SCENARIOS / "fig19.toml"), {"run.duration": 1.0, "run.exchange": "jacobi"})
+    ssp = export_ssp(scenario, tmp_path, plant_fmus[2], controller_fmus[2])
+    with zipfile.ZipFile(ssp) as zf:
+        root = etree.fromstring(zf.read("SystemStructure.ssd"))
+    parameters = [SimpleNamespace(name=f"{c.get('name')}.{p.get('name')}", value=float(p[0].get("value")))
+                  for c in root.findall(".//ssd:Component", NS) for p in c.findall(".//ssv:Parameter", NS)
+                  if etree.QName(p[0]).localname == "Real"]
+    rows = simulate_ssp(str(ssp), stop_time=1.0, step_size=scenario.run.period,
+                        parameter_set=SimpleNamespace(parameters=parameters))
+    ours = run_scenario(scenario, tmp_path / "ours", fmu_path=plant_fmus[2], logs=False)
+    e = np.stack([rows["controller.e1"], rows["controller.e2"]])
+    assert np.isfinite(e).all()
+    for j in (0, 1):
+        assert np.abs(e[j]).max() == pytest.approx(ours[f"max_abs_e{j + 1}"], rel=0.15)
+        assert np.sqrt(np.mean(e[j] ** 2)) == pytest.approx(ours[f"rms_e{j + 1}"], rel=0.03)
