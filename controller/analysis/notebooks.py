@@ -2,38 +2,97 @@
 Jupyter kernel) and write each as HTML with its figures into `results/reports/`.
 
 The notebooks themselves stay as committed (without outputs); only the HTML is written.
-Exit 0 when every notebook ran, 1 when one raised, 2 on bad input.
+A failing or timed-out cell is one line on stderr naming the notebook and the cell.
 """
 
 from __future__ import annotations
 
-import argparse
 import os
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 from controller.analysis.paths import QUICK_ENV, project_root, reports_dir
+from controller.cli_common import command_parser
+
+EXIT_CODES = {0: "every notebook ran", 1: "a cell of some notebook raised or timed out",
+              2: "bad input (one line on stderr)"}
+
+
+def _kernel_config(sockets: Path):
+    """The kernel talks to us over Unix sockets named `sockets`-N: over TCP (the default)
+    ipykernel warns on stderr that the traffic is unencrypted, which a local, headless run
+    has no use for. The prefix is absolute because the kernel runs in another folder."""
+    from traitlets.config import Config
+
+    return Config({"KernelManager": {"transport": "ipc", "ip": str(sockets)}})
+
+
+class NotebookFailed(Exception):
+    """A cell raised or timed out; `str()` is one line naming the cell, `.notebook` the
+    notebook as far as it ran."""
+
+    def __init__(self, message: str, notebook):
+        super().__init__(message)
+        self.notebook = notebook
+
+
+def _cell_name(notebook, index: int) -> str:
+    """'cell 3 (`first line of its source`)': cells counted from 1 as they appear."""
+    lines = notebook.cells[index].source.strip().splitlines()
+    first = lines[0] if lines else ""
+    return f"cell {index + 1} (`{first[:60]}{'...' if len(first) > 60 else ''}`)"
+
+
+def _client_class():
+    from queue import Empty
+
+    from jupyter_core.utils import ensure_async
+    from nbclient import NotebookClient
+    from nbclient.exceptions import CellTimeoutError
+
+    class InterruptingClient(NotebookClient):
+        """Interrupts a cell that runs out of time before giving up on it, so the kernel is
+        idle when it is shut down (a busy one dies with a traceback of its own on stderr)."""
+
+        async def _async_handle_timeout(self, timeout, cell=None):
+            await ensure_async(self.km.interrupt_kernel())
+            try:  # the interrupted cell's reply: the kernel is idle again
+                while (await ensure_async(self.kc.shell_channel.get_msg(timeout=10)))["msg_type"] != "execute_reply":
+                    pass
+            except Empty:
+                pass
+            raise CellTimeoutError.error_from_timeout_and_cell("Cell execution timed out", timeout, cell)
+
+    return InterruptingClient
 
 
 def execute_notebook(path: Path, *, timeout: int = 3600, kernel_name: str = "python3"):
     """Execute the notebook at `path` with its project root as cwd; returns the executed
-    notebook. Raises nbclient's CellExecutionError when a cell fails (the notebook is
-    then attached to the exception as `.notebook`)."""
+    notebook. Raises NotebookFailed when a cell raises or takes longer than `timeout` s."""
     import nbformat
-    from nbclient import NotebookClient
-    from nbclient.exceptions import CellExecutionError
+    from nbclient.exceptions import CellExecutionError, CellTimeoutError
 
     notebook = nbformat.read(path, as_version=4)
-    client = NotebookClient(
-        notebook, timeout=timeout, kernel_name=kernel_name,
-        resources={"metadata": {"path": str(project_root(path.parent))}},
-    )
+    current = {"index": 0}
+
+    def on_cell_start(cell, cell_index):
+        current["index"] = cell_index
+
+    where = lambda: f"{path.name}: {_cell_name(notebook, current['index'])}"  # noqa: E731
     try:
-        client.execute()
+        with tempfile.TemporaryDirectory(prefix="run-notebooks-") as sockets:
+            _client_class()(
+                notebook, timeout=timeout, kernel_name=kernel_name,
+                config=_kernel_config(Path(sockets) / "kernel"), on_cell_start=on_cell_start,
+                resources={"metadata": {"path": str(project_root(path.parent))}},
+            ).execute()
+    except CellTimeoutError:
+        raise NotebookFailed(f"{where()}: timed out after {timeout} s", notebook) from None
     except CellExecutionError as error:
-        error.notebook = notebook
-        raise
+        # ename and evalue are plain text; the traceback carries the kernel's ANSI colours.
+        raise NotebookFailed(f"{where()}: {error.ename}: {error.evalue}", notebook) from None
     return notebook
 
 
@@ -50,10 +109,11 @@ def write_html(notebook, target: Path) -> Path:
     return target
 
 
-def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="run-notebooks",
-        description="Execute notebooks/*.ipynb and write HTML reports into results/reports/.",
+def _parser():
+    parser = command_parser(
+        "run-notebooks",
+        "Execute notebooks/*.ipynb and write HTML reports into results/reports/.",
+        EXIT_CODES,
     )
     parser.add_argument("--quick", action="store_true",
                         help=f"shortened runs (sets {QUICK_ENV}=1 for the kernels)")
@@ -72,12 +132,12 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     folder = args.notebooks or project_root() / "notebooks"
     if not folder.is_dir():
-        print(f"run-notebooks: {folder}: no such folder", file=sys.stderr)
+        print(f"run-notebooks: --notebooks: {folder}: no such folder", file=sys.stderr)
         return 2
     available = {path.stem: path for path in sorted(folder.glob("*.ipynb"))}
     unknown = [name for name in args.only if Path(name).stem not in available]
     if unknown:
-        print(f"run-notebooks: --only {unknown[0]}: no such notebook in {folder} "
+        print(f"run-notebooks: --only: {unknown[0]}: no such notebook in {folder} "
               f"(have: {', '.join(available) or 'none'})", file=sys.stderr)
         return 2
     if args.timeout <= 0:
@@ -88,20 +148,18 @@ def main(argv: list[str] | None = None) -> int:
         os.environ[QUICK_ENV] = "1"  # inherited by the kernels nbclient starts
     out = args.out or reports_dir()
 
-    from nbclient.exceptions import CellExecutionError
-
     failed = []
     for path in chosen:
         start = time.perf_counter()
         try:
             notebook = execute_notebook(path, timeout=args.timeout)
             status = "ok"
-        except CellExecutionError as error:
-            notebook, status = error.notebook, "FAILED"
+        except NotebookFailed as failure:
+            notebook, status = failure.notebook, "FAILED"
             failed.append(path.stem)
-            print(str(error).strip().splitlines()[-1], file=sys.stderr)
+            print(f"run-notebooks: {failure}", file=sys.stderr)
         html = write_html(notebook, out / f"{path.stem}.html")
-        print(f"{path.stem}: {status} in {time.perf_counter() - start:.1f} s -> {html}")
+        print(f"{path.stem}: {status} in {time.perf_counter() - start:.1f} s -> {html}", flush=True)
     return 1 if failed else 0
 
 
