@@ -4,9 +4,10 @@ A MATLAB script written the obvious way integrates only the arm, y = (q, q'), wi
 keeps the integral of sigma and omega_hat (docs/paper.md §5) as persistent variables of its
 ODE function, advanced at every call by (t - t_prev) times their rate. The solver calls that
 function at the stages of each step, out of time order and again after a rejected step, so
-the states pick up increments the step never keeps. This is the one variant of the printed
-equations found to give the paper's order of Figs. 9 and 11 and errors of its size
-(docs/paper.md, the fidelity study); here it is, on scipy's RK45 (ode45's Dormand-Prince pair).
+the states pick up increments the step never keeps. The fidelity study (docs/paper.md) found
+it the one variant of the printed equations that gives the paper's order of Figs. 9 and 11 and
+errors of its size; here it is on scipy's RK45 (ode45's Dormand-Prince pair), for
+`paper_comparison.ipynb` to measure.
 """
 
 from __future__ import annotations

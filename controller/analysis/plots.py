@@ -1,4 +1,4 @@
-"""The paper's figure layouts in matplotlib (reading.md §6): tracking errors of both joints
+"""The paper's figure layouts in matplotlib (docs/paper.md §6): tracking errors of both joints
 over time, without and with f + d side by side; the four fuzzy gains of Figs. 14-15."""
 
 from __future__ import annotations
@@ -6,7 +6,7 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 
 ERRORS = (("e1", "$e_1$ (rad)"), ("e2", "$e_2$ (rad)"))
-TORQUES = (("tau1", r"$\tau_1$ (N m)"), ("tau2", r"$\tau_2$ (N m)"))
+TORQUES = (("tau1", r"$\tau_1$ (N·m)"), ("tau2", r"$\tau_2$ (N·m)"))
 GAINS = (("alpha", r"$\alpha$ (-)"), ("beta", r"$\beta$ (-)"),
          ("lambda", r"$\lambda$ (-)"), ("b1", r"$b_1$ (-)"))
 
