@@ -1,8 +1,8 @@
 """Every notebooks/*.ipynb runs headless through a real Jupyter kernel (nbclient) in quick
-mode, with results and reports redirected into tmp_path, without a cell error, and draws
-figures."""
+mode, with results and reports redirected into tmp_path, without a cell error, draws
+figures, and shows no absolute path; the notebooks cite only files of the repository."""
 
-import os
+import re
 from pathlib import Path
 
 import nbformat
@@ -44,6 +44,26 @@ def test_notebooks_are_committed_without_outputs():
         assert not dirty, f"{path.name}: cells {dirty} have outputs"
 
 
+# What a notebook must not cite: the team's files outside the repository.
+OUTSIDE = re.compile(r"reading\.md|contracts\.md|pitfalls\.md|fidelity\.md|shared/|report of issue|team brief")
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
+def test_notebook_cites_only_files_of_the_repository(path):
+    notebook = nbformat.read(path, as_version=4)
+    cited = [(i, m.group(0)) for i, c in enumerate(notebook.cells) for m in OUTSIDE.finditer(c.source)]
+    assert not cited, cited
+
+
+def _text_outputs(notebook) -> str:
+    parts = []
+    for cell in notebook.cells:
+        for output in cell.get("outputs", []):
+            parts.append(output.get("text", ""))
+            parts.extend(str(v) for k, v in output.get("data", {}).items() if k.startswith("text/"))
+    return "\n".join(parts)
+
+
 def test_first_code_cell_reads_the_quick_switch():
     for path in NOTEBOOKS:
         notebook = nbformat.read(path, as_version=4)
@@ -61,6 +81,8 @@ def test_notebook_executes_without_error_and_draws_figures(path, quick_environme
               for o in c.get("outputs", []) if o.get("output_type") == "error"]
     assert not errors
     assert _images(notebook) >= 1, f"{path.name} drew no figure"
+    # printed lines and figure titles name results folders, never where they happen to live
+    assert str(quick_environment) not in _text_outputs(notebook)
     # Results went to the redirected folder, none into the repository's results/.
     assert any(quick_environment.iterdir())
     after = sorted((ROOT / "results").rglob("*")) if (ROOT / "results").exists() else []
