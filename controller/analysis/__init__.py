@@ -1,5 +1,6 @@
 """Analysis of co-simulation results: load a results folder into pandas, compute the figures
-of a run, run or reuse a scenario's results, the continuous-time reference, and the
+of a run, run or reuse a scenario's results, the continuous-time reference, the cause study's
+variants (the "persistent variable" integration, the robust law's weak spot), and the
 `run-notebooks` command that executes the notebooks in `notebooks/`.
 
 Environment variables honoured here and by the notebooks:

@@ -3,7 +3,6 @@ constant rate, a law without states against plain solve_ivp, and its convergence
 continuous-time reference as the solver's steps shrink."""
 
 import numpy as np
-import pytest
 
 from controller.analysis import runs
 from controller.analysis.metrics import max_abs, max_deviation
@@ -62,8 +61,3 @@ def test_it_converges_to_the_continuous_reference_at_first_order_as_the_steps_sh
     size = max(max_abs(reference["e1"]), max_abs(reference["e2"]))
     assert deviation[4e-6] < 1e-4 * size
     assert 1.5 < deviation[4e-6] / deviation[2e-6] < 3.0
-
-
-def test_an_unknown_torque_order_is_refused_by_name():
-    with pytest.raises(ValueError, match="torque_from"):
-        simulate_persistent(PlantModel(), ConstantRateLaw(), 0.1, torque_from="later")

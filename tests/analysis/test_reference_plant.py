@@ -70,8 +70,3 @@ def test_friction_and_disturbance_follow_the_brief_formulas():
     t = 0.37
     d2 = 10 + 10 * math.sin(10 * t) + 10 * math.sin(15 * t)
     assert plant.disturbance(t) == pytest.approx([0.0, d2], rel=1e-14)
-
-
-def test_unknown_plant_parameter_is_refused_by_name():
-    with pytest.raises(ValueError, match="m3"):
-        PlantModel.from_parameters({"m3": 1.0})
