@@ -8,6 +8,7 @@ A failing or timed-out cell is one line on stderr naming the notebook and the ce
 from __future__ import annotations
 
 import os
+import subprocess
 import sys
 import tempfile
 import time
@@ -87,7 +88,9 @@ def execute_notebook(path: Path, *, timeout: int = 3600, kernel_name: str = "pyt
                 notebook, timeout=timeout, kernel_name=kernel_name,
                 config=_kernel_config(Path(sockets) / "kernel"), on_cell_start=on_cell_start,
                 resources={"metadata": {"path": str(project_root(path.parent))}},
-            ).execute()
+            ).execute(stderr=subprocess.DEVNULL)  # the kernel app's own log lines (a cell's output
+            # comes through the protocol): under load an interrupt can land between cells, and
+            # IPKernelApp then logs "KeyboardInterrupt caught in kernel" on its stderr
     except CellTimeoutError:
         raise NotebookFailed(f"{where()}: timed out after {timeout} s", notebook) from None
     except CellExecutionError as error:
