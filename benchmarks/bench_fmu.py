@@ -1,4 +1,4 @@
-"""Benchmark of the TwoLinkArm FMU (issue 2), on one pinned core, medians over repeats.
+"""Benchmark of the TwoLinkArm FMU, on one pinned core, medians over repeats.
 
 (a) RK4 sub-steps per second inside the FMU: one long doStep with a tiny h_max, for the default
     arm and for the arm with payload, Stribeck friction and the paper's sine disturbances on.
@@ -107,7 +107,7 @@ def substeps_per_second(path: Path, plant: dict, substeps: int, repeats: int) ->
 
 
 def python_rk4_substeps_per_second(plant: dict, substeps: int, repeats: int) -> float:
-    """The FMU's sub-step (eq. 1, reading.md section 1, RK4) in pure Python: the baseline."""
+    """The FMU's sub-step (eq. 1, docs/paper.md §1, RK4) in pure Python: the baseline."""
     p = dict(m1=10.0, m2=5.0, l1=1.0, l2=1.0, lc1=0.5, lc2=0.5, I1=10 / 12, I2=5 / 12, g=9.81, m_load=0.0,
              v_s=0.01, v_t=1e-3, tau=(5.0, -1.0))
     p.update(plant)

@@ -1,8 +1,8 @@
-"""The two-link arm of reading.md §1: parameter vector, regressor (eq. 3, 7), M, C, G.
+"""The two-link arm of docs/paper.md §1: parameter vector, regressor (eq. 3, 7), M, C, G.
 
 M(q) q'' + C(q, q') q' + G(q) + f + d = tau, with the parameter vector of Appendix A
 pi = [m1 lc1^2 + m2 l1^2 + I1, m2 lc2^2 + I2, m2 l1 lc2, m1 lc1, m2 l1, m2 lc2] and the
-regressor Y(q, q', v, a) pi = M(q) a + C(q, q') v + G(q) (reading.md §2, §A1 for y13).
+regressor Y(q, q', v, a) pi = M(q) a + C(q, q') v + G(q) (docs/paper.md §2, §A1 for y13).
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ class ArmParameters:
         return replace(self, m2=m2, lc2=lc2, I2=I2, m_load=0.0)
 
     def pi(self) -> np.ndarray:
-        """The 6-vector of Appendix A (reading.md §1), payload folded."""
+        """The 6-vector of Appendix A (docs/paper.md §1), payload folded."""
         a = self.folded()
         return np.array([
             a.m1 * a.lc1 ** 2 + a.m2 * a.l1 ** 2 + a.I1,
@@ -56,14 +56,14 @@ class ArmParameters:
 
 
 PI = ArmParameters().pi()  # Table III: [8.33, 1.67, 2.5, 5, 5, 2.5]
-# Table V, the uncertainty bounds; reading.md §A2: pi0 = pi + rho (Table IV is lost).
+# Table V, the uncertainty bounds; docs/paper.md §A2: pi0 = pi + rho (Table IV is lost).
 RHO = np.array([5.0, 7.29, 6.25, 0.0, 5.0, 6.25])
 PI0 = PI + RHO
 
 
 @njit(cache=True)
 def regressor_entries(q1, q2, dq1, dq2, v1, v2, a1, a2, g):
-    """The distinct entries of Y (reading.md §2): (y11, y12, y13, y14, y16, y22, y23).
+    """The distinct entries of Y (docs/paper.md §2): (y11, y12, y13, y14, y16, y22, y23).
 
     y15 = y14, y26 = y16, y21 = y24 = y25 = 0. The control-law kernels use this directly.
     """
@@ -78,7 +78,7 @@ def regressor_entries(q1, q2, dq1, dq2, v1, v2, a1, a2, g):
 
 
 def regressor(q, dq, dqr, ddqr, g: float = 9.81) -> np.ndarray:
-    """Y(q, q', qr', qr'') of eq. 7 as a 2x6 array (reading.md §2)."""
+    """Y(q, q', qr', qr'') of eq. 7 as a 2x6 array (docs/paper.md §2)."""
     y11, y12, y13, y14, y16, y22, y23 = regressor_entries(
         float(q[0]), float(q[1]), float(dq[0]), float(dq[1]),
         float(dqr[0]), float(dqr[1]), float(ddqr[0]), float(ddqr[1]), float(g))
@@ -87,21 +87,21 @@ def regressor(q, dq, dqr, ddqr, g: float = 9.81) -> np.ndarray:
 
 
 def mass_matrix(pi, q) -> np.ndarray:
-    """M(q) of reading.md §1."""
+    """M(q) of docs/paper.md §1."""
     c2 = math.cos(q[1])
     return np.array([[pi[0] + pi[1] + 2.0 * pi[2] * c2, pi[1] + pi[2] * c2],
                      [pi[1] + pi[2] * c2, pi[1]]])
 
 
 def coriolis(pi, q, dq) -> np.ndarray:
-    """C(q, q') of reading.md §1 (the factorisation that makes M' - 2C skew-symmetric)."""
+    """C(q, q') of docs/paper.md §1 (the factorisation that makes M' - 2C skew-symmetric)."""
     h = pi[2] * math.sin(q[1])
     return h * np.array([[-dq[1], -(dq[0] + dq[1])],
                          [dq[0], 0.0]])
 
 
 def gravity(pi, q, g: float = 9.81) -> np.ndarray:
-    """G(q) of reading.md §1 (angles from the horizontal)."""
+    """G(q) of docs/paper.md §1 (angles from the horizontal)."""
     c1 = math.cos(q[0])
     c12 = math.cos(q[0] + q[1])
     return np.array([(pi[3] + pi[4]) * g * c1 + pi[5] * g * c12, pi[5] * g * c12])

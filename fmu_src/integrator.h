@@ -1,4 +1,4 @@
-/* Fixed-step classic RK4 over one communication step (contracts.md section 1). */
+/* Fixed-step classic RK4 over one communication step (docs/fmu-variables.md). */
 #ifndef TWOLINKARM_INTEGRATOR_H
 #define TWOLINKARM_INTEGRATOR_H
 

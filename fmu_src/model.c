@@ -77,7 +77,7 @@ int model_check_parameters(const Model *m, char *msg, size_t msg_size) {
     return 0;
 }
 
-/* Fold the point payload into link 2 (reading.md section 1, team brief "Payload"), then form pi. */
+/* Fold the point payload into link 2 (docs/paper.md §1, docs/fmu.md), then form pi. */
 static void fold_payload(Model *m) {
     const double m2 = m->m2 + m->m_load;
     const double lc2 = (m->m2 * m->lc2 + m->m_load * m->l2) / m2;
@@ -106,7 +106,7 @@ void model_initialize(Model *m, double t0) {
     m->outputs_valid = 0;
 }
 
-/* d_i = d_c + d_a sin(d_w t) + d_b sin(d_v t) + d_ext (contracts.md section 1). */
+/* d_i = d_c + d_a sin(d_w t) + d_b sin(d_v t) + d_ext (docs/fmu-variables.md). */
 void model_disturbance(const Model *m, double t, double d[2]) {
     d[0] = m->d_c[0] + m->d_ext[0];
     d[1] = m->d_c[1] + m->d_ext[1];
@@ -120,7 +120,7 @@ void model_disturbance(const Model *m, double t, double d[2]) {
     }
 }
 
-/* f_i = fv dq + (fc + (fs - fc) exp(-(dq/v_s)^2)) tanh(dq/v_t) (issue 2, "Friction per joint"). */
+/* f_i = fv dq + (fc + (fs - fc) exp(-(dq/v_s)^2)) tanh(dq/v_t) (docs/fmu.md). */
 static double friction(const Model *m, int i, double dq) {
     double f = m->fv[i] * dq;
     if (m->has_stribeck) {
@@ -134,7 +134,7 @@ static double friction(const Model *m, int i, double dq) {
     return f;
 }
 
-/* Eq. (1) with M, C, G of reading.md section 1 (Appendix A), pi with the payload folded. */
+/* Eq. (1) with M, C, G of docs/paper.md §1 (Appendix A), pi with the payload folded. */
 void model_accelerations(const Model *m, const double x[4], const double d[2], double ddq[2], double tau_f[2]) {
     const double *pi = m->pi;
     const double dq1 = x[2], dq2 = x[3];

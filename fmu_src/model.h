@@ -1,4 +1,4 @@
-/* The two-link arm of reading.md section 1: variables, parameter checks and the equations of motion.
+/* The two-link arm of docs/paper.md §1: variables, parameter checks and the equations of motion.
  * Knows nothing about FMI; both wrappers call only this API and the integrator's. */
 #ifndef TWOLINKARM_MODEL_H
 #define TWOLINKARM_MODEL_H
@@ -13,13 +13,13 @@ typedef struct {
     double q[2], dq[2];
     /* outputs computed from the state, the inputs and the time */
     double ddq[2], tau_f[2], tau_d[2];
-    /* parameters (contracts.md section 1) */
+    /* parameters (docs/fmu-variables.md) */
     double m1, m2, l1, l2, lc1, lc2, I1, I2, g, m_load;
     double fv[2], fc[2], fs[2], v_s, v_t;
     double d_c[2], d_a[2], d_w[2], d_b[2], d_v[2];
     double q_start[2], dq_start[2];
     double h_max;
-    /* derived at initialisation: the parameter vector pi of reading.md section 1, payload folded */
+    /* derived at initialisation: the parameter vector pi of docs/paper.md §1, payload folded */
     double pi[6];
     int has_stribeck;   /* some fc or fs is non-zero: the smoothed sign term must be evaluated */
     int has_sines;      /* some d_a or d_b is non-zero: the sine terms must be evaluated */
@@ -48,7 +48,7 @@ int model_check_parameters(const Model *m, char *msg, size_t msg_size);
 /* After a successful check: fold the payload, set the state to the start values at time t0. */
 void model_initialize(Model *m, double t0);
 
-/* Disturbance torque at time t, built-in plus external input (contracts.md section 1). */
+/* Disturbance torque at time t, built-in plus external input (docs/fmu-variables.md). */
 void model_disturbance(const Model *m, double t, double d[2]);
 
 /* Equations of motion, eq. (1): ddq = M^-1 (tau - C dq - G - f - d), for the state

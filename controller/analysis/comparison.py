@@ -1,4 +1,4 @@
-"""The paper's numbers beside ours (reading.md §8), and the figures of every run."""
+"""The paper's numbers beside ours (docs/paper.md §8), and the figures of every run."""
 
 from __future__ import annotations
 
@@ -46,7 +46,7 @@ def worst_error(figures: dict[str, float]) -> float:
 
 
 def claims_table(figures_by_number: dict[int, dict[str, float]]) -> pd.DataFrame:
-    """The paper's qualitative statements (reading.md §8) as ratios of our worst errors."""
+    """The paper's qualitative statements (docs/paper.md §8) as ratios of our worst errors."""
     w = {n: worst_error(f) for n, f in figures_by_number.items()}
     rows = []
 

@@ -1,4 +1,4 @@
-"""Load a results folder (contracts.md §4) into pandas: the time series from
+"""Load a results folder (docs/formats.md) into pandas: the time series from
 `timeseries.csv` or from `run.mcap` (JSON messages), the same frame either way."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from controller.cosim.logs import CSV_COLUMNS as COLUMNS  # contracts.md §4, in order
+from controller.cosim.logs import CSV_COLUMNS as COLUMNS  # docs/formats.md, in order
 
 
 def load_csv(folder: Path | str) -> pd.DataFrame:

@@ -1,5 +1,5 @@
 """The figures of one run computed from its time series (the keys of summary.json,
-contracts.md §4): maximum and RMS tracking error, steady-state maximum error, peak torque."""
+docs/formats.md): maximum and RMS tracking error, steady-state maximum error, peak torque."""
 
 from __future__ import annotations
 

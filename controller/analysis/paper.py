@@ -1,4 +1,4 @@
-"""What the paper ran and what it reports, as data (reading.md §6 and §8)."""
+"""What the paper ran and what it reports, as data (docs/paper.md §6 and §8)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class Figure:
-    """One response figure of reading.md §6: its scenario file and what it shows."""
+    """One response figure of docs/paper.md §6: its scenario file and what it shows."""
 
     number: int
     law: str            # "robust" | "adaptive" | "fuzzy"
@@ -56,7 +56,7 @@ GAIN_FIGURES: dict[int, int] = {14: 12, 15: 13}
 
 @dataclass(frozen=True)
 class Reported:
-    """One number the paper states (reading.md §8) and which of our figures it matches."""
+    """One number the paper states (docs/paper.md §8) and which of our figures it matches."""
 
     figure: int
     quantity: str       # what the paper says, in words

@@ -1,4 +1,4 @@
-"""The control period against the continuous-time reference (reading.md §5): one scenario
+"""The control period against the continuous-time reference (docs/paper.md §5): one scenario
 run at several periods, each compared with the solve_ivp solution of the same plant and law."""
 
 from __future__ import annotations

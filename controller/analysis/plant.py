@@ -1,8 +1,8 @@
 """The plant of the FMU written again in Python, for the continuous-time reference:
 
-    M(q) q'' + C(q, q') q' + G(q) + f(q') + d(t) = tau                (eq. 1, reading.md §1)
+    M(q) q'' + C(q, q') q' + G(q) + f(q') + d(t) = tau                (eq. 1, docs/paper.md §1)
 
-with the friction and disturbance of the team brief per joint i:
+with the friction and disturbance of the plant FMU (docs/fmu.md) per joint i:
 
     f_i = fv_i dq_i + (fc_i + (fs_i - fc_i) exp(-(dq_i / v_s)^2)) tanh(dq_i / v_t)
     d_i = d_c_i + d_a_i sin(d_w_i t) + d_b_i sin(d_v_i t)
@@ -53,7 +53,7 @@ class PlantModel:
 
     @classmethod
     def from_parameters(cls, values: dict) -> "PlantModel":
-        """From FMU parameter names (contracts.md §1: m1, m_load, fv1, d_c2, q1_start, ...),
+        """From FMU parameter names (docs/fmu-variables.md: m1, m_load, fv1, d_c2, q1_start, ...),
         as in a scenario's [plant] table; names not given keep the FMU's defaults."""
         values = dict(values)
         for key in _SOLVER_KEYS:
@@ -85,7 +85,7 @@ class PlantModel:
         return np.asarray(self.arm.pi(), dtype=float)
 
     def friction(self, dq) -> np.ndarray:
-        """f(q') per joint (team brief: viscous + Coulomb/Stribeck, tanh-smoothed)."""
+        """f(q') per joint (docs/fmu.md: viscous + Coulomb/Stribeck, tanh-smoothed)."""
         out = np.empty(2)
         for i in range(2):
             v = float(dq[i])
@@ -109,7 +109,7 @@ class PlantModel:
 
     def energy(self, q, dq) -> float:
         """Kinetic plus potential energy, 1/2 q'^T M q' + U(q) with
-        U = (pi4 + pi5) g sin q1 + pi6 g sin(q1 + q2), so that dU/dq = G(q) of reading.md §1."""
+        U = (pi4 + pi5) g sin q1 + pi6 g sin(q1 + q2), so that dU/dq = G(q) of docs/paper.md §1."""
         pi = self.pi
         dq = np.asarray(dq, dtype=float)
         kinetic = 0.5 * dq @ mass_matrix(pi, q) @ dq

@@ -2,7 +2,7 @@
 scipy.integrate.solve_ivp at tight tolerance.
 
 State y = (q1, q2, dq1, dq2, x), x the law's own states (for the proposed law: the integral
-of sigma per joint and omega_hat, reading.md §5). The law is evaluated through its
+of sigma per joint and omega_hat, docs/paper.md §5). The law is evaluated through its
 `continuous(t, q, dq, x)`, so the torque is not held over a control period: this is the
 limit the sampled co-simulation should converge to as the period goes to zero.
 """

@@ -1,5 +1,5 @@
 """Co-simulation: scenario files, the FMPy master that closes the loop around the plant FMU,
-and the MCAP / CSV / summary logs of a run (contracts.md §2-§4)."""
+and the MCAP / CSV / summary logs of a run (docs/formats.md)."""
 
 from controller.cosim.master import RunInterrupted, build_law, run_scenario
 from controller.cosim.scenario import Scenario, ScenarioError, load_scenario, override, scenario_from_dict

@@ -1,4 +1,4 @@
-"""The files of one run (contracts.md §4): timeseries.csv, run.mcap, summary.json, scenario.toml.
+"""The files of one run (docs/formats.md): timeseries.csv, run.mcap, summary.json, scenario.toml.
 
 The folder they are written into, aside and then put in place complete, is
 `controller.cosim.results.ResultFolder`.
@@ -97,7 +97,7 @@ class McapLog:
         from controller import __version__
 
         self._file = open(path, "wb")
-        # A small chunk loses less on a hard kill (shared/pitfalls.md).
+        # A small chunk loses less on a hard kill (docs/dependencies.md).
         self._writer = Writer(self._file, chunk_size=chunk_size, compression=CompressionType.ZSTD)
         self._writer.start(profile="", library=f"twolink-robust-fuzzy {__version__}")
         if metadata:

@@ -8,13 +8,13 @@ Layout (docs/formats.md; every key but ``controller.law`` has a default)::
 
     description = "Fig. 19: ..."      # free text, names the figure
     [run]
-    duration = 10.0        # s, > 0                               (reading.md §A7)
+    duration = 10.0        # s, > 0                               (docs/paper.md §A7)
     period = 1e-4          # s, control period = communication step, > 0, divides duration
     log_every = 1          # log one row every N control steps, >= 1
     settling_time = 2.0    # s, >= 0: ss_max_abs_e* are taken over t >= settling_time
     error_bound = 1.0      # rad, > 0: |e1| or |e2| beyond it = diverged
     fmi = 2                # 2 or 3: which FMU the run uses
-    [plant]                # FMU parameter overrides, contract names (contracts.md §1)
+    [plant]                # FMU parameter overrides, contract names (docs/fmu-variables.md)
     [trajectory]           # one table per kind (controller.trajectories.KINDS), by `kind`
     kind = "cosine"        # qd_i = amplitude_i cos(frequency_i t) + offset_i (the default kind)
     amplitude = [1.5, 1.5]

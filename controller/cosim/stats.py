@@ -1,4 +1,4 @@
-"""The figures of a run in summary.json (contracts.md §4), over every control step.
+"""The figures of a run in summary.json (docs/formats.md), over every control step.
 
 max |x|, rms x, max |x| for t >= settling time (NaN when the run is shorter): the statistics
 that the table of logged signals asks for (controller/signals.py), keyed `max_abs_e1`, `rms_e1`,
@@ -17,7 +17,7 @@ STEP_COLUMNS = ("e1", "e2", "tau1", "tau2")
 
 
 class RunStatistics:
-    """Statistics of contracts.md §4 over every control step (not only the logged ones).
+    """Statistics of docs/formats.md over every control step (not only the logged ones).
 
     A NaN (the step where a run diverged) does not hide the figures of the steps before it:
     maxima skip NaN, the RMS is over the finite values.

@@ -1,4 +1,4 @@
-"""The fuzzy gain scheduler of Table 1 (reading.md §7): the rules as data, the scikit-fuzzy
+"""The fuzzy gain scheduler of Table 1 (docs/paper.md §7): the rules as data, the scikit-fuzzy
 reference and the fast evaluator the control law runs.
 
 The scikit-fuzzy reference is imported on first use: importing scikit-fuzzy costs about a

@@ -1,6 +1,6 @@
 """Fast evaluator of the Table 1 scheduler: the numbers of scikit-fuzzy in about a microsecond.
 
-With 8 evenly spaced triangles (reading.md §A8) an input lies in one segment between two
+With 8 evenly spaced triangles (docs/paper.md §A8) an input lies in one segment between two
 neighbouring peaks, so it belongs to at most two sets, and at most 2 x 2 = 4 rules fire
 (strength = min of the two memberships, Mamdani AND). Each output set's cut is the max of the
 strengths of the rules that name it. Between two neighbouring peaks of an output, only the

@@ -1,8 +1,8 @@
 """Table 1 as a scikit-fuzzy control system: the reference the fast evaluator is tested against.
 
-Mamdani inference (reading.md §7): AND = min, aggregation = max, centroid defuzzification;
+Mamdani inference (docs/paper.md §7): AND = min, aggregation = max, centroid defuzzification;
 8 evenly spaced triangles per variable (§A8); inputs outside the universe are clipped to it
-(scikit-fuzzy's clip_to_bounds). One compute() costs milliseconds (shared/pitfalls.md).
+(scikit-fuzzy's clip_to_bounds). One compute() costs milliseconds (docs/dependencies.md).
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ class _OrderedOnceControlSystem(ctrl.ControlSystem):
 def paper_control_system(input_points: int = INPUT_POINTS,
                          output_points: int = OUTPUT_POINTS,
                          order_rules_once: bool = False) -> ctrl.ControlSystem:
-    """The 64 rules of Table 1 (read from RULES_CSV) over the universes of reading.md §7.
+    """The 64 rules of Table 1 (read from RULES_CSV) over the universes of docs/paper.md §7.
 
     order_rules_once=True returns a ControlSystem subclass whose compute() skips scikit-fuzzy's
     per-call rule ordering (same results, ~10x faster; see _OrderedOnceControlSystem).

@@ -1,4 +1,4 @@
-"""Table 1 of the paper as data, and the layout of the fuzzy variables (reading.md §7, §A8).
+"""Table 1 of the paper as data, and the layout of the fuzzy variables (docs/paper.md §7, §A8).
 
 Both the scikit-fuzzy reference and the fast evaluator are built from what is defined here, so
 they always describe the same system.
@@ -41,7 +41,7 @@ def set_names(variable: str) -> list[str]:
 
 
 def triangle_breakpoints(universe: np.ndarray) -> list[list[float]]:
-    """[a, b, c] of the 8 evenly spaced triangles of reading.md §A8 on a universe of 7 m + 1
+    """[a, b, c] of the 8 evenly spaced triangles of docs/paper.md §A8 on a universe of 7 m + 1
     points: the peaks are every m-th sample, the end sets peak at the universe's ends (as
     scikit-fuzzy's automf lays them out).
 

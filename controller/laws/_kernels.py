@@ -127,7 +127,7 @@ def quintic_joint(t, q0, q1, T):
 
 @njit(cache=True)
 def robust_part(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2, p):
-    """Y (pi0 + u) and sigma (eq. 4, 5, 36, 37), with u of reading.md §4 in the chosen form.
+    """Y (pi0 + u) and sigma (eq. 4, 5, 36, 37), with u of docs/paper.md §4 in the chosen form.
 
     Returns (Y(pi0 + u)_1, Y(pi0 + u)_2, sigma1, sigma2, e1, e2).
     """
@@ -204,7 +204,7 @@ def robust_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2, p, sig):
 @njit(cache=True)
 def adaptive_core(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2,
                   x0, x1, x2, alpha, beta, lam, b1, p, sig):
-    """The proposed law in continuous time (eq. 8, 13, 14; reading.md §5).
+    """The proposed law in continuous time (eq. 8, 13, 14; docs/paper.md §5).
 
     x = (integral sigma1, integral sigma2, omega_hat). Returns (tau1, tau2, dx0, dx1, dx2) and
     fills sig.
@@ -212,7 +212,7 @@ def adaptive_core(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2,
     yth1, yth2, s1, s2, e1, e2 = robust_part(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2,
                                              ddqd1, ddqd2, p)
     if p[P_GAIN_SQUARED] != 0.0:
-        gain_f = beta * beta * alpha * alpha   # eq. 21-22 (reading.md §A3 option)
+        gain_f = beta * beta * alpha * alpha   # eq. 21-22 (docs/paper.md §A3 option)
     else:
         gain_f = beta * beta * alpha           # eq. 13 (default)
     z1 = alpha * x0

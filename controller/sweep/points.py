@@ -117,7 +117,7 @@ def resolve_points(spec: SweepSpec) -> list[Point]:
     except ScenarioError as err:  # the base file's own one-line message
         raise SweepError(spec.source, "base", f"bad base scenario: {err}") from None
     # [plant] of a resolved scenario lists only what it sets; every FMU parameter is a key of it
-    # all the same, with the FMU's default (contracts.md §1).
+    # all the same, with the FMU's default (docs/fmu-variables.md).
     base_flat = {**{f"plant.{k}": v for k, v in PLANT_DEFAULTS.items()}, **flatten(base.to_dict())}
 
     def check_key(key: str, where: str) -> None:

@@ -1,4 +1,4 @@
-"""The continuous-time reference's plant (reading.md §1) against conservation laws and the
+"""The continuous-time reference's plant (docs/paper.md §1) against conservation laws and the
 brief's friction/disturbance formulas written again here."""
 
 import math

@@ -1,4 +1,4 @@
-"""The laws of reading.md §3-§5 written again in NumPy, straight from the text, for the tests."""
+"""The laws of docs/paper.md §3-§5 written again in NumPy, straight from the text, for the tests."""
 
 import math
 

@@ -1,4 +1,4 @@
-"""The proposed law with fixed gains (eq. 8, 13, 14; reading.md §5) and its discretisation."""
+"""The proposed law with fixed gains (eq. 8, 13, 14; docs/paper.md §5) and its discretisation."""
 
 import math
 

@@ -1,4 +1,4 @@
-"""Closed loop with an in-test plant: the arm of reading.md §1, written again here, integrated
+"""Closed loop with an in-test plant: the arm of docs/paper.md §1, written again here, integrated
 with RK4 under a zero-order hold of the torque, and f + d = 10 sin 10t + 10 sin 15t + 10 N m
 per joint (Figs. 5, 7)."""
 

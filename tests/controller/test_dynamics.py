@@ -1,4 +1,4 @@
-"""The arm model of reading.md §1-§2 against mechanics derived again here."""
+"""The arm model of docs/paper.md §1-§2 against mechanics derived again here."""
 
 import math
 

@@ -1,4 +1,4 @@
-"""The proposed law with the Table 1 gains (reading.md §5, §7)."""
+"""The proposed law with the Table 1 gains (docs/paper.md §5, §7)."""
 
 import numpy as np
 import pytest

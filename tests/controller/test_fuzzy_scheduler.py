@@ -2,7 +2,6 @@
 scikit-fuzzy's ControlSystemSimulation and against centroids computed by hand."""
 
 import re
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,8 +9,27 @@ import pytest
 from controller.fuzzy import RULES_CSV, paper_scheduler, paper_simulation, read_rules, reference_gains
 from controller.fuzzy.rules import INPUT_UNIVERSE, OUTPUT_UNIVERSES, OUTPUTS
 
-PAPER = Path("/work/shared/paper/000_756ec68ef1d6cbee.txt")
-SHARED_CSV = Path("/work/shared/paper/table1_rules.csv")
+# Table 1 as the paper prints it (a row per e2 set, two lines each: the (alpha, beta) then the
+# (lambda, b1) sets for e11..e18), typed in from the paper, so that the rule data
+# (controller/fuzzy/table1_rules.csv) is checked against another source than itself.
+TABLE_1 = """
+e21 a1 be1 a2 be3 a6 be1 a5 be5 a7 be4 a8 be7 a1 be1 a2 be2
+ te1 b11 te3 b15 te2 b15 te5 b18 te4 b18 te3 b14 te1 b13 te4 b15
+e22 a1 be2 a3 be4 a3 be4 a5 be3 a8 be7 a8 be7 a2 be2 a4 be4
+ te2 b13 te4 b16 te2 b18 te5 b14 te5 b13 te1 b13 te2 b14 te2 b17
+e23 a2 be3 a4 be5 a6 be6 a8 be6 a7 be6 a5 be5 a3 be3 a6 be2
+ te3 b14 te5 b18 te4 b15 te6 b18 te4 b13 te4 b16 te3 b15 te4 b15
+e24 a3 be4 a1 be3 a2 be5 a1 be5 a1 be2 a4 be6 a4 be4 a8 be8
+ te4 b15 te3 b16 te5 b16 te7 b16 te2 b18 te5 b18 te4 b16 te8 b17
+e25 a2 be5 a7 be4 a1 be2 a8 be5 a2 be7 a4 be6 a5 be5 a7 be7
+ te1 b16 te4 b15 te3 b17 te1 b13 te8 b11 te5 b16 te5 b17 te7 b18
+e26 a5 be6 a7 be6 a1 be3 a1 be7 a8 be5 a4 be7 a8 be4 a4 be4
+ te6 b17 te6 b18 te3 b12 te4 b15 te5 b14 te3 b14 te3 b18 te3 b15
+e27 a6 be4 a7 be2 a8 be8 a5 be7 a4 be4 a4 be7 a2 be5 a6 be6
+ te4 b18 te4 b13 te8 b18 te5 b17 te4 b17 te3 b18 te1 b13 te4 b16
+e28 a8 be8 a4 be4 a5 be5 a8 be5 a8 be8 a8 be7 a8 be1 a6 be3
+ te8 b15 te4 b14 te5 b11 te4 b18 te6 b18 te7 b17 te6 b18 te8 b18
+"""
 # scikit-fuzzy 0.5.0 calls np.maximum with a positional out argument (deprecated in NumPy 2);
 # recording that warning at every compute() would cost more than the comparison itself.
 pytestmark = pytest.mark.filterwarnings("ignore:Passing more than 2 positional:DeprecationWarning")
@@ -23,14 +41,13 @@ COARSE = 7 * 100 + 1  # 2000-point comparison on a 701-point output universe: ~1
 def paper_table():
     """Table 1 as printed: a row per e2 set, two lines each, (alpha, beta) then (lambda, b1)
     pairs for e11..e18."""
-    lines = PAPER.read_text(encoding="utf-8").splitlines()
-    start = next(i for i, line in enumerate(lines) if line.startswith("e21\t"))
+    lines = TABLE_1.strip().splitlines()
     table = {}
     for j in range(8):
-        first = lines[start + 2 * j].split("\t")
-        second = lines[start + 2 * j + 1].split("\t")
+        first = lines[2 * j].split()
+        second = lines[2 * j + 1].split()
         assert first[0] == f"e2{j + 1}"
-        ab, lb = first[1:17], second[1:17]
+        ab, lb = first[1:17], second[:16]
         for i in range(8):
             alpha = re.fullmatch(r"a(\d)", ab[2 * i]).group(1)
             beta = re.fullmatch(r"be(\d)", ab[2 * i + 1]).group(1)
@@ -46,7 +63,7 @@ def test_rule_table_in_the_project_equals_table_1_of_the_paper():
     assert len(printed) == 64
     for (i, j), sets in printed.items():
         assert rules[i, j].tolist() == sets, f"rule e1{i + 1}, e2{j + 1}"
-    assert RULES_CSV.read_bytes() == SHARED_CSV.read_bytes()
+    assert read_rules(RULES_CSV).tolist() == rules.tolist()
 
 
 def peaks(lo, hi):

@@ -1,4 +1,4 @@
-"""Spong's robust law (eq. 36, 37; reading.md §4)."""
+"""Spong's robust law (eq. 36, 37; docs/paper.md §4)."""
 
 import numpy as np
 import pytest

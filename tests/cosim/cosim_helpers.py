@@ -59,7 +59,7 @@ def read_mcap(path: Path) -> dict[str, list[tuple[int, dict]]]:
 
 
 def read_mcap_unfinished(path: Path) -> dict[str, list[tuple[int, dict]]]:
-    """The same for a file still being written (shared/pitfalls.md: NonSeekingReader)."""
+    """The same for a file still being written (docs/dependencies.md: NonSeekingReader)."""
     out: dict[str, list] = {}
     # Read the bytes there are now, then parse them: a reader on the live file would follow the
     # writer as it appends and could still be reading when the run ends.

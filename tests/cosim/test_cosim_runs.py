@@ -106,7 +106,7 @@ def test_fig19_for_one_second_logs_agree_with_each_other_and_the_summary(scenari
     assert "\r" not in proc.stderr  # no progress bar when stderr is not a terminal
     summary, df = assert_results_agree(out, path, fmu2_path)
     assert summary["status"] == "ok" and summary["steps"] == 10_000
-    # The fuzzy law logs its gains, within the output universes of reading.md §7.
+    # The fuzzy law logs its gains, within the output universes of docs/paper.md §7.
     assert df["alpha"].between(0, 250).all() and df["beta"].between(-500, 500).all()
     assert df["lambda"].between(-200, 200).all() and df["b1"].between(0, 500).all()
     # Every step counts in the summary, the logged ones are a subset.

@@ -1,4 +1,4 @@
-"""The 14 scenario files: they validate, and they say what reading.md §6 says of each figure."""
+"""The 14 scenario files: they validate, and they say what docs/paper.md §6 says of each figure."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 from controller.cosim.scenario import load_scenario, scenario_from_dict
 from cosim_helpers import SCENARIOS
 
-# reading.md §6, written again: figure -> (law, (alpha, beta, lambda, b1), f + d on, fast trajectory)
+# docs/paper.md §6, written again: figure -> (law, (alpha, beta, lambda, b1), f + d on, fast trajectory)
 TABLE = {
     4: ("robust", None, False, False),
     5: ("robust", None, True, False),
@@ -51,7 +51,7 @@ def test_scenario_file_validates_and_matches_the_papers_table(fig):
     amp, w = (2.0, 2.0) if fast else (1.5, 1.0)
     t = s.trajectory
     assert t.amplitude == [amp, amp] and t.frequency == [w, w] and t.offset == [-amp, -amp]
-    # qd(0) = 0: the desired trajectory starts where the arm rests (reading.md §6).
+    # qd(0) = 0: the desired trajectory starts where the arm rests (docs/paper.md §6).
     assert t.amplitude[0] + t.offset[0] == 0.0
     # The period is a whole divisor of the duration and the file says why it was chosen.
     assert math.isclose(s.run.steps * s.run.period, s.run.duration)
@@ -61,7 +61,7 @@ def test_scenario_file_validates_and_matches_the_papers_table(fig):
 
 
 def test_high_gain_figures_run_faster_than_1_khz():
-    # reading.md §5: beta^2 alpha^2 = 1e8 makes 1 kHz unstable and 10 kHz marginal for Figs. 8-9.
+    # docs/paper.md §5: beta^2 alpha^2 = 1e8 makes 1 kHz unstable and 10 kHz marginal for Figs. 8-9.
     for fig in (8, 9):
         assert load_scenario(SCENARIOS / f"fig{fig}.toml").run.period <= 1e-5
 

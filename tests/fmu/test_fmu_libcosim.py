@@ -1,5 +1,5 @@
 """A second co-simulation engine (libcosim, through libcosimpy) steps the FMI 2.0 FMU to the same
-numbers as FMPy. libcosim runs in a subprocess: it can crash the whole process (shared/pitfalls.md)."""
+numbers as FMPy. libcosim runs in a subprocess: it can crash the whole process (docs/dependencies.md)."""
 
 import json
 import subprocess

@@ -1,4 +1,4 @@
-"""The FMU's physics against reading.md section 1 written again here, a conservation law and an
+"""The FMU's physics against docs/paper.md §1 written again here, a conservation law and an
 independent integrator (SciPy)."""
 
 import numpy as np
@@ -10,10 +10,10 @@ from fmu_arm import Arm
 TABLE_II = dict(m1=10.0, m2=5.0, l1=1.0, l2=1.0, lc1=0.5, lc2=0.5, I1=10 / 12, I2=5 / 12, g=9.81)
 
 
-# --- reading.md section 1, re-written independently of fmu_src/model.c ---------------------------
+# --- docs/paper.md §1, re-written independently of fmu_src/model.c ---------------------------
 
 def folded_link2(p):
-    """Point payload at the tip of link 2 folded into link 2 (team brief, "Payload")."""
+    """Point payload at the tip of link 2 folded into link 2 (docs/fmu.md)."""
     m_load = p.get("m_load", 0.0)
     m2 = p["m2"] + m_load
     lc2 = (p["m2"] * p["lc2"] + m_load * p["l2"]) / m2
