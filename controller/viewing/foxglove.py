@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import json
 
-from controller.cosim.logs import TOPICS, UNITS
+from controller.cosim.logs import TOPICS
 from controller.fuzzy.rules import OUTPUT_UNIVERSES
+from controller.signals import TABLE
 
 
 def _topic_of(field: str) -> str:
@@ -24,7 +25,7 @@ def _plot(title: str, fields: tuple[str, ...], y_range: tuple[float, float] | No
         "foxglovePanelTitle": title,
         "title": title,
         "paths": [{"value": f"{_topic_of(f)}.{f}", "enabled": True, "timestampMethod": "receiveTime",
-                   "label": f"{f} ({UNITS[f].split(',')[0]})"} for f in fields],
+                   "label": f"{f} ({TABLE.by_name[f].unit})"} for f in fields],
         "showXAxisLabels": True,
         "showYAxisLabels": True,
         "showLegend": True,

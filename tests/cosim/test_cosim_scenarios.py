@@ -77,7 +77,8 @@ def test_defaults_are_filled_in_to_dict():
     s = scenario_from_dict({"controller": {"law": "robust"}}, "x.toml")
     d = s.to_dict()
     assert d["run"] == {"duration": 10.0, "period": 1e-4, "log_every": 1, "settling_time": 2.0,
-                        "error_bound": 1.0, "fmi": 2}
+                        "error_bound": 1.0, "fmi": 2, "exchange": "gauss-seidel", "clock": "float",
+                        "engine": "master"}
     assert d["trajectory"] == {"kind": "cosine", "amplitude": [1.5, 1.5], "frequency": [1.0, 1.0],
                                "offset": [-1.5, -1.5]}
     assert d["controller"]["Lambda"] == [30.0, 30.0] and d["controller"]["K"] == [60.0, 60.0]
