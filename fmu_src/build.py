@@ -51,12 +51,11 @@ def fmi_headers_dir() -> Path:
     return headers
 
 
-def instantiation_token() -> str:
-    """The GUID / instantiation token, defined once in config.h."""
-    text = (SOURCE_DIR / "config.h").read_text()
-    match = re.search(r'#define\s+INSTANTIATION_TOKEN\s+"([^"]+)"', text)
+def instantiation_token(config: Path = SOURCE_DIR / "config.h") -> str:
+    """The GUID / instantiation token, defined once in a model's config.h."""
+    match = re.search(r'#define\s+INSTANTIATION_TOKEN\s+"([^"]+)"', config.read_text())
     if not match:
-        raise BuildError(f"{SOURCE_DIR / 'config.h'}: no INSTANTIATION_TOKEN definition")
+        raise BuildError(f"{config}: no INSTANTIATION_TOKEN definition")
     return match.group(1)
 
 

@@ -8,7 +8,6 @@ fmu_src/arm_controller/. They are copied flat into one folder, as they stand in 
 from __future__ import annotations
 
 import os
-import re
 import shutil
 import subprocess
 import tempfile
@@ -16,21 +15,13 @@ import zipfile
 from pathlib import Path
 
 from fmu_src.build import (CFLAGS, SOURCE_DIR, VERSIONS, ZIP_DATE, BuildError, _create_aside, binary_dir,
-                           default_build_dir, fmi_headers_dir, package_version)
+                           default_build_dir, fmi_headers_dir, instantiation_token, package_version)
 from fmu_src.controller_sources import (CONTROLLER_DIR, MODEL_IDENTIFIER, documentation_html,
                                         model_description, variables_h)
 
 SHARED = ("fmi2_wrapper.c", "fmi3_wrapper.c", "instance.h")
 MODEL_SOURCES = ("model.c", "law.c")
 MODEL_HEADERS = ("config.h", "model.h", "law.h", "variables.h")
-
-
-def instantiation_token() -> str:
-    text = (CONTROLLER_DIR / "config.h").read_text()
-    match = re.search(r'#define\s+INSTANTIATION_TOKEN\s+"([^"]+)"', text)
-    if not match:
-        raise BuildError(f"{CONTROLLER_DIR / 'config.h'}: no INSTANTIATION_TOKEN definition")
-    return match.group(1)
 
 
 def source_files(version: int) -> dict[str, Path]:
@@ -95,7 +86,7 @@ def build_controller_fmu(version: int, build_dir: Path | str | None = None) -> P
                     info.external_attr = (0o755 if executable else 0o644) << 16
                     zf.writestr(info, data)
 
-                add("modelDescription.xml", model_description(version, package_version(), instantiation_token()).encode())
+                add("modelDescription.xml", model_description(version, package_version(), instantiation_token(CONTROLLER_DIR / "config.h")).encode())
                 add(f"binaries/{binary_dir(version)}/{MODEL_IDENTIFIER}.so", binary.read_bytes(), executable=True)
                 for name in files:
                     add(f"sources/{name}", (src / name).read_bytes())

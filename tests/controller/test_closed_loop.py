@@ -6,7 +6,6 @@ import functools
 import math
 
 import numpy as np
-import pytest
 from scipy.integrate import solve_ivp
 
 from controller.dynamics import RHO

@@ -9,7 +9,7 @@ from controller.laws import _kernels as k
 from controller.laws.base import SIGNAL_NAMES
 from controller.trajectory import CosineTrajectory
 
-from law_formulas import near_trajectory, robust_torque, robust_u
+from law_formulas import near_trajectory, robust_torque
 
 TRAJ = CosineTrajectory()
 RHO_NORM = np.linalg.norm(RHO)
