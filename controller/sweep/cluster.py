@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import os
+import tempfile
 from contextlib import contextmanager
 from typing import Iterator
 
@@ -63,8 +64,10 @@ def sweep_client(scheduler: str | None = None, workers: int | None = None,
         return
     n = workers or os.cpu_count() or 1
     cores = usable_cores()
-    with dask.config.set(LOCAL_CLUSTER_CONFIG), \
-            LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+    # the workers' scratch space (their lock files) goes with the cluster, not into /tmp for good
+    with tempfile.TemporaryDirectory(prefix="run-sweep-dask-") as scratch, \
+            dask.config.set(LOCAL_CLUSTER_CONFIG), \
+            LocalCluster(n_workers=n, threads_per_worker=1, processes=True, local_directory=scratch,
                          dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as client:
         client.register_plugin(LoopWaitsForShortRuns(cores=cores))
