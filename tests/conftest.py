@@ -36,3 +36,27 @@ def controller_fmus(tmp_path_factory):
 
     folder = tmp_path_factory.mktemp("controller")
     return {version: build_controller_fmu(version, folder) for version in (2, 3)}
+
+
+@pytest.fixture(scope="session", autouse=True)
+def scratch_in_the_session_folder(tmp_path_factory):
+    """Temporary files of the tests and of the processes they start (Dask's scratch space, a
+    killed command's temporary folders) in this session's own folder, which pytest removes,
+    never in /tmp for good."""
+    import os
+    import tempfile
+
+    import dask
+
+    folder = str(tmp_path_factory.mktemp("scratch"))
+    saved = {k: os.environ.get(k) for k in ("DASK_TEMPORARY_DIRECTORY", "TMPDIR")}
+    os.environ.update(DASK_TEMPORARY_DIRECTORY=folder, TMPDIR=folder)
+    tempfile.tempdir = None  # read TMPDIR again
+    with dask.config.set({"temporary-directory": folder}):
+        yield folder
+    for key, value in saved.items():
+        if value is None:
+            os.environ.pop(key, None)
+        else:
+            os.environ[key] = value
+    tempfile.tempdir = None

@@ -98,10 +98,11 @@ def test_the_sweeps_own_process_keeps_off_the_workers_cores_while_the_cluster_is
         assert set().union(*_cores_of_my_threads().values()) == set(usable)
 
 
-def test_a_worker_of_several_threads_keeps_dasks_pool():
+def test_a_worker_of_several_threads_keeps_dasks_pool(tmp_path):
     from distributed import Client, LocalCluster
 
-    with LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=":0") as cluster, \
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=":0",
+                      local_directory=str(tmp_path)) as cluster, \
             Client(cluster) as client:
         client.register_plugin(LoopWaitsForShortRuns())
         kinds = client.run(lambda dask_worker: type(dask_worker.executors["default"]).__name__)

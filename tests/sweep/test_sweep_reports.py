@@ -23,10 +23,11 @@ def _raises():
 
 
 @pytest.fixture(scope="module")
-def client():
+def client(tmp_path_factory):
     from distributed import Client, LocalCluster
 
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0") as cluster, \
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0",
+                      local_directory=str(tmp_path_factory.mktemp("dask"))) as cluster, \
             Client(cluster) as client:
         yield client
 

@@ -285,7 +285,8 @@ def test_worker_killed_during_a_task_has_the_task_retried_elsewhere(tmp_path, fm
 
     sweep = _short_sweep(tmp_path, 4, 6.0)  # a point runs about a second
     out = tmp_path / "out"
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
+                      local_directory=str(tmp_path / "dask")) as cluster, \
             Client(cluster) as client:
         outcome = {}
         runner = threading.Thread(target=lambda: outcome.update(
