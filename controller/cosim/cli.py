@@ -26,7 +26,8 @@ EXIT_CODES = {
 }
 
 
-def _parse_set(items: list[str], source: str) -> dict:
+def parse_set(items: list[str], source: str) -> dict:
+    """`--set KEY=VALUE` items as {dotted key: TOML value} (a bare word is a string)."""
     changes = {}
     for item in items:
         key, sep, text = item.partition("=")
@@ -69,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
         scenario = load_scenario(args.scenario)
         if args.set:
             # A --set controller.law=... drops the keys the new law does not use, saying so.
-            scenario = override(scenario, _parse_set(args.set, scenario.source),
+            scenario = override(scenario, parse_set(args.set, scenario.source),
                                 note=lambda line: print(line, file=sys.stderr))
         if args.fmi is not None:
             scenario = override(scenario, {"run.fmi": args.fmi})

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from controller.cli_common import command_parser
-from controller.cosim.cli import _parse_set
+from controller.cosim.cli import parse_set
 from controller.cosim.scenario import ScenarioError, load_scenario, override
 from controller.cosim.ssp import export_ssp
 
@@ -32,7 +32,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         scenario = load_scenario(args.scenario)
-        changes = _parse_set(args.set, scenario.source)
+        changes = parse_set(args.set, scenario.source)
         if args.fmi is not None:
             changes["run.fmi"] = args.fmi
         if changes:

@@ -17,7 +17,7 @@ from fmpy.fmi1 import FMICallException
 
 from controller.cosim.plant import OUTPUTS
 from controller.laws.base import SIGNAL_NAMES
-from controller.signals import TABLE
+from controller.signals import TABLE, LawSignals
 
 
 def _text(value) -> str:
@@ -62,8 +62,6 @@ class LibcosimLoop:
         return out[0], out[1], named["e1"], named["e2"]
 
     def signals(self):
-        from controller.signals import LawSignals
-
         return LawSignals(self._signals)
 
     # --- the plant: the outputs libcosim's step reached ------------------------------------
