@@ -1,4 +1,4 @@
-"""`run-scenario SCENARIO.toml [--out DIR] [--fmu PATH] [--fmi 2|3] [--set KEY=VALUE]... [--quiet]`
+"""`run-scenario SCENARIO.toml [--out DIR] [--fmu PATH] [--fmi 2|3] [--set KEY=VALUE]... [--master compiled|python] [--quiet]`
 
 A thin layer over `controller.cosim.run_scenario` (docs/commands.md); where the results go is
 docs/results.md.
@@ -59,6 +59,10 @@ def build_parser():
                    help="who runs the loop: our master with the Python law (default), or libcosim with the "
                    "scenario's SSP of both FMUs (FMI 2; sets run.engine, run.exchange = jacobi and "
                    "run.clock = nanoseconds; docs/ssp.md)")
+    p.add_argument("--master", choices=("compiled", "python"), default="compiled",
+                   help="the loop of our master: compiled with Numba (default; a law or trajectory without "
+                   "a compiled form, and run.exchange = jacobi or run.clock = nanoseconds, run in Python), "
+                   "or the Python loop (slower; the same numbers)")
     p.add_argument("--quiet", action="store_true", help="no progress bar and no summary line")
     return p
 
@@ -78,7 +82,8 @@ def main(argv: list[str] | None = None) -> int:
             scenario = override(scenario, {"run.engine": "libcosim", "run.exchange": "jacobi",
                                            "run.clock": "nanoseconds"})
         out = args.out if args.out is not None else results.default_folder(scenario, args.fmu)
-        summary = run_scenario(scenario, out, fmu_path=args.fmu, quiet=args.quiet, index=args.out is None)
+        summary = run_scenario(scenario, out, fmu_path=args.fmu, quiet=args.quiet, index=args.out is None,
+                               master=args.master)
     except ScenarioError as exc:
         print(exc, file=sys.stderr)
         return 2

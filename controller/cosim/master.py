@@ -261,8 +261,24 @@ def _say_what_was_replaced(folder: results.ResultFolder | None, summary: dict, s
         print(f"{scenario.name}: replaced the result in {folder.out_dir}, a run of {what}", file=sys.stderr)
 
 
+MASTERS = ("compiled", "python")
+
+
+def _loop(law, plant: FmuPlant, run: RunSection, master: str):
+    """The loop that runs: (simulate, its first argument, its second). The compiled one
+    (controller.cosim.compiled) where the law has a compiled form and the plant is stepped
+    as it stands (gauss-seidel, float clock, our master), else the Python loop above."""
+    if master == "compiled" and run.engine == "master" and run.exchange == "gauss-seidel" and run.clock == "float":
+        from controller.cosim import compiled
+
+        step = compiled.compiled_step(law)
+        if step is not None:
+            return compiled.simulate, step, plant
+    return simulate, law, _stepper(plant, run)
+
+
 def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, quiet=True,
-                 log_process=True, index=None) -> dict:
+                 log_process=True, index=None, master="compiled") -> dict:
     """Run one scenario and write its results into `out_dir` (docs/formats.md).
 
     `scenario`: a Scenario or the path of a TOML file. `out_dir`: default the folder that says
@@ -272,7 +288,9 @@ def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, 
     or 3, overrides run.fmi. `quiet=False` shows a progress bar when stderr is a terminal.
     `log_process`: write the CSV and MCAP in a second process beside the loop (the default;
     in-process where a process cannot be started, or with False). `index`: refresh the
-    index.csv beside the result (default: only in the default folder).
+    index.csv beside the result (default: only in the default folder). `master`: "compiled"
+    (the loop compiled with Numba where the law and the run allow it, controller.cosim.compiled)
+    or "python" (this module's loop); the same numbers either way.
 
     Returns the summary (summary.json's content; a figure that does not exist, such as
     ss_max_abs_e1 of a run shorter than its settling time, is None). Bad input raises ScenarioError before
@@ -282,6 +300,8 @@ def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, 
     """
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
+    if master not in MASTERS:
+        raise ScenarioError(scenario.source, "--master", f"must be one of {', '.join(MASTERS)}, got {master!r}")
     if fmi is not None:
         scenario = override(scenario, {"run.fmi": fmi})
     if out_dir is None and logs:
@@ -301,8 +321,11 @@ def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, 
         try:
             with stop:
                 law.reset()
-                step = _stepper(plant, scenario.run) if engine is None else engine.step_plant
-                outcome = simulate(law, step, plant.read_outputs(), scenario.run, recorder, stop)
+                if engine is None:
+                    loop, stepped, step = _loop(law, plant, scenario.run, master)
+                else:
+                    loop, stepped, step = simulate, law, engine.step_plant
+                outcome = loop(stepped, step, plant.read_outputs(), scenario.run, recorder, stop)
         except BaseException as exc:
             error, outcome = exc, getattr(exc, "outcome", Outcome("interrupted", _stopped_by(exc, 0.0), 0))
     summary = recorder.finish(outcome)

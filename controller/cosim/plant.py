@@ -210,6 +210,7 @@ class FmuPlant:
             self._names = version.step_functions
             self._functions = tuple(_holding_the_gil(self._fmu._functions[n]) for n in self._names)
             counted = version.counts_values
+            self._refs = (vr_in, vr_out)
             self._set_args = (c, vr_in, n_in, self._in) + ((n_in,) if counted else ())
             self._get_args = (c, vr_out, n_out, self._out) + ((n_out,) if counted else ())
             self._do_tail = version.do_step_tail()
@@ -249,6 +250,22 @@ class FmuPlant:
         if status > _WARNING:
             raise self._failure(self._names[2], status)
         return self._out[:]
+
+    def compiled_interface(self) -> tuple:
+        """What a compiled loop needs to step this instance itself (controller.cosim.compiled):
+        (FMI version, the instance's address, the addresses of the set, doStep and get functions
+        in FMPy's loaded library, the inputs' and the outputs' value references)."""
+        import numpy as np
+
+        functions = np.array([ctypes.cast(self._fmu._functions[n], ctypes.c_void_p).value for n in self._names],
+                             dtype=np.int64)
+        vr_in, vr_out = (np.array(list(refs), dtype=np.uint32) for refs in self._refs)
+        return self.fmi_version, ctypes.cast(self._c, ctypes.c_void_p).value, functions, vr_in, vr_out
+
+    def failure(self, which: int, status: int) -> FMICallException:
+        """The exception a step would have raised for `status` from the set (0), doStep (1) or
+        get (2) call, with the FMU's last log message as `fmu_message`."""
+        return self._failure(self._names[which], status)
 
     def stepper(self):
         """A function step(t, h, tau1, tau2) -> outputs at t + h (OUTPUTS order).

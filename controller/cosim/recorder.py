@@ -53,9 +53,11 @@ class RunRecorder:
         block.clear()
 
     def statistics(self, block: list) -> None:
-        """(e1, e2, tau1, tau2) of consecutive steps; empties `block`."""
+        """(e1, e2, tau1, tau2) of consecutive steps (tuples or the rows of an array); empties
+        `block` when it is a list."""
         self.stats.add(block)
-        block.clear()
+        if isinstance(block, list):
+            block.clear()
 
     def progress(self, steps: int) -> None:
         if self._bar is not None:

@@ -37,9 +37,9 @@ class RunStatistics:
         self.n_finite = np.zeros(n, dtype=np.int64)
         self.n = 0
 
-    def add(self, block: list[tuple]) -> None:
-        """block: STEP_COLUMNS of steps n, n+1, ..."""
-        if not block:
+    def add(self, block) -> None:
+        """block: STEP_COLUMNS of steps n, n+1, ... (tuples, or the rows of an array)"""
+        if len(block) == 0:
             return
         a = np.array(block, dtype=float)
         t = (self.n + np.arange(len(a))) * self.h

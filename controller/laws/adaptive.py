@@ -20,12 +20,14 @@ from __future__ import annotations
 
 from typing import Literal
 
+import numpy as np
 from pydantic import Field
 
 from controller.schema import NonNegative, Real
 
 from . import _kernels as k
 from ._common import AdaptiveTerms, AdaptiveTermsConfig
+from .base import CompiledStep
 
 
 class AdaptiveConfig(AdaptiveTermsConfig):
@@ -61,6 +63,11 @@ class AdaptiveLaw(AdaptiveTerms):
         alpha, beta, lam, b1 = self.gains
         return k.adaptive_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2,
                                alpha, beta, lam, b1, self._p, self._x, self._sig)
+
+    def compiled_step(self):
+        if not self._packed:
+            return None
+        return CompiledStep("adaptive", self._p, self._sig, x=self._x, gains=np.array(self.gains, dtype=float))
 
     def step_errors(self, t, q1, q2, dq1, dq2):
         if self._packed:

@@ -10,6 +10,7 @@ integrates the same function together with the plant.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from typing import NamedTuple
 
 import numpy as np
 
@@ -17,6 +18,23 @@ from controller.signals import TABLE, LawSignals
 
 # The names `signals()` answers to: the table's signals computed by the law (controller/signals.py).
 SIGNAL_NAMES: tuple[str, ...] = TABLE.law
+
+
+class CompiledStep(NamedTuple):
+    """A law's step as the compiled master runs it (controller.cosim.compiled): the kernel by
+    name ("robust", "adaptive" or "fuzzy", controller.laws._kernels.*_step_packed) and the
+    law's own arrays, which the loop updates in place as `step` would. `gains`: the adaptive
+    law's fixed gains or the fuzzy law's held ones; `fuzzy`: the scheduler's kernel arguments;
+    `every`, `index`: steps between evaluations of the scheduler, and its count at the start."""
+
+    kernel: str
+    p: np.ndarray
+    sig: np.ndarray
+    x: np.ndarray | None = None
+    gains: np.ndarray | None = None
+    fuzzy: tuple | None = None
+    every: int = 1
+    index: int = 0
 
 
 class ControlLaw(ABC):
@@ -48,6 +66,11 @@ class ControlLaw(ABC):
     @abstractmethod
     def signals(self) -> LawSignals:
         """The internal signals of the last `step`, by name: `signals()["e1"]` (NaN where none)."""
+
+    def compiled_step(self) -> CompiledStep | None:
+        """The law's step for the compiled master, from its current state (after `reset`), or
+        None: a law without a compiled form runs in the master's Python loop."""
+        return None
 
     def step_errors(self, t: float, q1: float, q2: float, dq1: float, dq2: float) -> tuple[float, float, float, float]:
         """`step`, and the errors (e1, e2) of its `signals()`: (tau1, tau2, e1, e2).

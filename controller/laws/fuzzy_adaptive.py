@@ -18,6 +18,7 @@ from controller.schema import Positive
 
 from . import _kernels as k
 from ._common import AdaptiveTerms, AdaptiveTermsConfig
+from .base import CompiledStep
 
 
 def _whole_multiple(schedule_period: float, period: float) -> int | None:
@@ -93,6 +94,12 @@ class FuzzyAdaptiveLaw(AdaptiveTerms):
         g = self._gains
         return k.adaptive_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2,
                                g[0], g[1], g[2], g[3], self._p, self._x, self._sig)
+
+    def compiled_step(self):
+        if not (self._compiled and self._packed):
+            return None
+        return CompiledStep("fuzzy", self._p, self._sig, x=self._x, gains=self._gains, fuzzy=self._fuzzy_args,
+                            every=self.steps_per_schedule, index=self._step_index)
 
     def step_errors(self, t, q1, q2, dq1, dq2):
         if self._compiled and self._packed:

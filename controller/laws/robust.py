@@ -16,6 +16,7 @@ import numpy as np
 
 from . import _kernels as k
 from ._common import KernelConfig, KernelLaw
+from .base import CompiledStep
 
 
 class RobustConfig(KernelConfig):
@@ -49,6 +50,9 @@ class RobustLaw(KernelLaw):
         (qd1, qd2), (dqd1, dqd2), (ddqd1, ddqd2) = self.trajectory.at(t)
         return k.robust_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2,
                              self._p, self._sig)
+
+    def compiled_step(self):
+        return CompiledStep("robust", self._p, self._sig) if self._packed else None
 
     def step_errors(self, t, q1, q2, dq1, dq2):
         if self._packed:
