@@ -162,7 +162,7 @@ def simulate(step: CompiledStep, plant, y, run, recorder, stop) -> Outcome:
         np.zeros((1, 1, 1), np.int64), np.zeros(1), np.zeros(1, np.int64))
     block_rows = np.empty((STAT_BLOCK // log_every + 2, n_y + n_sig + 3))
     block_stats = np.empty((STAT_BLOCK, 4))
-    rows = []
+    rows, keep_rows = [], recorder.keeps_rows
     k, next_log, index = 0, 0, step.index
     status, reason = "ok", None
     try:
@@ -172,12 +172,16 @@ def simulate(step: CompiledStep, plant, y, run, recorder, stop) -> Outcome:
                 h, bound, log_every, next_log, step.p, x, gains, step.sig, table, scale, cells,
                 step.every, index, block_rows, block_stats)
             recorder.statistics(block_stats[:done + (code != BLOCK_DONE)])
-            for r in block_rows[:n_rows].tolist():
-                rows.append((r[0], r[1:1 + n_y], LawSignals(r[1 + n_y:1 + n_y + n_sig]), r[-2], r[-1]))
-            if len(rows) >= ROW_BLOCK:
-                recorder.rows(rows)
+            if keep_rows:
+                for r in block_rows[:n_rows].tolist():
+                    rows.append((r[0], r[1:1 + n_y], LawSignals(r[1 + n_y:1 + n_y + n_sig]), r[-2], r[-1]))
+                if len(rows) >= ROW_BLOCK:
+                    recorder.rows(rows)
+            else:
+                recorder.count_rows(n_rows)
             if code != BLOCK_DONE:
-                t, y_k, _, tau1, tau2 = rows[-1]
+                last = block_rows[n_rows - 1].tolist()
+                t, y_k, tau1, tau2 = last[0], last[1:1 + n_y], last[-2], last[-1]
                 if code == BLOCK_DIVERGED:
                     e1, e2 = block_stats[done, 0], block_stats[done, 1]
                     status, reason = "diverged", _divergence_reason(t, y_k, tau1, tau2, float(e1), float(e2), bound)

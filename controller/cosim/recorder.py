@@ -52,6 +52,15 @@ class RunRecorder:
         self.logged += len(block)
         block.clear()
 
+    @property
+    def keeps_rows(self) -> bool:
+        """Whether the rows handed over are written (else `count_rows` is enough)."""
+        return self._row_logs is not None
+
+    def count_rows(self, n: int) -> None:
+        """`n` logged rows of a run whose rows are not written (no logs, or no folder)."""
+        self.logged += n
+
     def statistics(self, block: list) -> None:
         """(e1, e2, tau1, tau2) of consecutive steps (tuples or the rows of an array); empties
         `block` when it is a list."""

@@ -8,7 +8,10 @@ STEP_COLUMNS, one tuple per step, in step order.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 
 from controller.signals import TABLE, SignalTable
 
@@ -41,15 +44,12 @@ class RunStatistics:
         """block: STEP_COLUMNS of steps n, n+1, ... (tuples, or the rows of an array)"""
         if len(block) == 0:
             return
-        a = np.array(block, dtype=float)
-        t = (self.n + np.arange(len(a))) * self.h
-        after = t >= self.settling - 1e-12
-        self.max_abs = np.fmax(self.max_abs, _nanmax(np.abs(a)))
-        if after.any():
-            self.ss_max_abs = np.fmax(self.ss_max_abs, _nanmax(np.abs(a[after])))
-        finite = np.isfinite(a)
-        self.sum_sq += (np.where(finite, a, 0.0) ** 2).sum(axis=0)
-        self.n_finite += finite.sum(axis=0)
+        a = np.ascontiguousarray(block, dtype=float)
+        max_abs, ss_max_abs, sum_sq, n_finite = _block_figures(a, self.n, self.h, self.settling - 1e-12)
+        self.max_abs = np.fmax(self.max_abs, max_abs)
+        self.ss_max_abs = np.fmax(self.ss_max_abs, ss_max_abs)
+        self.sum_sq += sum_sq
+        self.n_finite += n_finite
         self.n += len(a)
 
     def as_dict(self) -> dict:
@@ -60,7 +60,29 @@ class RunStatistics:
         return {key: float(value[stat][column[name]]) for key, stat, name in self._keys}
 
 
-def _nanmax(x: np.ndarray) -> np.ndarray:
-    """Column maxima skipping NaN; NaN for a column of NaN only (no warning)."""
-    x = np.where(np.isnan(x), -np.inf, x).max(axis=0)
-    return np.where(x == -np.inf, np.nan, x)
+@njit(cache=True)
+def _block_figures(a, n, h, settled):
+    """Per column of a block of steps n, n+1, ...: max |x| and max |x| over t >= `settled`
+    (NaN skipped; NaN for none), the sum of the squares of the finite values (added row by row,
+    in step order, as NumPy's sum over the first axis does) and their count. One pass in
+    compiled code: NumPy's dozen passes over a block cost more than the compiled loop's steps."""
+    m = a.shape[1]
+    max_abs = np.full(m, np.nan)
+    ss_max_abs = np.full(m, np.nan)
+    sum_sq = np.zeros(m)
+    n_finite = np.zeros(m, dtype=np.int64)
+    for i in range(a.shape[0]):
+        after = (n + i) * h >= settled
+        for j in range(m):
+            v = a[i, j]
+            if v != v:
+                continue
+            x = abs(v)
+            if not x <= max_abs[j]:
+                max_abs[j] = x
+            if after and not x <= ss_max_abs[j]:
+                ss_max_abs[j] = x
+            if x != math.inf:
+                sum_sq[j] += v * v
+                n_finite[j] += 1
+    return max_abs, ss_max_abs, sum_sq, n_finite
