@@ -7,20 +7,28 @@ runs between blocks only (logged rows, statistics, the progress bar, the stop fl
 loads, instantiates, initialises and frees the FMU (controller.cosim.plant).
 
 The FMU's addresses, instance and buffers are arguments, never constants compiled in, so the
-code cached beside this file (cache=True) serves every process and every FMU.
+code cached beside this file (cache=True) serves every process and every FMU. That cache holds
+the law kernels compiled into the loop, but Numba checks it against this file's timestamp only:
+`_recompile_if_the_kernels_changed` compiles everything afresh when the kernels' sources are
+not those the cache was made from.
 """
 
 from __future__ import annotations
 
 import signal
+import zlib
+from pathlib import Path
 
 import numpy as np
 from llvmlite import ir
 from numba import njit, types
+from numba.core.dispatcher import Dispatcher
 from numba.extending import intrinsic
 
+from controller import dynamics
 from controller.cosim.master import ROW_BLOCK, STAT_BLOCK, Outcome, _divergence_reason, _stopped_by
 from controller.laws import _kernels as k
+from controller.fuzzy import fast
 from controller.laws.base import CompiledStep
 from controller.signals import LawSignals
 
@@ -140,6 +148,32 @@ def _row(rows, r, t, y, sig, n_sig, tau1, tau2):
     rows[r, 2 + n_y + n_sig] = tau2
 
 
+# The sources compiled into run_block besides this file (the signal table: _kernels' own check).
+_KERNEL_SOURCES = (k.__file__, dynamics.__file__, fast.__file__)
+_FINGERPRINT = zlib.crc32(b"".join(Path(f).read_bytes() for f in _KERNEL_SOURCES))
+_checked = False
+
+
+@njit(cache=True)
+def _fingerprint_when_cached():
+    return _FINGERPRINT
+
+
+def _recompile_if_the_kernels_changed() -> None:
+    """Once per process, before the first block: recompile (and re-cache) the kernels and this
+    file's loop when the kernels' sources changed since they were cached."""
+    global _checked
+    if _checked:
+        return
+    _checked = True
+    k.recompile_if_the_table_changed()
+    if _fingerprint_when_cached() != _FINGERPRINT:
+        for namespace in (vars(k), globals()):
+            for kernel in list(namespace.values()):
+                if isinstance(kernel, Dispatcher):
+                    kernel.recompile()
+
+
 def compiled_step(law) -> CompiledStep | None:
     """The law's CompiledStep, or None when it has none (then the Python loop runs it). Asked of
     the law's class: an object that only forwards to a law (and may change its step) has none."""
@@ -152,6 +186,7 @@ def simulate(step: CompiledStep, plant, y, run, recorder, stop) -> Outcome:
     """`controller.cosim.master.simulate` for a law's CompiledStep on an FmuPlant: the same
     rows, statistics (in the same blocks of STAT_BLOCK steps), divergence reasons and Outcome.
     The stop flag and the progress are looked at between blocks of STAT_BLOCK steps."""
+    _recompile_if_the_kernels_changed()
     fmi, instance, functions, vr_in, vr_out = plant.compiled_interface()
     y = np.array(y, dtype=float)
     n_y, n_sig = len(y), len(step.sig)
