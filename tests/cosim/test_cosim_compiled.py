@@ -1,5 +1,5 @@
 """The compiled master (controller.cosim.compiled) gives the Python loop's results: the same
-timeseries.csv byte for byte and the same summary figures, for every scenario file with both
+timeseries.csv and run.mcap byte for byte and the same summary figures, for every scenario file with both
 FMI versions, for the law options no scenario file uses, and for runs that diverge. The
 Python loop (`master="python"`) is the reference."""
 
@@ -21,7 +21,7 @@ def _python_loop_forbidden(*args, **kwargs):
 
 
 def _both(monkeypatch, scenario, tmp_path, fmu):
-    """(summary, CSV bytes) of the compiled and of the Python master, the compiled one run with
+    """(summary, CSV and MCAP bytes) of the compiled and of the Python master, the compiled one run with
     the Python loop out of reach (so that it is the compiled loop that is compared)."""
     out = {}
     for name in ("compiled", "python"):
@@ -32,13 +32,14 @@ def _both(monkeypatch, scenario, tmp_path, fmu):
         on_disk = json.loads((tmp_path / name / "summary.json").read_text())
         assert {k: v for k, v in on_disk.items() if k not in _NOT_COMPARED} == \
             {k: v for k, v in summary.items() if k not in _NOT_COMPARED}
-        out[name] = (summary, (tmp_path / name / "timeseries.csv").read_bytes())
+        out[name] = (summary, [(tmp_path / name / f).read_bytes() for f in ("timeseries.csv", "run.mcap")])
     return out["compiled"], out["python"]
 
 
 def _same(compiled_run, python_run):
-    (a, csv_a), (b, csv_b) = compiled_run, python_run
+    (a, (csv_a, mcap_a)), (b, (csv_b, mcap_b)) = compiled_run, python_run
     assert csv_a == csv_b
+    assert mcap_a == mcap_b
     assert {k: v for k, v in a.items() if k not in _NOT_COMPARED} == \
         {k: v for k, v in b.items() if k not in _NOT_COMPARED}
 
