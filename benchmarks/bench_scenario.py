@@ -66,7 +66,7 @@ def law_alone(scenario, df: pd.DataFrame, steps: int, log_every: int) -> float:
 
 def writers_alone(df: pd.DataFrame, folder: Path) -> float:
     """Seconds to write the run's rows again as CSV + MCAP."""
-    rows = [tuple(r) for r in df.to_numpy().tolist()]
+    rows = df.to_numpy()
     start = time.perf_counter()
     csv, mcap = CsvLog(folder / "again.csv"), McapLog(folder / "again.mcap")
     for i in range(0, len(rows), 2000):

@@ -1,10 +1,9 @@
 """Load a results folder (docs/formats.md) into pandas: the time series from
-`timeseries.csv` or from `run.mcap` (JSON messages), the same frame either way."""
+`timeseries.csv` or from `run.mcap`, the same frame either way."""
 
 from __future__ import annotations
 
 import json
-from collections import defaultdict
 from pathlib import Path
 
 import pandas as pd
@@ -36,26 +35,38 @@ def _flatten(prefix: str, value, out: dict) -> None:
 
 
 def load_mcap(folder: Path | str) -> pd.DataFrame:
-    """The JSON messages of `run.mcap`, one row per logged time, columns as in the CSV.
+    """The messages of `run.mcap`, one row per logged time, columns as in the CSV.
 
-    Messages of all topics at the same time are merged into one row; the time is the
-    message's own `t` field when present (exact, as logged), else its log time.
+    Messages of all topics at the same time are merged into one row, on their own `t` field
+    (exact, as logged). CDR messages of float64 fields (docs/formats.md) are read with NumPy;
+    JSON messages (the files of earlier versions) are read too, null as NaN.
     """
     from mcap.reader import make_reader
 
-    rows: dict[float, dict] = defaultdict(dict)
+    from controller.cosim.mcap_log import decode, schema_fields
+
+    topics: dict[str, tuple[tuple[str, ...], list]] = {}
     with open(Path(folder) / "run.mcap", "rb") as stream:
         reader = make_reader(stream)
-        for _schema, _channel, message in reader.iter_messages(log_time_order=True):
-            fields: dict[str, float] = {}
-            _flatten("", json.loads(message.data), fields)
-            t = fields.get("t", message.log_time * 1e-9)
-            rows[t].update(fields)
-            rows[t]["t"] = t
-    frame = pd.DataFrame([rows[t] for t in sorted(rows)])
+        for schema, channel, message in reader.iter_messages(log_time_order=True):
+            if channel.message_encoding == "cdr":
+                if channel.topic not in topics:
+                    topics[channel.topic] = (schema_fields(schema.data), [])
+                fields, rows = topics[channel.topic]
+                rows.append(decode(message.data, len(fields)))
+            else:
+                values: dict[str, float] = {}
+                _flatten("", json.loads(message.data), values)
+                values.setdefault("t", message.log_time * 1e-9)
+                fields = tuple(values)
+                topics.setdefault(channel.topic, (fields, []))[1].append([values[f] for f in fields])
+    parts = [pd.DataFrame(rows, columns=list(fields)).drop_duplicates("t").set_index("t")
+             for fields, rows in topics.values() if rows]
+    if not parts:
+        return pd.DataFrame(columns=list(COLUMNS), dtype=float)
+    frame = pd.concat(parts, axis=1).sort_index().reset_index()
     ordered = [c for c in COLUMNS if c in frame.columns]
-    frame = frame[ordered].astype(float)
-    return frame.reset_index(drop=True)
+    return frame[ordered].astype(float).reset_index(drop=True)
 
 
 def load_timeseries(folder: Path | str, source: str = "csv") -> pd.DataFrame:

@@ -26,11 +26,10 @@ from numba.core.dispatcher import Dispatcher
 from numba.extending import intrinsic
 
 from controller import dynamics
-from controller.cosim.master import ROW_BLOCK, STAT_BLOCK, Outcome, _divergence_reason, _stopped_by
+from controller.cosim.master import STAT_BLOCK, Outcome, _divergence_reason, _stopped_by
 from controller.laws import _kernels as k
 from controller.fuzzy import fast
 from controller.laws.base import CompiledStep
-from controller.signals import LawSignals
 
 # The kernels, by the name a law's `compiled_step()` gives (controller.laws.base.CompiledStep).
 KIND_ROBUST, KIND_ADAPTIVE, KIND_FUZZY = 0, 1, 2
@@ -197,7 +196,7 @@ def simulate(step: CompiledStep, plant, y, run, recorder, stop) -> Outcome:
         np.zeros((1, 1, 1), np.int64), np.zeros(1), np.zeros(1, np.int64))
     block_rows = np.empty((STAT_BLOCK // log_every + 2, n_y + n_sig + 3))
     block_stats = np.empty((STAT_BLOCK, 4))
-    rows, keep_rows = [], recorder.keeps_rows
+    keep_rows = recorder.keeps_rows
     k, next_log, index = 0, 0, step.index
     status, reason = "ok", None
     try:
@@ -207,11 +206,8 @@ def simulate(step: CompiledStep, plant, y, run, recorder, stop) -> Outcome:
                 h, bound, log_every, next_log, step.p, x, gains, step.sig, table, scale, cells,
                 step.every, index, block_rows, block_stats)
             recorder.statistics(block_stats[:done + (code != BLOCK_DONE)])
-            if keep_rows:
-                for r in block_rows[:n_rows].tolist():
-                    rows.append((r[0], r[1:1 + n_y], LawSignals(r[1 + n_y:1 + n_y + n_sig]), r[-2], r[-1]))
-                if len(rows) >= ROW_BLOCK:
-                    recorder.rows(rows)
+            if keep_rows:  # rows in logs.ROW_LAYOUT, as _row fills them
+                recorder.rows(block_rows[:n_rows])
             else:
                 recorder.count_rows(n_rows)
             if code != BLOCK_DONE:
@@ -235,6 +231,4 @@ def simulate(step: CompiledStep, plant, y, run, recorder, stop) -> Outcome:
     except BaseException as exc:  # a second signal, a failed writer
         exc.outcome = Outcome("interrupted", _stopped_by(exc, k * h), k)
         raise
-    finally:
-        recorder.rows(rows)
     return Outcome(status, reason, k)

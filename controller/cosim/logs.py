@@ -3,10 +3,12 @@
 The folder they are written into, aside and then put in place complete, is
 `controller.cosim.results.ResultFolder`.
 
-Rows arrive in blocks (lists of tuples in CSV column order) so that the per-step cost of the
-master stays small: the CSV gets one write per block, the MCAP one message per topic per row.
-Floats are written with ``repr`` (shortest string that reads back to the same double), so CSV
-and MCAP hold bit-identical values. JSON has no NaN or infinity: they become ``null`` in MCAP.
+The masters hand their logged rows over in blocks: 2-D float arrays whose columns are
+`ROW_LAYOUT` (what a step leaves, in the order it has it). The CSV gets one write per block,
+its floats as ``repr`` writes them (shortest text that reads back to the same double;
+controller.cosim.float_text makes it for a whole block); the MCAP (controller.cosim.mcap_log)
+one binary CDR message per topic per row, laid out for a whole chunk of rows at once, so CSV
+and MCAP hold bit-identical values, NaN and infinities included.
 """
 
 from __future__ import annotations
@@ -14,14 +16,15 @@ from __future__ import annotations
 import json
 import math
 import multiprocessing
-import operator
 import os
-import re
 import signal
 from pathlib import Path
+from typing import Sequence
 
-from mcap.writer import CompressionType, Writer
+import numpy as np
 
+from controller.cosim.float_text import csv_rows
+from controller.cosim.mcap_log import McapLog, message_fields, schema_name
 from controller.cosim.plant import OUTPUTS as PLANT_OUTPUTS
 from controller.signals import TABLE, SignalTable
 
@@ -29,28 +32,24 @@ from controller.signals import TABLE, SignalTable
 # first; one MCAP topic per signal group, every message carrying `t` (s) first.
 CSV_COLUMNS: tuple[str, ...] = TABLE.columns
 TOPICS: dict[str, tuple[str, ...]] = TABLE.topic_fields
-SCHEMA_NAMES: dict[str, str] = TABLE.schema_names
+SCHEMA_NAMES: dict[str, str] = {topic: schema_name(topic) for topic in TOPICS}
 
-_NON_FINITE = re.compile(r"-?inf|nan")
-
-
-def message_fields(topic: str, table: SignalTable = TABLE) -> tuple[str, ...]:
-    """The fields of a topic's messages, in order: the time, then the topic's signals."""
-    return table.time + table.topic_fields[topic]
+__all__ = ["CSV_COLUMNS", "TOPICS", "SCHEMA_NAMES", "ROW_LAYOUT", "row_layout", "message_fields", "CsvLog",
+           "McapLog", "RowLogs", "RowLogsProcess", "open_row_logs", "finite_or_none", "write_json"]
 
 
-def json_schema(topic: str, table: SignalTable = TABLE) -> bytes:
-    fields = message_fields(topic, table)
-    schema = {
-        "title": table.schema_names[topic],
-        "type": "object",
-        "properties": {
-            name: {"type": ["number", "null"], "description": table.schema_description(name)}
-            for name in fields
-        },
-        "required": list(fields),
-    }
-    return json.dumps(schema).encode()
+def row_layout(table: SignalTable = TABLE, plant_outputs: Sequence[str] = PLANT_OUTPUTS) -> tuple[str, ...]:
+    """The columns of a row as the masters hand it over: the time, the plant's outputs (in
+    `plant_outputs` order), the law's signals (in law order), the two torques."""
+    for s in table.signals:
+        if s.source == "plant" and s.name not in plant_outputs:
+            raise ValueError(f"signal {s.name!r}: the plant has no output of that name")
+    if len(table.torque) != 2:
+        raise ValueError(f"the master hands over two torques, the table has {table.torque}")
+    return table.time + tuple(plant_outputs) + table.law + table.torque
+
+
+ROW_LAYOUT: tuple[str, ...] = row_layout()
 
 
 def finite_or_none(value):
@@ -72,15 +71,15 @@ def write_json(path: Path, content: dict) -> None:
 
 
 class CsvLog:
-    """timeseries.csv, written a block of rows at a time."""
+    """timeseries.csv, written a block of rows (2-D float array, column order) at a time."""
 
     def __init__(self, path: Path, table: SignalTable = TABLE):
-        self._file = open(path, "w", encoding="ascii", newline="")
-        self._file.write(",".join(table.columns) + "\n")
+        self._file = open(path, "wb")
+        self._file.write((",".join(table.columns) + "\n").encode("ascii"))
 
-    def write_rows(self, rows: list[tuple]) -> None:
-        if rows:
-            self._file.write("\n".join([",".join(map(repr, row)) for row in rows]) + "\n")
+    def write_rows(self, block: np.ndarray) -> None:
+        if len(block):
+            self._file.write(csv_rows(block))
 
     def close(self) -> None:
         if not self._file.closed:
@@ -89,78 +88,30 @@ class CsvLog:
             self._file.close()
 
 
-class McapLog:
-    """run.mcap: one JSON message per topic per logged row, log_time = simulated time (ns)."""
-
-    def __init__(self, path: Path, metadata: dict[str, str] | None = None, chunk_size: int = 256 * 1024,
-                 table: SignalTable = TABLE):
-        from controller import __version__
-
-        self._file = open(path, "wb")
-        # A small chunk loses less on a hard kill (docs/dependencies.md).
-        self._writer = Writer(self._file, chunk_size=chunk_size, compression=CompressionType.ZSTD)
-        self._writer.start(profile="", library=f"twolink-robust-fuzzy {__version__}")
-        if metadata:
-            self._writer.add_metadata("scenario", metadata)
-        self._channels = []
-        column = {name: i for i, name in enumerate(table.columns)}
-        for topic in table.topic_fields:
-            schema_id = self._writer.register_schema(
-                name=table.schema_names[topic], encoding="jsonschema", data=json_schema(topic, table)
-            )
-            channel_id = self._writer.register_channel(
-                topic=topic, message_encoding="json", schema_id=schema_id
-            )
-            # '{"t":%r,"q1":%r,...}' filled with repr of the row's floats.
-            fields = message_fields(topic, table)
-            template = "{" + ",".join(f'"{name}":%r' for name in fields) + "}"
-            pick = operator.itemgetter(*[column[name] for name in fields])
-            self._channels.append((channel_id, template, pick))
-        self._sequence = 0
-        self._finished = False
-
-    def write_rows(self, rows: list[tuple]) -> None:
-        add = self._writer.add_message
-        null = _NON_FINITE.sub
-        for row in rows:
-            time_ns = round(row[0] * 1e9)
-            for channel_id, template, pick in self._channels:
-                values = pick(row)
-                text = template % values
-                check = sum(values)
-                if check - check != 0.0:  # a NaN or an infinity among them
-                    text = null("null", text)
-                add(channel_id, time_ns, text.encode(), time_ns, self._sequence)
-            self._sequence += 1
-
-    def close(self) -> None:
-        """Finish the file (summary and index); without it the last chunk is lost."""
-        if not self._finished:
-            self._finished = True
-            try:
-                self._writer.finish()
-            finally:
-                self._file.flush()
-                os.fsync(self._file.fileno())
-                self._file.close()
-
-
-# row_from_parts(t, y, sig, tau1, tau2): one row in CSV_COLUMNS order from what the master keeps
-# of a step: t, the plant's outputs y (plant.OUTPUTS order), the law's signals, the torque; each
-# column picked by its name.
-row_from_parts = TABLE.row_assembler(PLANT_OUTPUTS)
+def _check_width(block: np.ndarray, width: int) -> None:
+    if np.ndim(block) != 2 or np.shape(block)[1] != width:
+        raise ValueError(f"a block of rows has {width} columns, got an array of shape {np.shape(block)}")
 
 
 class RowLogs:
-    """CSV + MCAP of a run, written in this process. `write` takes rows as (t, y, sig, tau1, tau2)."""
+    """CSV + MCAP of a run, written in this process. `write` takes blocks of rows in `layout`
+    (default ROW_LAYOUT) and picks the CSV's columns from them by name."""
 
-    def __init__(self, csv_path: Path, mcap_path: Path, metadata: dict[str, str] | None = None):
-        self._csv = CsvLog(csv_path)
-        self._mcap = McapLog(mcap_path, metadata)
+    def __init__(self, csv_path: Path, mcap_path: Path, metadata: dict[str, str] | None = None, *,
+                 table: SignalTable = TABLE, layout: Sequence[str] = ROW_LAYOUT):
+        position = {name: i for i, name in enumerate(layout)}
+        self._columns = np.array([position[name] for name in table.columns])
+        self.width = len(layout)
+        self._csv = CsvLog(csv_path, table)
+        try:
+            self._mcap = McapLog(mcap_path, metadata, table=table)
+        except BaseException:
+            self._csv.close()
+            raise
 
-    def write(self, parts: list[tuple]) -> None:
-        row = row_from_parts
-        rows = [row(*p) for p in parts]
+    def write(self, block: np.ndarray) -> None:
+        _check_width(block, self.width)
+        rows = np.asarray(block, dtype=np.float64)[:, self._columns]
         self._csv.write_rows(rows)
         self._mcap.write_rows(rows)
 
@@ -172,7 +123,8 @@ class RowLogs:
 
 
 def _writer_process(conn, sender, csv_path, mcap_path, metadata) -> None:
-    """Body of the writer process: rows from the pipe until None or end of file, then finish.
+    """Body of the writer process: blocks of rows from the pipe until an empty one or the end
+    of file, then finish the files.
 
     It ignores SIGINT and SIGTERM: a Ctrl-C reaches the whole process group, and the master
     (which stops at a step boundary) tells the writer when to finish; if the master dies, the
@@ -185,20 +137,19 @@ def _writer_process(conn, sender, csv_path, mcap_path, metadata) -> None:
     try:
         while True:
             try:
-                parts = conn.recv()
+                data = conn.recv_bytes()
             except EOFError:
                 break
-            if parts is None:
+            if not data:
                 break
-            logs.write(parts)
+            logs.write(np.frombuffer(data, np.float64).reshape(-1, logs.width))
     finally:
         logs.close()
 
 
 class RowLogsProcess:
-    """The same as RowLogs, written by a second process fed through a pipe, so that JSON
-    encoding and MCAP record writing (about 10 us a message in the `mcap` package) run beside
-    the control loop instead of inside it."""
+    """The same as RowLogs, written by a second process fed through a pipe (the rows' bytes),
+    so that the text of the CSV and the compression of the MCAP run beside the control loop."""
 
     def __init__(self, csv_path: Path, mcap_path: Path, metadata: dict[str, str] | None = None):
         # fork: no re-import of __main__ (a script without a main guard would start itself again)
@@ -209,14 +160,14 @@ class RowLogsProcess:
         self._proc.start()
         receiver.close()
 
-    def write(self, parts: list[tuple]) -> None:
-        # The law's signals go as plain tuples: a tuple subclass pickles about four times slower,
-        # and the pickling happens in the master's loop.
-        self._conn.send([(t, y, tuple(sig), tau1, tau2) for t, y, sig, tau1, tau2 in parts])
+    def write(self, block: np.ndarray) -> None:
+        _check_width(block, len(ROW_LAYOUT))
+        if len(block):
+            self._conn.send_bytes(np.ascontiguousarray(block, dtype=np.float64))
 
     def close(self) -> None:
         try:
-            self._conn.send(None)
+            self._conn.send_bytes(b"")
         except (BrokenPipeError, OSError):
             pass
         finally:

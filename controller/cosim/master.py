@@ -22,6 +22,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 from fmpy.fmi1 import FMICallException
 
 from controller.cosim import results
@@ -103,15 +104,15 @@ def simulate(law, step_plant, y, run: RunSection, recorder: RunRecorder, stop: _
             stats_append((e1, e2, tau1, tau2))
             logged = k == next_log
             if logged:
-                rows_append((t, y, signals(), tau1, tau2))
+                rows_append((t, *y, *signals(), tau1, tau2))
                 next_log += log_every
                 if len(rows) >= ROW_BLOCK:
-                    recorder.rows(rows)
+                    _hand_over(rows, recorder)
             check = y[0] + y[1] + y[2] + y[3] + tau1 + tau2
             if check - check != 0.0 or not (abs(e1) <= bound and abs(e2) <= bound):
                 status, reason = "diverged", _divergence_reason(t, y, tau1, tau2, e1, e2, bound)
                 if not logged:
-                    rows_append((t, y, signals(), tau1, tau2))
+                    rows_append((t, *y, *signals(), tau1, tau2))
                 break
             try:
                 y = step_plant(t, h, tau1, tau2)
@@ -119,7 +120,7 @@ def simulate(law, step_plant, y, run: RunSection, recorder: RunRecorder, stop: _
                 message = getattr(exc, "fmu_message", "")
                 status, reason = "diverged", f"fmu_error: {exc} at t = {t:.6g} s ({message})"
                 if not logged:
-                    rows_append((t, y, signals(), tau1, tau2))
+                    rows_append((t, *y, *signals(), tau1, tau2))
                 break
             k += 1
             if stop.signum is not None:
@@ -135,8 +136,16 @@ def simulate(law, step_plant, y, run: RunSection, recorder: RunRecorder, stop: _
         raise
     finally:
         recorder.statistics(stats)
-        recorder.rows(rows)
+        _hand_over(rows, recorder)
     return Outcome(status, reason, k)
+
+
+def _hand_over(rows: list, recorder: RunRecorder) -> None:
+    """The rows kept so far (tuples in logs.ROW_LAYOUT order) to the recorder as one block."""
+    if rows:
+        block = np.array(rows, dtype=np.float64)
+        rows.clear()  # first: a writer that failed is not given the same rows again
+        recorder.rows(block)
 
 
 def jacobi(step_plant):

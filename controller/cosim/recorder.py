@@ -1,7 +1,7 @@
 """What a run hands over as it goes, and what is made of it at the end.
 
-The master's loop gives one object three things: blocks of logged rows (to the CSV and MCAP
-writers), blocks of per-step (e1, e2, tau1, tau2) (to the statistics) and its step count (to a
+The master's loop gives one object three things: blocks of logged rows (2-D float arrays in
+`controller.cosim.logs.ROW_LAYOUT`, to the CSV and MCAP writers), blocks of per-step (e1, e2, tau1, tau2) (to the statistics) and its step count (to a
 progress bar). At the end `finish` closes the writers, writes summary.json and puts the result
 folder in place, or beside it as ``<out>.interrupted/``.
 """
@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import sys
 import time
+
+import numpy as np
 
 from controller.cosim.logs import finite_or_none, open_row_logs
 from controller.cosim.results import ResultFolder, scenario_text
@@ -45,12 +47,12 @@ class RunRecorder:
                 folder.discard()
             raise
 
-    def rows(self, block: list) -> None:
-        """Logged rows as (t, y, signals, tau1, tau2), in step order; empties `block`."""
-        if block and self._row_logs is not None:
-            self._row_logs.write(list(block))
+    def rows(self, block: np.ndarray) -> None:
+        """Logged rows (a 2-D float array, columns as logs.ROW_LAYOUT), in step order; written
+        before this returns (or sent to the writer process), so `block` may then be reused."""
+        if len(block) and self._row_logs is not None:
+            self._row_logs.write(block)
         self.logged += len(block)
-        block.clear()
 
     @property
     def keeps_rows(self) -> bool:

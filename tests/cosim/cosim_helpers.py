@@ -12,6 +12,7 @@ from pathlib import Path
 import pandas as pd
 import tomli_w
 from mcap.reader import NonSeekingReader, make_reader
+from mcap_ros2.decoder import DecoderFactory
 
 from controller.cosim.scenario import load_scenario, override
 
@@ -43,24 +44,40 @@ def read_summary(folder: Path) -> dict:
     return json.loads((folder / "summary.json").read_text())
 
 
-def _decode(message) -> dict:
-    return {k: (math.nan if v is None else v) for k, v in json.loads(message.data).items()}
+def _decode(schema, channel, message) -> dict:
+    """A message as a dict in its schema's field order, decoded by mcap-ros2-support (another
+    CDR decoder than ours); a decoder per schema, made once. NaN becomes `math.nan` itself, so
+    that == on two such dicts holds where both have NaN (containers compare identity first)."""
+    assert schema.encoding == "ros2msg" and channel.message_encoding == "cdr"
+    decoder = _DECODERS.get(schema.id)
+    if decoder is None:
+        decoder = _DECODERS[schema.id] = DecoderFactory().decoder_for(channel.message_encoding, schema)
+    value = decoder(message.data)
+    return {name: _nan(getattr(value, name)) for name in value.__slots__}
+
+
+def _nan(x: float) -> float:
+    return math.nan if x != x else x
+
+
+_DECODERS: dict = {}
 
 
 def read_mcap(path: Path) -> dict[str, list[tuple[int, dict]]]:
-    """topic -> [(log_time, message as a dict with None read as NaN)], of a finished file."""
+    """topic -> [(log_time, message as a dict)], of a finished file."""
     out: dict[str, list] = {}
+    _DECODERS.clear()
     with open(path, "rb") as f:
         reader = make_reader(f)
         for schema, channel, message in reader.iter_messages(log_time_order=False):
-            assert schema.encoding == "jsonschema" and channel.message_encoding == "json"
-            out.setdefault(channel.topic, []).append((message.log_time, _decode(message)))
+            out.setdefault(channel.topic, []).append((message.log_time, _decode(schema, channel, message)))
     return out
 
 
 def read_mcap_unfinished(path: Path) -> dict[str, list[tuple[int, dict]]]:
     """The same for a file still being written (docs/dependencies.md: NonSeekingReader)."""
     out: dict[str, list] = {}
+    _DECODERS.clear()
     # Read the bytes there are now, then parse them: a reader on the live file would follow the
     # writer as it appends and could still be reading when the run ends.
     with open(path, "rb") as f:
@@ -68,7 +85,7 @@ def read_mcap_unfinished(path: Path) -> dict[str, list[tuple[int, dict]]]:
     with snapshot as f:
         try:
             for schema, channel, message in NonSeekingReader(f).iter_messages(log_time_order=False):
-                out.setdefault(channel.topic, []).append((message.log_time, _decode(message)))
+                out.setdefault(channel.topic, []).append((message.log_time, _decode(schema, channel, message)))
         except Exception:  # the record being written when we read stops the stream
             pass
     return out

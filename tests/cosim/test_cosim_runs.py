@@ -93,7 +93,7 @@ def test_fig5_for_one_second_logs_agree_with_each_other_and_the_summary(scenario
     assert read_summary(tmp_path / "out") == summary
     saved, df = assert_results_agree(tmp_path / "out", path, fmu2_path)
     assert_statistics_match(saved, df, 0.5)
-    # The robust law has no gains or estimates: NaN in the CSV, null in MCAP.
+    # The robust law has no gains or estimates: NaN in the CSV and in the MCAP.
     assert df[["alpha", "beta", "lambda", "b1", "omega_hat", "f_hat1", "d_hat2"]].isna().all().all()
 
 
@@ -267,29 +267,28 @@ def test_writer_process_and_in_process_writer_write_the_same_files(scenario_copy
     assert read_mcap(a / "run.mcap") == read_mcap(b / "run.mcap")
 
 
-def test_every_mcap_message_validates_against_its_channels_json_schema(scenario_copy, fmu2_path, tmp_path):
-    # jsonschema comes with nbformat (a declared dependency): an independent reader of the schemas.
-    import json
-
-    import jsonschema
+def test_every_mcap_message_is_its_channels_ros2_message_and_keeps_nan(scenario_copy, fmu2_path, tmp_path):
+    # mcap-ros2-support (a test dependency) parses the schemas and decodes the CDR messages:
+    # another implementation than our writer's.
     from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
 
     out = tmp_path / "out"
     run_scenario(scenario_copy("fig5", {"run.duration": 0.05}), out, fmu_path=fmu2_path)  # NaN gains
+    frame = read_csv(out)
     with open(out / "run.mcap", "rb") as f:
-        reader = make_reader(f)
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
         summary = reader.get_summary()
         assert {c.topic for c in summary.channels.values()} == set(TOPIC_FIELDS)
-        validators = {}
-        for sid, schema in summary.schemas.items():
-            body = json.loads(schema.data)
-            jsonschema.Draft202012Validator.check_schema(body)
-            validators[sid] = jsonschema.Draft202012Validator(body)
+        assert {s.encoding for s in summary.schemas.values()} == {"ros2msg"}
+        assert {c.message_encoding for c in summary.channels.values()} == {"cdr"}
         count = 0
-        for schema, channel, message in reader.iter_messages():
-            data = json.loads(message.data)  # strict JSON: json.loads accepts NaN, so check below
-            validators[schema.id].validate(data)
-            assert set(data) == {"t", *TOPIC_FIELDS[channel.topic]}
-            assert b"NaN" not in message.data and b"nan" not in message.data
+        for schema, channel, message, decoded in reader.iter_decoded_messages():
+            fields = ["t", *TOPIC_FIELDS[channel.topic]]
+            assert list(decoded.__slots__) == fields
+            assert schema.name.startswith("twolink/msg/")
+            row = frame.iloc[message.sequence]
+            assert _same([getattr(decoded, n) for n in fields], row[fields])
             count += 1
     assert count == 6 * read_summary(out)["logged_rows"]
+    assert frame["alpha"].isna().all()  # and so the MCAP's alpha, compared above

@@ -15,8 +15,9 @@ import numpy as np
 import pandas as pd
 import pytest
 from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
 
-from controller.cosim import logs
+from controller.cosim import logs, mcap_log
 from controller.cosim.plant import OUTPUTS
 from controller.cosim.stats import RunStatistics
 from controller.signals import SIGNALS, TABLE, TOPICS, LawSignals, Signal, SignalTable, Topic
@@ -27,39 +28,55 @@ REPO = Path(__file__).resolve().parents[2]
 CSV = ("t q1 q2 dq1 dq2 qd1 qd2 e1 e2 tau1 tau2 tau_f1 tau_f2 tau_d1 tau_d2 "
        "alpha beta lambda b1 omega_hat f_hat1 f_hat2 d_hat1 d_hat2").split()
 MCAP = {
-    "/arm/joint_state": ("twolink.JointState", ["t", "q1", "q2", "dq1", "dq2"]),
-    "/arm/desired": ("twolink.Desired", ["t", "qd1", "qd2", "e1", "e2"]),
-    "/controller/torque": ("twolink.Torque", ["t", "tau1", "tau2"]),
-    "/controller/gains": ("twolink.Gains", ["t", "alpha", "beta", "lambda", "b1"]),
-    "/controller/estimates": ("twolink.Estimates",
+    "/arm/joint_state": ("twolink/msg/JointState", ["t", "q1", "q2", "dq1", "dq2"]),
+    "/arm/desired": ("twolink/msg/Desired", ["t", "qd1", "qd2", "e1", "e2"]),
+    "/controller/torque": ("twolink/msg/Torque", ["t", "tau1", "tau2"]),
+    "/controller/gains": ("twolink/msg/Gains", ["t", "alpha", "beta", "lambda", "b1"]),
+    "/controller/estimates": ("twolink/msg/Estimates",
                               ["t", "omega_hat", "f_hat1", "f_hat2", "d_hat1", "d_hat2"]),
-    "/plant/friction_disturbance": ("twolink.FrictionDisturbance",
+    "/plant/friction_disturbance": ("twolink/msg/FrictionDisturbance",
                                     ["t", "tau_f1", "tau_f2", "tau_d1", "tau_d2"]),
 }
 SUMMARY_KEYS = ["max_abs_e1", "rms_e1", "ss_max_abs_e1", "max_abs_e2", "rms_e2", "ss_max_abs_e2",
                 "max_abs_tau1", "max_abs_tau2"]
 
 
+def _ros2msg_fields(data: bytes) -> list[str]:
+    """The field names of a ROS 2 message definition of float64 lines (comments after '#')."""
+    lines = [line.split("#")[0].split() for line in data.decode().splitlines()]
+    assert all(line[0] == "float64" for line in lines if line)
+    return [line[1] for line in lines if line]
+
+
 def test_csv_columns_mcap_topics_and_summary_keys_are_those_of_the_result_format():
     assert list(logs.CSV_COLUMNS) == CSV
     assert list(logs.TOPICS) == list(MCAP)
     for topic, (schema_name, fields) in MCAP.items():
-        schema = json.loads(logs.json_schema(topic))
-        assert schema["title"] == logs.SCHEMA_NAMES[topic] == schema_name
-        assert list(schema["properties"]) == schema["required"] == fields
+        assert logs.SCHEMA_NAMES[topic] == schema_name
+        assert _ros2msg_fields(mcap_log.ros2msg_schema(topic)) == fields
     assert list(RunStatistics(1e-3, 0.0).as_dict()) == SUMMARY_KEYS
 
 
-def test_every_column_of_a_row_is_taken_from_the_part_of_its_name():
+def _handed_over_block(table: SignalTable, t: float):
+    """One row as the masters hand it over (logs.row_layout), and its values by name."""
     y = [100.0 + i for i in range(len(OUTPUTS))]
-    sig = LawSignals([200.0 + i for i in range(len(TABLE.law))])
-    row = logs.row_from_parts(0.5, y, sig, -1.0, -2.0)
-    expected = {"t": 0.5, "tau1": -1.0, "tau2": -2.0, **dict(zip(OUTPUTS, y)), **sig.as_dict()}
-    assert row == tuple(expected[name] for name in CSV)
-    assert type(row) is tuple
+    sig = table.law_signals([200.0 + i for i in range(len(table.law))])
+    by_name = {"t": t, "tau1": -1.0, "tau2": -2.0, **dict(zip(OUTPUTS, y)), **sig.as_dict()}
+    layout = logs.row_layout(table)
+    return np.array([[by_name[name] for name in layout]]), by_name
 
 
-def test_law_signals_are_read_by_name_and_survive_the_pipe_to_the_writer_process():
+def test_every_column_of_a_row_is_taken_from_the_part_of_its_name(tmp_path):
+    assert logs.ROW_LAYOUT == ("t", *OUTPUTS, *TABLE.law, "tau1", "tau2")
+    block, by_name = _handed_over_block(TABLE, 0.5)
+    row_logs = logs.RowLogs(tmp_path / "a.csv", tmp_path / "a.mcap")
+    row_logs.write(block)
+    row_logs.close()
+    frame = pd.read_csv(tmp_path / "a.csv")
+    assert frame.iloc[0].to_dict() == {name: by_name[name] for name in CSV}
+
+
+def test_law_signals_are_read_by_name_and_pickle_as_themselves():
     values = [float(i) for i in range(len(TABLE.law))]
     sig = LawSignals(values)
     assert [sig[name] for name in TABLE.law] == values
@@ -87,29 +104,26 @@ def test_a_new_row_of_the_table_reaches_the_csv_the_mcap_schemas_the_kernel_indi
     assert table.law_index["d_hat2"] == TABLE.law_index["d_hat2"] + 2
     assert table.topic_fields["/controller/sliding"] == ("sigma1", "sigma2")
     assert table.summary_keys == TABLE.summary_keys
-    schema = json.loads(logs.json_schema("/controller/sliding", table))
-    assert schema["title"] == "twolink.Sliding"
-    assert schema["properties"]["sigma2"]["description"] == "rad/s, de2 + Lambda2 e2"
-    assert schema["required"] == ["t", "sigma1", "sigma2"]
+    schema = mcap_log.ros2msg_schema("/controller/sliding", table).decode()
+    assert mcap_log.schema_name("/controller/sliding", table) == "twolink/msg/Sliding"
+    assert "float64 sigma2  # rad/s, de2 + Lambda2 e2\n" in schema
+    assert _ros2msg_fields(schema.encode()) == ["t", "sigma1", "sigma2"]
 
-    # A row assembled by name, written to CSV and MCAP, read back.
-    y = [100.0 + i for i in range(len(OUTPUTS))]
-    sig = table.law_signals([200.0 + i for i in range(len(table.law))])
-    row = table.row_assembler(OUTPUTS)(0.25, y, sig, -1.0, -2.0)
-    csv, mcap = logs.CsvLog(tmp_path / "a.csv", table), logs.McapLog(tmp_path / "a.mcap", table=table)
-    csv.write_rows([row])
-    mcap.write_rows([row])
-    csv.close()
-    mcap.close()
+    # A row handed over as the masters do, written to CSV and MCAP by name, read back.
+    block, by_name = _handed_over_block(table, 0.25)
+    row_logs = logs.RowLogs(tmp_path / "a.csv", tmp_path / "a.mcap", table=table,
+                            layout=logs.row_layout(table))
+    row_logs.write(block)
+    row_logs.close()
     frame = pd.read_csv(tmp_path / "a.csv")
     assert list(frame.columns) == list(table.columns)
-    assert frame["sigma2"].tolist() == [sig["sigma2"]] and frame["tau_f1"].tolist() == [y[6]]
+    assert frame["sigma2"].tolist() == [by_name["sigma2"]] and frame["tau_f1"].tolist() == [by_name["tau_f1"]]
     with open(tmp_path / "a.mcap", "rb") as f:
-        messages = {channel.topic: json.loads(message.data)
-                    for _, channel, message in make_reader(f).iter_messages()}
-    assert messages["/controller/sliding"] == {"t": 0.25, "sigma1": sig["sigma1"],
-                                               "sigma2": sig["sigma2"]}
-    assert messages["/controller/estimates"]["d_hat2"] == sig["d_hat2"]
+        messages = {channel.topic: decoded for _, channel, _, decoded
+                    in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages()}
+    sliding = messages["/controller/sliding"]
+    assert (sliding.t, sliding.sigma1, sliding.sigma2) == (0.25, by_name["sigma1"], by_name["sigma2"])
+    assert messages["/controller/estimates"].d_hat2 == by_name["d_hat2"]
 
 
 def test_a_table_that_contradicts_itself_is_refused_with_the_signal_named():
@@ -230,6 +244,6 @@ def test_a_signal_added_as_one_table_row_and_one_kernel_line_is_logged(tmp_path,
                                rtol=1e-9, atol=1e-12)
     with open(out / "run.mcap", "rb") as f:
         reader = make_reader(f)
-        schemas = {c.topic: json.loads(reader.get_summary().schemas[c.schema_id].data)
+        schemas = {c.topic: _ros2msg_fields(reader.get_summary().schemas[c.schema_id].data)
                    for c in reader.get_summary().channels.values()}
-    assert schemas["/arm/desired"]["required"] == ["t", "qd1", "qd2", "e1", "e2", "sigma1"]
+    assert schemas["/arm/desired"] == ["t", "qd1", "qd2", "e1", "e2", "sigma1"]

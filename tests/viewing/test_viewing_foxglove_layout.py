@@ -1,6 +1,7 @@
 """docs/foxglove-layout.json: valid JSON in Foxglove's layout shape, written by
 controller.viewing.foxglove, and every message path names a topic and a numeric field that a
-real run.mcap has (read back with mcap's own reader)."""
+real run.mcap has (read back with mcap's own reader and mcap-ros2-support's decoder, as Foxglove
+reads its ROS 2 message definitions and CDR messages)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import math
 from pathlib import Path
 
 from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
 
 from controller.viewing.foxglove import layout_json
 
@@ -26,9 +28,10 @@ def _fields_by_topic(mcap_path: Path) -> dict[str, dict[str, list]]:
     """topic -> field -> values, of every message in the file."""
     out: dict[str, dict[str, list]] = {}
     with open(mcap_path, "rb") as f:
-        for _schema, channel, message in make_reader(f).iter_messages():
-            for key, value in json.loads(message.data).items():
-                out.setdefault(channel.topic, {}).setdefault(key, []).append(value)
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _schema, channel, _message, decoded in reader.iter_decoded_messages():
+            for key in decoded.__slots__:
+                out.setdefault(channel.topic, {}).setdefault(key, []).append(getattr(decoded, key))
     return out
 
 
