@@ -219,9 +219,10 @@ def _resolve_fmu(fmu_path, fmi: int, source: str) -> Path:
         raise ScenarioError(source, "--fmu", f"none given, and building {built_fmu(fmi)} failed: {exc}") from None
 
 
-def _open(scenario: Scenario, fmu: Path) -> FmuPlant:
+def _open(scenario: Scenario, fmu: Path, unzipped=None) -> FmuPlant:
     try:
-        return FmuPlant(fmu, scenario.plant.overrides(), stop_time=scenario.run.duration, fmi=scenario.run.fmi)
+        return FmuPlant(fmu, scenario.plant.overrides(), stop_time=scenario.run.duration, fmi=scenario.run.fmi,
+                        unzipped=unzipped)
     except PlantError as exc:
         raise ScenarioError(scenario.source, exc.key, exc.problem) from None
 
@@ -235,7 +236,7 @@ def _bad_out(scenario: Scenario):
         raise ScenarioError(scenario.source, "--out", str(exc)) from None
 
 
-def _summary_head(scenario: Scenario, fmu: Path) -> dict:
+def _summary_head(scenario: Scenario, fmu: Path, digest: str | None = None) -> dict:
     """summary.json's keys known before the run, in their order in the file."""
     from controller import __version__
 
@@ -243,7 +244,7 @@ def _summary_head(scenario: Scenario, fmu: Path) -> dict:
     return {"scenario": scenario.name, "status": "interrupted", "reason": None,
             "description": scenario.description, "t_end": 0.0, "steps": 0, "fmi": run.fmi,
             "period": run.period, "log_every": run.log_every, "logged_rows": 0,
-            "fmu_path": str(fmu.resolve()), "fmu_sha256": sha256(fmu), "package_version": __version__}
+            "fmu_path": str(fmu.resolve()), "fmu_sha256": digest or sha256(fmu), "package_version": __version__}
 
 
 def _say_what_was_replaced(folder: results.ResultFolder | None, summary: dict, scenario: Scenario) -> None:
@@ -278,7 +279,7 @@ def _loop(law, plant: FmuPlant, run: RunSection, master: str):
 
 
 def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, quiet=True,
-                 log_process=True, index=None, master="compiled") -> dict:
+                 log_process=True, index=None, master="compiled", unzipped=None) -> dict:
     """Run one scenario and write its results into `out_dir` (docs/formats.md).
 
     `scenario`: a Scenario or the path of a TOML file. `out_dir`: default the folder that says
@@ -290,7 +291,9 @@ def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, 
     in-process where a process cannot be started, or with False). `index`: refresh the
     index.csv beside the result (default: only in the default folder). `master`: "compiled"
     (the loop compiled with Numba where the law and the run allow it, controller.cosim.compiled)
-    or "python" (this module's loop); the same numbers either way.
+    or "python" (this module's loop); the same numbers either way. `unzipped`: an
+    :class:`~controller.cosim.plant.UnzippedFmu` to use instead of `fmu_path` (a sweep's
+    worker unzips its FMU once for all its runs); the same numbers and summary.
 
     Returns the summary (summary.json's content; a figure that does not exist, such as
     ss_max_abs_e1 of a run shorter than its settling time, is None). Bad input raises ScenarioError before
@@ -309,11 +312,11 @@ def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, 
     if out_dir is not None:
         with _bad_out(scenario):
             results.check_writable(Path(out_dir))
-    fmu = _resolve_fmu(fmu_path, scenario.run.fmi, scenario.source)
-    head = _summary_head(scenario, fmu)
+    fmu = unzipped.path if unzipped is not None else _resolve_fmu(fmu_path, scenario.run.fmi, scenario.source)
+    head = _summary_head(scenario, fmu, unzipped.sha256 if unzipped is not None else None)
     stop, error = _StopOnSignal(), None
     engine = _libcosim(scenario, fmu) if scenario.run.engine == "libcosim" else None
-    with _open(scenario, fmu) as plant:
+    with _open(scenario, fmu, unzipped) as plant:
         law = build_law(scenario) if engine is None else engine
         with _bad_out(scenario):
             folder = results.ResultFolder(Path(out_dir), index=bool(index)) if out_dir is not None else None

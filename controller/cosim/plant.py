@@ -16,7 +16,9 @@ import hashlib
 import os
 import shutil
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
@@ -55,6 +57,36 @@ def _unzip(path: Path) -> str:
         if pid.isdigit() and not _alive(int(pid)):
             shutil.rmtree(folder, ignore_errors=True)
     return extract(str(path), unzipdir=tempfile.mkdtemp(prefix=f"{_UNZIP_PREFIX}{os.getpid()}-"))
+
+
+def _model_description(path: Path):
+    try:
+        return read_model_description(str(path))
+    except Exception as exc:  # a zip that is not an FMU, a broken XML, ...
+        raise PlantError("fmu", f"{path} is not a readable FMU ({exc})") from None
+
+
+@dataclass(frozen=True)
+class UnzippedFmu:
+    """An FMU read and unzipped once for many plants of one process (a sweep's worker): a
+    plant made with it skips FMPy's reading of the model description and its extraction into
+    a folder of its own (a few ms a run), and leaves the folder to :meth:`remove`. FMPy still
+    loads the library and instantiates the FMU for each plant, so every run starts afresh."""
+
+    path: Path
+    sha256: str
+    model_description: Any
+    directory: str
+
+    @classmethod
+    def of(cls, path: str | Path, digest: str | None = None) -> UnzippedFmu:
+        """``path`` unzipped; ``digest``: its SHA-256 when already known."""
+        path = Path(path)
+        md = _model_description(path)
+        return cls(path, digest or sha256(path), md, _unzip(path))
+
+    def remove(self) -> None:
+        shutil.rmtree(self.directory, ignore_errors=True)
 
 
 def _alive(pid: int) -> bool:
@@ -169,16 +201,14 @@ class FmuPlant:
     checks that the file is of that version. Use as a context manager, or call `close()`.
     """
 
-    def __init__(self, fmu_path: str | Path, parameters: dict[str, float], stop_time: float, fmi: int | None = None):
+    def __init__(self, fmu_path: str | Path, parameters: dict[str, float], stop_time: float, fmi: int | None = None,
+                 unzipped: UnzippedFmu | None = None):
         self.path = Path(fmu_path)
         self.messages: list[str] = []
         self._unzip_dir = None
         self._fmu = None
         self._instantiated = False
-        try:
-            md = read_model_description(str(self.path))
-        except Exception as exc:  # a zip that is not an FMU, a broken XML, ...
-            raise PlantError("fmu", f"{self.path} is not a readable FMU ({exc})") from None
+        md = unzipped.model_description if unzipped is not None else _model_description(self.path)
         self.fmi_version = int(md.fmiVersion.split(".")[0])
         if fmi is not None and fmi != self.fmi_version:
             raise PlantError("fmi", f"{self.path} is an FMI {md.fmiVersion} FMU, not FMI {fmi}")
@@ -197,8 +227,9 @@ class FmuPlant:
         self._out = (ctypes.c_double * n_out)()
         vr_in = (ctypes.c_uint32 * n_in)(*[refs[n] for n in INPUTS])
         vr_out = (ctypes.c_uint32 * n_out)(*[refs[n] for n in OUTPUTS])
-        self._unzip_dir = _unzip(self.path)
-        args = dict(guid=md.guid, unzipDirectory=self._unzip_dir,
+        if unzipped is None:  # this plant's own folder, removed by close()
+            self._unzip_dir = _unzip(self.path)
+        args = dict(guid=md.guid, unzipDirectory=unzipped.directory if unzipped else self._unzip_dir,
                     modelIdentifier=md.coSimulation.modelIdentifier, instanceName="arm")
         version = _FMI[self.fmi_version]
         try:

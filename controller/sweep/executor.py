@@ -10,11 +10,13 @@ A waiting loop does nothing else: no heartbeat to the scheduler, no answer to a 
 for a result. So it waits at most ``budget`` seconds per point; a longer run goes on beside the
 loop as Dask would run it, and the worker stays as responsive as Dask expects. Only workers of
 one thread take it: with more, the loop would wait on one thread's run before starting the next.
+A task may end the wait early (:meth:`LoopWaitsThreadPoolExecutor.release`): a sweep's group
+of points does, so that each point's report leaves as soon as the point is done.
 """
 
 from __future__ import annotations
 
-from concurrent.futures import wait
+import threading
 
 from distributed import WorkerPlugin
 from distributed.threadpoolexecutor import ThreadPoolExecutor
@@ -35,11 +37,19 @@ class LoopWaitsThreadPoolExecutor(ThreadPoolExecutor):
     def __init__(self, *args, budget: float = LOOP_WAIT_BUDGET_S, **kwargs):
         super().__init__(*args, **kwargs)
         self.budget = budget
+        self._waiting = threading.Event()  # set: the loop need not wait (any more)
 
     def submit(self, fn, /, *args, **kwargs):
+        waiting = self._waiting = threading.Event()  # before the call can release it
         future = super().submit(fn, *args, **kwargs)
-        wait([future], timeout=self.budget)
+        future.add_done_callback(lambda _: waiting.set())
+        waiting.wait(self.budget)
         return future
+
+    def release(self) -> None:
+        """Called by the running task: the loop stops waiting for it and goes on beside it
+        (a task that sends events or asks the scheduler while it runs needs the loop)."""
+        self._waiting.set()
 
 
 class LoopWaitsForShortRuns(WorkerPlugin):

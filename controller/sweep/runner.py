@@ -1,15 +1,16 @@
-"""Run a sweep: each point without a result becomes one Dask task, results are journaled as
-they arrive, and the tables are rebuilt from the journal (see :mod:`controller.sweep.store`).
+"""Run a sweep: the points without a result are cut into Dask tasks of several points
+(:mod:`controller.sweep.grouping`), each point's result is journaled as it arrives, and the
+tables are rebuilt from the journal (see :mod:`controller.sweep.store`).
 
-A task reports its result as an event (:func:`controller.sweep.task.run_point_and_report`);
-the client reads it when Dask says the task finished, and fetches a task's value only for the
-files of a point with logs. One client runs one sweep at a time: it has one handler for the
-reports.
+A task reports each point's result as an event as soon as the point is done
+(:func:`controller.sweep.task.run_group_and_report`); the client journals it then, and fetches
+a task's value only for the files of points with logs, when the task has finished. One client
+runs one sweep at a time: it has one handler for the reports.
 """
 
 from __future__ import annotations
 
-import itertools
+import queue
 import time
 import uuid
 from collections import Counter
@@ -19,17 +20,18 @@ from pathlib import Path
 
 import pandas as pd
 import tomli_w
-from distributed import Client, as_completed
+from distributed import Client
 from distributed.client import FutureCancelledError
 
 from controller.sweep.cluster import sweep_client
 from controller.sweep.fmus import fmus_for
+from controller.sweep.grouping import Groups
 from controller.sweep.points import Point, resolve_points
 from controller.sweep.progress import progress_bar
 from controller.sweep.spec import SweepSpec, load_sweep_file
 from controller.sweep.stopping import StopOnSignals
 from controller.sweep.store import ResultStore, write_atomically
-from controller.sweep.task import REPORTS_TOPIC, run_point_and_report
+from controller.sweep.task import REPORTS_TOPIC, run_group_and_report
 
 TABLE_EVERY_S = 10.0  # rewrite the tables at most this often while running (and at the end)
 
@@ -113,107 +115,138 @@ def _run_points(client: Client, spec: SweepSpec, todo: list[Point],
     shipped = {v: (client.scatter(content, broadcast=True, hash=True), sha, path)
                for v, (content, sha, path) in fmus.items()}
     source = str(spec.base)
-    queue = iter(todo)
-    running = as_completed()
-    by_key: dict[str, Point] = {}  # task key -> its point, for the tasks in flight
-    # This run's tasks have keys of their own, so that another sweep running the same point on
-    # the same cluster at the same time does not share (and report) it under its own run.
+    groups = Groups(todo)
+    # This run's tasks have keys of their own, so that another sweep running the same points on
+    # the same cluster at the same time does not share (and report) them under its own run.
     run = uuid.uuid4().hex[:12]
-    # The client's event loop handles a report before the task-finished message that follows
-    # it, so a result is here by the time its future is done (a task rerun after its worker
-    # died reports again, under the same key). Other sweeps' reports are dropped.
-    reports: dict[str, dict] = {}
+    by_key: dict[str, dict[str, Point]] = {}  # task key -> {hash: point} of its points not recorded yet
+    held: dict[str, dict[str, dict]] = {}     # task key -> {hash: result} of points whose files are due
+    futures: dict[str, object] = {}
+    # Reports and finished tasks arrive in one queue, in the order the client's event loop
+    # handles them: a task's reports before the message that it finished (a task run again
+    # after its worker died reports its other points under the same key). Other sweeps'
+    # reports are dropped.
+    inbox: queue.SimpleQueue = queue.SimpleQueue()
 
     def on_report(event) -> None:
-        key, result = event[1]["key"], event[1]["result"]
-        if key in by_key:
-            reports[key] = result
+        if event[1]["key"].endswith(run):
+            inbox.put(("report", event[1]))
 
     client.subscribe_topic(REPORTS_TOPIC, on_report)
 
-    def window() -> int:
-        # Bound what sits in the scheduler: enough to keep every thread busy, not a million;
-        # refilled at half, so that a worker still has several points queued meanwhile
-        return max(16, 8 * sum(client.nthreads().values()))
+    def threads() -> int:
+        return sum(client.nthreads().values())
 
-    def submit_more(limit: int) -> None:
+    def window(threads: int) -> int:
+        # Bound what sits in the scheduler: enough tasks to keep every thread busy, not a million;
+        # refilled at half, so that a worker still has tasks queued meanwhile
+        return max(16, 8 * threads)
+
+    def submit_more(limit: int, threads: int) -> None:
         # Refill in batches, not one task per finished one: each submission is one graph
         # update on the scheduler (~2 ms of CPU in this process, which the workers need on a
         # small machine), whatever the number of tasks in it.
-        if running.count() > limit // 2:
+        if len(futures) > limit // 2:
             return
-        batch = list(itertools.islice(queue, limit - running.count()))
+        batch = []
+        while len(futures) + len(batch) < limit:
+            group = groups.next(threads)
+            if not group:
+                break
+            batch.append(group)
         if not batch:
             return
-        fmu, sha, path = zip(*(shipped[point.fmi] for point in batch))
-        keys = [f"run_point-{point.hash}-{run}" for point in batch]
-        by_key.update(zip(keys, batch))  # before the tasks can report
-        futures = client.map(run_point_and_report, [point.scenario for point in batch],
-                             [source] * len(batch), fmu, sha, path, [point.logs for point in batch],
-                             key=keys, retries=0)
-        for future in futures:
-            running.add(future)
+        fmu, sha, path = zip(*(shipped[group[0].fmi] for group in batch))
+        keys = [f"run_points-{group[0].hash}-{run}" for group in batch]
+        for key, group in zip(keys, batch):  # before the tasks can report
+            by_key[key] = {point.hash: point for point in group}
+        for key, future in zip(keys, client.map(
+                run_group_and_report, [[(p.hash, p.scenario, p.logs) for p in group] for group in batch],
+                [source] * len(batch), fmu, sha, path, key=keys, retries=0)):
+            futures[key] = future
+            future.add_done_callback(lambda f: inbox.put(("done", f)))
+
+    def record(point: Point, result: dict) -> None:
+        files = result.pop("files", {})
+        with stop.deferred():  # its files, its journal line and its count, or none of them
+            if files:
+                store.write_point_files(point, files)
+            store.append({"hash": point.hash, "index": point.index, "values": point.values,
+                          **result, "finished_at": time.time()})
+            outcome.counts[result["status"]] += 1
+        groups.cost.learn(result)
+        if bar is not None:
+            bar.set_postfix(_postfix(outcome.counts), refresh=False)
+            bar.update(1)
 
     bar = progress_bar(len(todo) + outcome.skipped, outcome.skipped, progress)
-    limit, limit_at = window(), time.monotonic()
+    nthreads, threads_at = threads(), time.monotonic()
     tables_at, table_every = time.monotonic(), TABLE_EVERY_S
     try:
-        submit_more(limit)
-        # Every future done by now: with 2 workers on 2 cores, 2 or 3 come together more often
-        # than one alone, and the files of those with logs are fetched in one request per worker
-        for batch in running.batches():
-            for future, result in zip(batch, _results(client, batch, reports)):
-                point = by_key.pop(future.key)
-                future.release()
-                files = result.pop("files", {})
-                with stop.deferred():  # its files, its journal line and its count, or none of them
-                    if files:
-                        store.write_point_files(point, files)
-                    store.append({"hash": point.hash, "index": point.index, "values": point.values,
-                                  **result, "finished_at": time.time()})
-                    outcome.counts[result["status"]] += 1
-                if bar is not None:
-                    bar.set_postfix(_postfix(outcome.counts), refresh=False)
-                    bar.update(1)
+        submit_more(window(nthreads), nthreads)
+        while futures:
+            try:
+                kind, item = inbox.get(timeout=1.0)
+            except queue.Empty:
+                kind = None
+            if kind == "report":
+                points = by_key.get(item["key"], {})
+                point, result = points.get(item["hash"]), item["result"]
+                if point is not None:
+                    if result["files"]:  # recorded with its files, when its task has finished
+                        held.setdefault(item["key"], {})[point.hash] = result
+                    else:
+                        del points[point.hash]
+                        record(point, result)
+            elif kind == "done" and item.key in futures:
+                del futures[item.key]
+                for point, result in _results(client, item, by_key.pop(item.key), held.pop(item.key, {})):
+                    record(point, result)
+                item.release()
             now = time.monotonic()
-            if now - limit_at > 10.0:
-                limit, limit_at = window(), now
+            if now - threads_at > 10.0:
+                nthreads, threads_at = threads(), now
             if now - tables_at > table_every:
                 refresh_tables()
                 # a big table takes long to write: keep that under ~5 % of the client's time
                 table_every = max(TABLE_EVERY_S, 20 * (time.monotonic() - now))
                 tables_at = time.monotonic()
-            submit_more(limit)
+            submit_more(window(nthreads), nthreads)
     finally:
         if bar is not None:
             bar.close()
-        running.clear()
+        for future in futures.values():
+            future.release()
         if client.status == "running":  # a closed client can no longer tell the scheduler
             client.unsubscribe_topic(REPORTS_TOPIC)
 
 
-def _results(client: Client, futures: list, reports: dict[str, dict]) -> list[dict]:
-    """The results of done futures, as their tasks reported them (``reports``, by key), with the
-    files of those with logs fetched together. A task that ended in an error without a report
-    (e.g. KilledWorker: it killed workers too often) becomes a ``failed`` result of its point."""
-    results = [reports.pop(future.key, None) for future in futures]
-    logged = [future for future, result in zip(futures, results)
-              if result and result["files"] and future.status == "finished"]
-    files = dict(zip([future.key for future in logged], client.gather(logged))) if logged else {}
-    for i, (future, result) in enumerate(zip(futures, results)):
+def _results(client: Client, future, unrecorded: dict[str, Point],
+             held: dict[str, dict]) -> list[tuple[Point, dict]]:
+    """The results of a finished task's points not yet recorded: those held for their files,
+    with the files fetched from the task's value, and a ``failed`` result for any point the
+    task never reported (e.g. KilledWorker: the task killed workers too often)."""
+    files = {}
+    if held and future.status == "finished":
+        files = client.gather(future) or {}
+    out, reason = [], None
+    for digest, point in unrecorded.items():
+        result = held.get(digest)
         if result is not None:
-            result["files"] = files.get(future.key) or {}
+            result["files"] = files.get(digest) or {}
+            out.append((point, result))
             continue
-        try:
-            future.result()
-            reason = "the task finished without reporting its result"
-        except FutureCancelledError:
-            raise  # the client lost the cluster: not a result of these points
-        except Exception as err:
-            reason = f"{type(err).__name__}: {err}".replace("\n", " ")
-        results[i] = {"status": "failed", "reason": reason, "summary": {}, "files": {}, "worker": "",
-                      "task_time_s": float("nan")}
-    return results
+        if reason is None:
+            try:
+                future.result()
+                reason = "the task finished without reporting this point's result"
+            except FutureCancelledError:
+                raise  # the client lost the cluster: not a result of these points
+            except Exception as err:
+                reason = f"{type(err).__name__}: {err}".replace("\n", " ")
+        out.append((point, {"status": "failed", "reason": reason, "summary": {}, "files": {}, "worker": "",
+                            "task_time_s": float("nan")}))
+    return out
 
 
 def _postfix(counts: Counter) -> dict:

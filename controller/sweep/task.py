@@ -1,15 +1,18 @@
-"""What a Dask worker runs for one point: one whole scenario, start to end (one task per run).
+"""What a Dask worker runs: a group of points, each one whole scenario, start to end.
 
 Workers need not share a filesystem with the client: the FMU arrives as bytes (scattered once
-per cluster) and is kept per worker host in a temp folder named by its SHA-256; a run writes
-nothing, or, when its logs are wanted, into a private temp folder whose files travel back.
-An exception in the run becomes a ``failed`` result, so one bad point never stops a sweep.
-The result travels to the client as an event on the sweep's topic, with the message that
-reports the task finished; only the files of a point with logs are fetched from the worker.
+per cluster) and is kept per worker host in a temp folder named by its SHA-256, and unzipped
+once per worker process; a run writes nothing, or, when its logs are wanted, into a private
+temp folder whose files travel back. An exception in a run becomes a ``failed`` result, so one
+bad point never stops a sweep. Each point's result travels to the client as an event on the
+sweep's topic as soon as it is done; only the files of a point with logs are fetched from the
+worker, as the task's value. A group run again after its worker was lost skips the points
+whose results the scheduler already passed on (:func:`reported_before`).
 """
 
 from __future__ import annotations
 
+import atexit
 import gc
 import hashlib
 import os
@@ -19,10 +22,11 @@ import time
 import traceback
 from pathlib import Path
 
-from controller.cosim.plant import sha256 as file_sha256
+from controller.cosim.plant import UnzippedFmu, sha256 as file_sha256
 
 FMU_CACHE = Path(tempfile.gettempdir()) / "twolink-sweep-fmu"
 _checked: dict[tuple[str, str], bool] = {}  # (path, sha256) -> that file has that content
+_unzipped: dict[str, UnzippedFmu] = {}  # sha256 -> the FMU unzipped once for this process's runs
 _heap_frozen = False
 # One topic for every sweep, whose task keys are their own: the scheduler keeps the last 1000
 # events of a topic (distributed.admin.low-level-log-length), so a long-lived scheduler holds
@@ -72,6 +76,16 @@ def fmu_on_this_host(content: bytes, sha256: str, client_path: str | None = None
     return path
 
 
+def unzipped_on_this_host(content: bytes, sha256: str, client_path: str | None = None) -> UnzippedFmu:
+    """The FMU unzipped once per process (:func:`fmu_on_this_host`), by its SHA-256; the folder
+    goes when the process exits (or, killed, with the next plant that any process unzips)."""
+    if sha256 not in _unzipped:
+        if not _unzipped:
+            atexit.register(lambda: [u.remove() for u in _unzipped.values()])
+        _unzipped[sha256] = UnzippedFmu.of(fmu_on_this_host(content, sha256, client_path), sha256)
+    return _unzipped[sha256]
+
+
 def _worker_name() -> str:
     try:
         from distributed import get_worker
@@ -90,14 +104,14 @@ def run_point(scenario: dict, source: str, fmu: bytes, fmu_sha256: str, fmu_clie
     result = {"status": "failed", "reason": None, "summary": {}, "files": {},
               "worker": _worker_name()}
     try:
-        fmu_path = fmu_on_this_host(fmu, fmu_sha256, fmu_client_path)
+        unzipped = unzipped_on_this_host(fmu, fmu_sha256, fmu_client_path)
         run = scenario_from_dict(scenario, source)
         if logs:
             with tempfile.TemporaryDirectory(prefix="sweep-point-") as tmp:
-                summary = run_scenario(run, Path(tmp), fmu_path=fmu_path, logs=True, quiet=True)
+                summary = run_scenario(run, Path(tmp), unzipped=unzipped, logs=True, quiet=True)
                 result["files"] = {p.name: p.read_bytes() for p in Path(tmp).iterdir() if p.is_file()}
         else:  # no folder: nothing is written
-            summary = run_scenario(run, None, fmu_path=fmu_path, logs=False, quiet=True)
+            summary = run_scenario(run, None, unzipped=unzipped, logs=False, quiet=True)
         result["summary"] = dict(summary)
         result["status"] = summary["status"]
         result["reason"] = summary.get("reason")  # None when ok, as in summary.json
@@ -110,20 +124,59 @@ def run_point(scenario: dict, source: str, fmu: bytes, fmu_sha256: str, fmu_clie
     return result
 
 
-def run_point_and_report(*args) -> dict[str, bytes] | None:
-    """What a sweep task runs: :func:`run_point`, whose result goes to the client as an event
-    on :data:`REPORTS_TOPIC` (``{"key": task key, "result": result without its files}``); the
-    task's own value is the files of its logs (None without).
+def run_group_and_report(points: list[tuple[str, dict, bool]], source: str, fmu: bytes, fmu_sha256: str,
+                         fmu_client_path: str) -> dict[str, dict[str, bytes]] | None:
+    """What a sweep task runs: :func:`run_point` for each ``(hash, resolved scenario, logs)``
+    in turn, each result sent to the client as soon as it is done, as an event on
+    :data:`REPORTS_TOPIC` (``{"key": task key, "hash": point hash, "result": result without
+    its files}``); the task's own value is ``{hash: files}`` of the points with logs (None
+    without).
 
-    An event rides the worker's stream to the scheduler, batched with the task-finished
-    message that follows it, and the scheduler passes it on in that order. Fetching the value
-    instead would cost the worker's event loop a request of its own and a size estimate of
-    the result between two runs (docs/sweeps.md)."""
+    An event rides the worker's stream to the scheduler, ahead of the task-finished message,
+    and the scheduler passes it on in that order. Fetching each result instead would cost a
+    request per point (docs/sweeps.md). The worker's event loop must run to send it, so a
+    group first lets the loop go on beside it (:meth:`LoopWaitsThreadPoolExecutor.release`).
+    A run again of the task (its first worker was lost) skips the points without logs already
+    reported; the files of those with logs were lost with that worker, so they run again."""
     from distributed import get_worker
 
-    result = run_point(*args)
-    files = result.pop("files")
-    result["files"] = sorted(files)  # names only: msgpack-able and small
     worker = get_worker()
-    worker.log_event(REPORTS_TOPIC, {"key": worker.get_current_task(), "result": result})
+    key = worker.get_current_task()
+    release = getattr(worker.executors.get("default"), "release", None)
+    if release is not None:
+        release()
+    done = reported_before(worker, key)
+    files = {}
+    for digest, scenario, logs in points:
+        if digest in done and not logs:
+            continue
+        result = run_point(scenario, source, fmu, fmu_sha256, fmu_client_path, logs)
+        point_files = result.pop("files")
+        result["files"] = sorted(point_files)  # names only: msgpack-able and small
+        if point_files:
+            files[digest] = point_files
+        worker.log_event(REPORTS_TOPIC, {"key": key, "hash": digest, "result": result})
     return files or None
+
+
+def reported_before(worker, key: str) -> set[str]:
+    """The hashes of the points that earlier attempts of task ``key`` reported, as the
+    scheduler holds them: it reads a lost worker's last events before it hands that worker's
+    tasks to others, so a point whose report left is here, one whose report did not is not.
+    The scheduler keeps the last ``distributed.admin.low-level-log-length`` events of the topic
+    (1000 by default; the local cluster raises it): an older report is missed, and its point
+    runs again (the client keeps the first result). Nothing (a first attempt, or a scheduler
+    that refuses to run functions) is the empty set."""
+    from distributed.protocol import pickle
+    from distributed.utils import sync
+
+    def on_scheduler(dask_scheduler, topic, key):  # a closure, pickled by value: nothing to import there
+        return [msg["hash"] for _, msg in dask_scheduler.events.get(topic, ())
+                if isinstance(msg, dict) and msg.get("key") == key]
+
+    try:
+        reply = sync(worker.loop, worker.scheduler.run_function, function=pickle.dumps(on_scheduler),
+                     args=pickle.dumps((REPORTS_TOPIC, key)))
+    except Exception:
+        return set()
+    return set(reply["result"]) if isinstance(reply, dict) and reply.get("status") == "OK" else set()

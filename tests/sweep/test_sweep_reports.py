@@ -1,25 +1,24 @@
-"""How the runner turns done futures into results: a task's report (an event on the sweep's
-topic), the files of a logged point fetched from its worker, or a failure with its reason."""
+"""How the runner turns a finished task into the results of its points not recorded yet: the
+files of a logged point fetched from its worker, or a failure with the task's reason."""
 
 from __future__ import annotations
 
 import pytest
 
+from controller.sweep.points import Point
 
-def _reports_then_returns(topic: str, result: dict, files: dict | None):
-    from distributed import get_worker
 
-    worker = get_worker()
-    worker.log_event(topic, {"key": worker.get_current_task(), "result": result})
+def _returns(files):
     return files
-
-
-def _returns_quietly():
-    return None
 
 
 def _raises():
     raise RuntimeError("the worker could not even start it")
+
+
+def _point(index: int) -> Point:
+    return Point(index, {"controller.alpha": float(index)}, {"run": {"duration": 1.0, "period": 1e-4, "fmi": 2}},
+                 f"{index:064x}", logs=False)
 
 
 @pytest.fixture(scope="module")
@@ -32,26 +31,31 @@ def client(tmp_path_factory):
         yield client
 
 
-def test_done_futures_become_their_reports_their_files_or_a_failure_with_its_reason(client):
+def test_a_finished_task_gives_its_held_points_their_files_and_unreported_points_a_failure(client):
     from distributed import wait
 
     from controller.sweep.runner import _results
 
-    topic, reports = "twolink-sweep-test", {}
-    client.subscribe_topic(topic, lambda event: reports.__setitem__(event[1]["key"], event[1]["result"]))
-    plain = {"status": "ok", "reason": None, "summary": {"max_abs_e1": 0.5}, "files": [], "worker": "w",
-             "task_time_s": 0.1}
-    logged = {**plain, "files": ["run.mcap"], "summary": {"max_abs_e1": 0.25}}
-    futures = [client.submit(_reports_then_returns, topic, plain, None, key="a"),
-               client.submit(_reports_then_returns, topic, logged, {"run.mcap": b"\x89MCAP"}, key="b"),
-               client.submit(_returns_quietly, key="c"),
-               client.submit(_raises, key="d")]
-    wait(futures, timeout=60)
-    results = _results(client, futures, reports)
+    logged = {"status": "ok", "reason": None, "summary": {"max_abs_e1": 0.25}, "files": ["run.mcap"],
+              "worker": "w", "task_time_s": 0.1}
+    a, b = _point(0), _point(1)
+    future = client.submit(_returns, {a.hash: {"run.mcap": b"\x89MCAP"}}, key="files")
+    wait([future], timeout=60)
+    results = _results(client, future, {a.hash: a, b.hash: b}, {a.hash: dict(logged)})
+    assert results[0] == (a, {**logged, "files": {"run.mcap": b"\x89MCAP"}})
+    assert results[1][0] == b and results[1][1]["status"] == "failed"
+    assert results[1][1]["reason"] == "the task finished without reporting this point's result"
 
-    assert results[0] == {**plain, "files": {}}
-    assert results[1] == {**logged, "files": {"run.mcap": b"\x89MCAP"}}
-    assert results[2]["status"] == "failed" and results[2]["reason"] == "the task finished without reporting its result"
-    assert results[3]["status"] == "failed" and results[3]["reason"] == "RuntimeError: the worker could not even start it"
-    assert reports == {}  # each report taken once
-    client.unsubscribe_topic(topic)
+
+def test_a_task_that_failed_fails_each_of_its_unreported_points_with_its_reason(client):
+    from distributed import wait
+
+    from controller.sweep.runner import _results
+
+    points = [_point(i) for i in range(3)]
+    future = client.submit(_raises, key="raises")
+    wait([future], timeout=60)
+    results = _results(client, future, {p.hash: p for p in points}, {})
+    assert [point for point, _ in results] == points
+    assert {r["reason"] for _, r in results} == {"RuntimeError: the worker could not even start it"}
+    assert {r["status"] for _, r in results} == {"failed"}

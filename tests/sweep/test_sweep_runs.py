@@ -146,10 +146,10 @@ def external_cluster(tmp_path):
                 p.kill()
 
 
-def _point_hash(key: str) -> str:
-    """The point's hash in a sweep task's key, ``run_point-<hash>-<run>``."""
+def _first_hash(key: str) -> str:
+    """The hash of the first point in a sweep task's key, ``run_points-<hash>-<run>``."""
     prefix, digest, run = key.split("-")
-    assert prefix == "run_point" and len(run) == 12
+    assert prefix == "run_points" and len(run) == 12
     return digest
 
 
@@ -177,11 +177,13 @@ def test_sweep_runs_on_a_cluster_started_elsewhere_and_its_scheduler_sees_the_ta
         fetched = client.run(lambda dask_worker: dask_worker.transfer_outgoing_count_total)
         events = [msg for _, msg in client.get_events(REPORTS_TOPIC)]
     hashes = [p.hash for p in resolve_points(load_sweep_file(SMOKE))]
-    assert sorted(hashes) == sorted(_point_hash(k) for k in seen if k.startswith("run_point-"))
+    tasks = [k for k in seen if k.startswith("run_points-")]
+    assert 1 <= len(tasks) <= 4 and {_first_hash(k) for k in tasks} <= set(hashes)
     assert set(table["worker"]) == set(workers)  # all ran on the one worker we started
     assert list(executors.values()) == ["LoopWaitsThreadPoolExecutor"]  # the preload took
     # The results came as events through the scheduler, one per point; none was fetched.
-    reported = {_point_hash(m["key"]): m["result"] for m in events}
+    reported = {m["hash"]: m["result"] for m in events}
+    assert {m["key"] for m in events} == set(tasks)
     assert len(events) == 4 and sorted(reported) == sorted(hashes)
     for _, row in table.iterrows():
         assert reported[row["hash"]]["summary"]["max_abs_e1"] == row["max_abs_e1"]
@@ -283,7 +285,7 @@ def test_worker_killed_during_a_task_has_the_task_retried_elsewhere(tmp_path, fm
 
     from controller.sweep.runner import run_sweep
 
-    sweep = _short_sweep(tmp_path, 4, 6.0)  # a point runs about a second
+    sweep = _short_sweep(tmp_path, 4, 6.0)  # 4 points for 2 workers: a task each (controller.sweep.grouping)
     out = tmp_path / "out"
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
                       local_directory=str(tmp_path / "dask")) as cluster, \
@@ -311,7 +313,7 @@ def test_worker_killed_during_a_task_has_the_task_retried_elsewhere(tmp_path, fm
 
     table = pd.read_parquet(out / "sweep.parquet")
     assert sorted(table["point"]) == [0, 1, 2, 3] and set(table["status"]) == {"ok"}
-    killed = table[table["hash"] == _point_hash(victim[1])]
+    killed = table[table["hash"] == _first_hash(victim[1])]
     assert len(killed) == 1 and killed["worker"].item() != victim[0]  # finished by another worker
     assert len(_journal_lines(out / "journal.jsonl")) == 4
 
