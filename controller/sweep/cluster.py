@@ -34,6 +34,10 @@ LOCAL_CLUSTER_CONFIG = {
     # task sent at once (inf) one worker got a whole batch that stealing, which needs the
     # busy worker's loop, moved ~0.3 s later (~15 % of the time idle with 2 workers)
     "distributed.scheduler.worker-saturation": 3.0,
+    # the memory manager drops replicas that no waiting task needs, every 2 s: the FMU, which
+    # run-sweep puts on every worker, would then live on one, and that worker's loss would
+    # cancel every task still to run (a task runs many points; the runner replicates it)
+    "distributed.scheduler.active-memory-manager.start": False,
 }
 
 

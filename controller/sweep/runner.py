@@ -111,9 +111,12 @@ def run_sweep(sweep: SweepSpec | str | Path, out_dir: str | Path | None = None, 
 def _run_points(client: Client, spec: SweepSpec, todo: list[Point],
                 fmus: dict[int, tuple[bytes, str, str]], store: ResultStore,
                 outcome: SweepOutcome, progress: bool | None, refresh_tables, stop: StopOnSignals) -> None:
-    # The FMU goes to the cluster once; each task names it as a dependency.
+    # The FMU goes to the cluster once; each task names it as a dependency. A scatter puts it
+    # on one worker whatever broadcast says (Dask 2026.11); replicated, it outlives that one
+    # worker, whose loss would otherwise take it and cancel every task still to run.
     shipped = {v: (client.scatter(content, broadcast=True, hash=True), sha, path)
                for v, (content, sha, path) in fmus.items()}
+    client.replicate([future for future, _, _ in shipped.values()])
     source = str(spec.base)
     groups = Groups(todo)
     # This run's tasks have keys of their own, so that another sweep running the same points on

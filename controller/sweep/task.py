@@ -170,8 +170,8 @@ def reported_before(worker, key: str) -> set[str]:
     from distributed.protocol import pickle
     from distributed.utils import sync
 
-    def on_scheduler(dask_scheduler, topic, key):  # a closure, pickled by value: nothing to import there
-        return [msg["hash"] for _, msg in dask_scheduler.events.get(topic, ())
+    def on_scheduler(topic, key, dask_scheduler=None):  # a closure, pickled by value: nothing to import there
+        return [msg["hash"] for _, msg in dask_scheduler.get_events(topic)
                 if isinstance(msg, dict) and msg.get("key") == key]
 
     try:
