@@ -17,13 +17,25 @@ Overhead per point = sweep time / points (1 worker) - the points' own run time (
 pool), the median of that difference over the repeats (paired), split into the part outside
 the tasks (sweep time - the tasks' own clocks) and inside them (a run in a worker against the
 same run in the pool's process); target under 5 % of the own run time, and >= 1.8x points per
-minute from 1 to 2 workers. Medians over the repeats."""
+minute from 1 to 2 workers. Medians over the repeats.
+
+    python benchmarks/bench_sweep.py --gains [--repeats 3]
+
+``scenarios/sweeps/fig11_gains.toml`` (441 points of 10 s) instead, three ways per repeat, 1 and 2
+workers alternated: the command ``run-sweep`` end to end (a fresh process: imports, the local
+cluster, the points, the tables; target at most 12 s with 2 workers, >= 1.8x from 1 to 2), and
+``run_sweep`` on an already started cluster with the points grouped (run-sweep's way) and one
+point per task (the baseline, ``grouping.GROUP_S = 0``). Then, in this process, what a point
+costs besides its steps: ``run_point`` of a point that diverges at its 9th step with the FMU
+unzipped once per process and unzipped for each run (the previous way)."""
 
 from __future__ import annotations
 
 import argparse
 import hashlib
+import os
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -33,6 +45,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 FIG11 = REPO / "scenarios" / "fig11.toml"
+GAINS = REPO / "scenarios" / "sweeps" / "fig11_gains.toml"
 
 
 def _sweep_file(folder: Path, points: int, duration: float) -> Path:
@@ -109,7 +122,10 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_point_arguments(parser)
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--gains", action="store_true", help="fig11_gains.toml instead (see above)")
     args = parser.parse_args(argv)
+    if args.gains:
+        return gains(args.repeats, args.fmu)
 
     from controller.sweep.cluster import sweep_client
     from controller.sweep.runner import run_sweep
@@ -174,6 +190,86 @@ def main(argv: list[str] | None = None) -> int:
         f"{name} " + " ".join(f"{t / args.points:.3f}" for t in times)
         for name, times in (("sweep1", sweep_s[1]), ("pool1", plain_s[1]),
                             ("sweep2", sweep_s[2]), ("pool2", plain_s[2]), ("own1", own_s))))
+    return 0
+
+
+def _command(workers: int, out: Path, fmu: Path) -> float:
+    """``run-sweep fig11_gains.toml`` in a fresh process, end to end: its wall time."""
+    start = time.perf_counter()
+    subprocess.run([str(Path(sys.executable).parent / "run-sweep"), str(GAINS), "--out", str(out),
+                    "--workers", str(workers), "--fmu", str(fmu), "--no-progress"],
+                   check=True, capture_output=True, cwd=REPO)
+    return time.perf_counter() - start
+
+
+def _startup(fmu: Path, sha: str, runs: int = 40) -> tuple[float, float]:
+    """The own time of a point that diverges at its 9th step (fig11_gains' alpha = 150, beta =
+    -500): (FMU unzipped once per process, FMU unzipped for each run), medians."""
+    from controller.cosim import load_scenario, override, run_scenario
+    from controller.sweep.task import run_point
+
+    scenario = override(load_scenario(FIG11), {"controller.alpha": 150.0, "controller.beta": -500.0})
+    resolved, source = scenario.to_dict(), str(FIG11)
+    once, each = [], []
+    for _ in range(runs):  # alternated, so that the machine's load weighs on both alike
+        start = time.perf_counter()
+        result = run_point(resolved, source, b"", sha, str(fmu), False)
+        once.append(time.perf_counter() - start)
+        assert result["status"] == "diverged" and result["summary"]["steps"] == 9, result
+        start = time.perf_counter()
+        run_scenario(scenario, None, fmu_path=fmu, logs=False)
+        each.append(time.perf_counter() - start)
+    return statistics.median(once[2:]), statistics.median(each[2:])
+
+
+def gains(repeats: int, fmu: Path | None) -> int:
+    from controller.sweep import grouping
+    from controller.sweep.cluster import sweep_client
+    from controller.sweep.runner import run_sweep
+
+    fmu, sha = fmu_and_sha256(fmu)
+    n = 441
+    once, each = _startup(fmu, sha)
+    command = {1: [], 2: []}
+    grouped = {1: [], 2: []}
+    alone = {1: [], 2: []}
+    tasks_s = []
+    with tempfile.TemporaryDirectory(prefix="bench-gains-") as tmp:
+        scratch = Path(tmp)
+        for r in range(repeats):
+            for workers in (1, 2):
+                command[workers].append(_command(workers, scratch / f"cmd{workers}r{r}", fmu))
+                with sweep_client(workers=workers) as client:
+                    # warm-up, not timed: imports, numba's cache and the FMU in every worker
+                    run_sweep(GAINS, scratch / f"warm{workers}r{r}", client=client, fmu_path=fmu, progress=False)
+                    for name, times, group_s in (("grouped", grouped, grouping.GROUP_S), ("alone", alone, 0.0)):
+                        saved, grouping.GROUP_S = grouping.GROUP_S, group_s
+                        try:
+                            start = time.perf_counter()
+                            outcome = run_sweep(GAINS, scratch / f"{name}{workers}r{r}", client=client,
+                                                fmu_path=fmu, progress=False)
+                            times[workers].append(time.perf_counter() - start)
+                        finally:
+                            grouping.GROUP_S = saved
+                        assert sum(outcome.counts.values()) == n, outcome.counts
+                        if name == "grouped" and workers == 1:
+                            tasks_s.append(outcome.table["task_time_s"].sum())
+
+    def line(name: str, times: dict[int, list[float]], note: str = "") -> None:
+        one, two = statistics.median(times[1]), statistics.median(times[2])
+        print(f"{name:46s}{one:8.2f} s {n / one:7.1f}/s {two:8.2f} s {n / two:7.1f}/s {one / two:7.2f}x  {note}")
+
+    print(f"fig11_gains.toml, {n} points of 10 s, median of {repeats} repeats (1 and 2 workers alternated)")
+    print(f"{'':46s}{'1 worker':>20s}{'2 workers':>21s}{'speed-up':>9s}")
+    line("run-sweep, end to end (fresh process)", command, "(target: <= 12 s with 2, >= 1.8x)")
+    line("run_sweep on a started cluster, grouped", grouped)
+    line("  the same, one point per task (baseline)", alone)
+    print(f"{'sum of the points own run times, 1 worker':46s}{statistics.median(tasks_s):8.2f} s")
+    print(f"a point that diverges at its 9th step: {1e3 * once:.2f} ms with the FMU unzipped once per process, "
+          f"{1e3 * each:.2f} ms unzipped for each run")
+    print("per repeat, s:", "; ".join(f"{name}{w} " + " ".join(f"{t:.2f}" for t in times[w])
+                                      for name, times in (("cmd", command), ("grouped", grouped), ("alone", alone))
+                                      for w in (1, 2)))
     return 0
 
 
