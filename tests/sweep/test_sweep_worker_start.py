@@ -21,8 +21,8 @@ def test_runs_from_one_unzipped_fmu_have_the_summaries_of_runs_that_unzip_their_
     base = load_scenario(FIG11)
     scenarios = [override(base, {"run.duration": 0.5, "run.fmi": fmi, "controller.alpha": 100.0}),
                  override(base, {"run.duration": 0.5, "run.fmi": fmi, "controller.beta": 5000.0}),
-                 override(base, {"run.duration": 0.5, "run.fmi": fmi, "controller.alpha": 0.0,
-                                 "controller.beta": -500.0})]  # diverges (fig11_gains' corner)
+                 override(base, {"run.duration": 0.5, "run.fmi": fmi, "controller.alpha": 150.0,
+                                 "controller.beta": -500.0})]  # diverges at its 9th step
     unzipped = UnzippedFmu.of(fmu)
     try:
         assert unzipped.sha256 == hashlib.sha256(fmu.read_bytes()).hexdigest()
@@ -32,7 +32,7 @@ def test_runs_from_one_unzipped_fmu_have_the_summaries_of_runs_that_unzip_their_
             assert {k: v for k, v in shared.items() if k not in TIMINGS} == \
                    {k: v for k, v in own.items() if k not in TIMINGS}
             assert Path(unzipped.directory, "modelDescription.xml").is_file()
-        assert {run_scenario(s, None, unzipped=unzipped, logs=False)["status"] for s in scenarios} >= {"ok", "diverged"}
+        assert [run_scenario(s, None, unzipped=unzipped, logs=False)["status"] for s in scenarios][::2] == ["ok", "diverged"]
     finally:
         unzipped.remove()
     assert not Path(unzipped.directory).exists()
