@@ -33,6 +33,10 @@ COMMON_SOURCES = ("model.c", "integrator.c")
 # a wrapper stays one translation unit, so the FMI 2 SourceFiles and the FMI 3 build description need no new file.
 HEADERS = ("config.h", "variables.h", "variable_table.h", "model.h", "integrator.h", "instance.h")
 CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-fPIC", "-shared", "-fvisibility=hidden")
+# The plant's step is the co-simulation's inner loop: -O3 and link-time optimisation (the wrappers' calls into
+# model.c inlined) make it about a fifth fewer instructions (benchmarks/bench_fmu.py). Never -ffast-math: the
+# same floating-point operations in the same order, and -std=c99 keeps contraction into FMA off, so the same bits.
+PLANT_CFLAGS = CFLAGS + ("-O3", "-flto")
 # Fixed timestamp inside the archives, so the same sources give the same FMU bytes.
 ZIP_DATE = (2020, 1, 1, 0, 0, 0)
 
@@ -90,7 +94,7 @@ def compile_binary(version: int, out_file: Path, compiler: str = "gcc", extra_fl
     if shutil.which(compiler) is None:
         raise BuildError(f"C compiler '{compiler}' not found on PATH")
     defines = ("-DFMI3_OVERRIDE_FUNCTION_PREFIX=1",) if version == 3 else ()
-    command = [compiler, *CFLAGS, *extra_flags, *defines, f"-I{SOURCE_DIR}", f"-I{fmi_headers_dir()}",
+    command = [compiler, *PLANT_CFLAGS, *extra_flags, *defines, f"-I{SOURCE_DIR}", f"-I{fmi_headers_dir()}",
                *(str(SOURCE_DIR / name) for name in sources(version)), "-o", str(out_file), "-lm"]
     result = subprocess.run(command, capture_output=True, text=True)
     if result.returncode != 0:

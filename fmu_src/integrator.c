@@ -14,7 +14,7 @@ long integrator_substeps(double h, double h_max) {
     return n;
 }
 
-static void derivative(const Model *m, const double x[4], const double d[2], double dx[4]) {
+static void derivative(Model *m, const double x[4], const double d[2], double dx[4]) {
     dx[0] = x[2];
     dx[1] = x[3];
     model_accelerations(m, x, d, dx + 2, NULL);
@@ -25,13 +25,22 @@ static int all_finite(const double x[4]) {
 }
 
 int model_do_step(Model *m, double t_start, double h, char *msg, size_t msg_size) {
-    const long n = integrator_substeps(h, m->h_max);
-    const double hs = h / (double)n;
+    long n;
+    double hs;
     double x[4] = { m->q[0], m->q[1], m->dq[0], m->dq[1] };
     double d0[2], dmid[2], d1[2];
     long k;
     int i;
 
+    /* the master's steps are all of one size: count their sub-steps once */
+    if (!(m->substeps.valid && h == m->substeps.h && m->h_max == m->substeps.h_max)) {
+        m->substeps.n = integrator_substeps(h, m->h_max);
+        m->substeps.h = h;
+        m->substeps.h_max = m->h_max;
+        m->substeps.valid = 1;
+    }
+    n = m->substeps.n;
+    hs = h / (double)n;
     model_disturbance(m, t_start, d0);
     for (k = 0; k < n; k++) {
         /* times from the step count, so they never drift; the last one is the communication point */

@@ -1,5 +1,6 @@
 #include <math.h>
 #include <stdio.h>
+#include <string.h>
 #include "model.h"
 
 typedef struct {
@@ -39,7 +40,7 @@ static double *field(Model *m, const Variable *v) {
 int model_get(Model *m, unsigned int vr, double *value) {
     const Variable *v = lookup(vr);
     if (!v) return -1;
-    if (v->kind == VAR_OUTPUT && m->initialized && !m->outputs_valid) model_update_outputs(m);
+    if (!m->outputs_valid && v->kind == VAR_OUTPUT && m->initialized) model_update_outputs(m);
     *value = *field(m, v);
     return 0;
 }
@@ -104,19 +105,33 @@ void model_initialize(Model *m, double t0) {
     m->time = t0;
     m->initialized = 1;
     m->outputs_valid = 0;
+    m->angles.valid = m->disturbance.valid = m->substeps.valid = 0;
+}
+
+/* The same bits: a cache key matches only an argument that gives the same result (0.0 and -0.0 differ). */
+static int same(const double *a, const double *b, size_t n) {
+    return memcmp(a, b, n * sizeof(double)) == 0;
 }
 
 /* d_i = d_c + d_a sin(d_w t) + d_b sin(d_v t) + d_ext (docs/fmu-variables.md). */
-void model_disturbance(const Model *m, double t, double d[2]) {
+void model_disturbance(Model *m, double t, double d[2]) {
     d[0] = m->d_c[0] + m->d_ext[0];
     d[1] = m->d_c[1] + m->d_ext[1];
     if (m->has_sines) {
-        const double sw1 = sin(m->d_w[0] * t), sv1 = sin(m->d_v[0] * t);
-        /* the same frequency on both joints (the paper's case) needs one sine, not two */
-        const double sw2 = m->d_w[1] == m->d_w[0] ? sw1 : sin(m->d_w[1] * t);
-        const double sv2 = m->d_v[1] == m->d_v[0] ? sv1 : sin(m->d_v[1] * t);
-        d[0] += m->d_a[0] * sw1 + m->d_b[0] * sv1;
-        d[1] += m->d_a[1] * sw2 + m->d_b[1] * sv2;
+        double *s = m->disturbance.sines;
+        /* a step's outputs are at the time of its last sub-step, and the next step often starts there */
+        if (!(m->disturbance.valid && same(&t, &m->disturbance.t, 1))) {
+            const double sw1 = sin(m->d_w[0] * t), sv1 = sin(m->d_v[0] * t);
+            /* the same frequency on both joints (the paper's case) needs one sine, not two */
+            const double sw2 = m->d_w[1] == m->d_w[0] ? sw1 : sin(m->d_w[1] * t);
+            const double sv2 = m->d_v[1] == m->d_v[0] ? sv1 : sin(m->d_v[1] * t);
+            s[0] = m->d_a[0] * sw1 + m->d_b[0] * sv1;
+            s[1] = m->d_a[1] * sw2 + m->d_b[1] * sv2;
+            m->disturbance.t = t;
+            m->disturbance.valid = m->initialized;
+        }
+        d[0] += s[0];
+        d[1] += s[1];
     }
 }
 
@@ -135,11 +150,28 @@ static double friction(const Model *m, int i, double dq) {
 }
 
 /* Eq. (1) with M, C, G of docs/paper.md §1 (Appendix A), pi with the payload folded. */
-void model_accelerations(const Model *m, const double x[4], const double d[2], double ddq[2], double tau_f[2]) {
+/* cos and sin of both angles; a step's outputs and the next step's first RK4 stage are at the same angles */
+static const double *angles(Model *m, const double q[2]) {
+    double *cs = m->angles.cs;
+    if (!(m->angles.valid && same(q, m->angles.q, 2))) {
+        /* locals first: stores between them would keep the compiler from pairing each sin and cos into one sincos */
+        const double c1 = cos(q[0]), s1 = sin(q[0]), c2 = cos(q[1]), s2 = sin(q[1]);
+        cs[0] = c1;
+        cs[1] = s1;
+        cs[2] = c2;
+        cs[3] = s2;
+        m->angles.q[0] = q[0];
+        m->angles.q[1] = q[1];
+        m->angles.valid = m->initialized;
+    }
+    return cs;
+}
+
+void model_accelerations(Model *m, const double x[4], const double d[2], double ddq[2], double tau_f[2]) {
     const double *pi = m->pi;
     const double dq1 = x[2], dq2 = x[3];
-    const double c2 = cos(x[1]), s2 = sin(x[1]);
-    const double c1 = cos(x[0]), s1 = sin(x[0]);
+    const double *cs = angles(m, x);
+    const double c1 = cs[0], s1 = cs[1], c2 = cs[2], s2 = cs[3];
     const double c12 = c1 * c2 - s1 * s2; /* cos(q1 + q2) from the two sine-cosine pairs: two calls fewer */
     const double M11 = pi[0] + pi[1] + 2.0 * pi[2] * c2;
     const double M12 = pi[1] + pi[2] * c2;

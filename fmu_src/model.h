@@ -26,6 +26,12 @@ typedef struct {
     double time;
     int initialized;    /* model_initialize ran: pi is valid */
     int outputs_valid;  /* 0 after an input or the state changed; outputs are recomputed on demand */
+    /* One-entry caches of pure functions, keyed by their exact arguments (bit for bit), so a hit
+     * changes no number: a step's outputs and the next step's first RK4 stage evaluate the same
+     * angles, and the sine terms at the same time. Filled after initialisation only. */
+    struct { double q[2], cs[4]; int valid; } angles;        /* cos q1, sin q1, cos q2, sin q2 */
+    struct { double t, sines[2]; int valid; } disturbance;   /* the sine terms of each joint */
+    struct { double h, h_max; long n; int valid; } substeps;
 } Model;
 
 typedef enum { VAR_INDEPENDENT, VAR_INPUT, VAR_OUTPUT, VAR_PARAMETER } VariableKind;
@@ -49,11 +55,11 @@ int model_check_parameters(const Model *m, char *msg, size_t msg_size);
 void model_initialize(Model *m, double t0);
 
 /* Disturbance torque at time t, built-in plus external input (docs/fmu-variables.md). */
-void model_disturbance(const Model *m, double t, double d[2]);
+void model_disturbance(Model *m, double t, double d[2]);
 
 /* Equations of motion, eq. (1): ddq = M^-1 (tau - C dq - G - f - d), for the state
  * x = (q1, q2, dq1, dq2) and the disturbance d. Writes ddq, and tau_f when not NULL. */
-void model_accelerations(const Model *m, const double x[4], const double d[2], double ddq[2], double tau_f[2]);
+void model_accelerations(Model *m, const double x[4], const double d[2], double ddq[2], double tau_f[2]);
 
 /* One communication step [t_start, t_start + h] with the inputs held (integrator.c). The outputs
  * are then those of the final state at the final time. Returns 0; or -1 when the state became
