@@ -61,7 +61,7 @@ RHO = np.array([5.0, 7.29, 6.25, 0.0, 5.0, 6.25])
 PI0 = PI + RHO
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def regressor_entries(q1, q2, dq1, dq2, v1, v2, a1, a2, g):
     """The distinct entries of Y (docs/paper.md §2): (y11, y12, y13, y14, y16, y22, y23).
 

@@ -24,6 +24,7 @@ from llvmlite import ir
 from numba import njit, types
 from numba.core.dispatcher import Dispatcher
 from numba.extending import intrinsic
+from numba.np.arrayobj import populate_array
 
 from controller import dynamics
 from controller.cosim.master import ROW_BLOCK, STAT_BLOCK, Outcome, _divergence_reason, _stopped_by
@@ -56,6 +57,21 @@ def _ccall(typingctx, address, args):
     return sig, codegen
 
 
+@intrinsic
+def _unowned(typingctx, array):
+    """The same array without its owner (no meminfo): the loop's kernels take the law's arrays as
+    arguments, and Numba increments and decrements an owned array's count (atomic operations) at every
+    such call, every step; an unowned view skips them. The caller keeps the array alive."""
+    def codegen(context, builder, signature, args):
+        src = context.make_array(signature.args[0])(context, builder, value=args[0])
+        out = context.make_array(signature.return_type)(context, builder)
+        populate_array(out, data=src.data, shape=src.shape, strides=src.strides, itemsize=src.itemsize,
+                       meminfo=None)
+        return out._getvalue()
+
+    return array(array), codegen
+
+
 @njit(cache=True)
 def run_block(kind, fmi, functions, instance, vr_in, vr_out, y, k0, k_end, h, bound, log_every,
               next_log, p, x, gains, sig, table, scale, cells, every, index, rows, stats):
@@ -67,6 +83,8 @@ def run_block(kind, fmi, functions, instance, vr_in, vr_out, y, k0, k_end, h, bo
     2 get).
     """
     f_set, f_do, f_get = functions[0], functions[1], functions[2]
+    p, x, gains, sig, y = _unowned(p), _unowned(x), _unowned(gains), _unowned(sig), _unowned(y)
+    table, scale, cells, rows, stats = _unowned(table), _unowned(scale), _unowned(cells), _unowned(rows), _unowned(stats)
     tau = np.zeros(2)
     out = np.zeros(len(y))
     flags = np.zeros(4, np.uint8)   # FMI 3 doStep's three Boolean outputs

@@ -2,7 +2,10 @@
 
 Plain-float code: on vectors of length 2 and 6 a NumPy operation costs about a microsecond,
 more than the arithmetic itself, so every quantity is a scalar here. The parameters of a law
-travel in one float64 array `p` (layout below, filled by controller.laws._common).
+travel in one float64 array `p` (layout below, filled by controller.laws._common). The step
+kernels are inlined into their compiled callers (inline="always"; the compiled master's loop):
+a call between compiled functions passes every array as seven values and costs more than most
+of the arithmetic it calls.
 
 Numba caches the compiled code beside the sources (cache=True), checked against this file's
 timestamp only: after editing controller.dynamics.regressor_entries or controller.fuzzy.fast,
@@ -125,7 +128,7 @@ def quintic_joint(t, q0, q1, T):
             d / (T * T) * s * (60.0 + s * (-180.0 + s * 120.0)))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def robust_part(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2, p):
     """Y (pi0 + u) and sigma (eq. 4, 5, 36, 37), with u of docs/paper.md §4 in the chosen form.
 
@@ -164,7 +167,7 @@ def robust_part(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2, p):
     return yth1, yth2, s1, s2, e1, e2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def robust_term(w1, w2, w3, w4, w5, w6, p):
     """u of eq. 37 for w = Y^T sigma: norm form -||rho|| w / max(||w||, eps_p), or element-wise."""
     if p[P_ELEMENTWISE] != 0.0:
@@ -189,7 +192,7 @@ def _saturate(w, rho, eps):
     return -rho * w / eps
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def robust_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2, p, sig):
     """tau = Y (pi0 + u) - K sigma (eq. 36)."""
     yth1, yth2, s1, s2, e1, e2 = robust_part(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2,
@@ -201,7 +204,7 @@ def robust_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2, p, sig):
     return yth1 - p[P_K] * s1, yth2 - p[P_K + 1] * s2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def adaptive_core(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2,
                   x0, x1, x2, alpha, beta, lam, b1, p, sig):
     """The proposed law in continuous time (eq. 8, 13, 14; docs/paper.md §5).
@@ -245,7 +248,7 @@ def adaptive_core(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2,
     return tau1, tau2, s1, s2, b1 * ns
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def adaptive_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2,
                   alpha, beta, lam, b1, p, x, sig):
     """One control period: torque from the state x_k, then x_{k+1} = x_k + T dx/dt."""
@@ -258,7 +261,7 @@ def adaptive_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2,
     return tau1, tau2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def fuzzy_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2, evaluate, gains,
                p, x, sig, table, scale, cells):
     """adaptive_step with the gains of Table 1, re-evaluated from e when `evaluate`."""
@@ -275,14 +278,14 @@ def fuzzy_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2, evaluate, g
 # The laws on a packed trajectory: qd(t) evaluated here rather than in Python (about a third of
 # a step's time), and (tau1, tau2, e1, e2) returned, so that the master needs no signals() per step.
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def robust_step_packed(t, q1, q2, dq1, dq2, p, sig):
     qd1, qd2, dqd1, dqd2, ddqd1, ddqd2 = desired(t, p)
     tau1, tau2 = robust_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2, p, sig)
     return tau1, tau2, sig[S_E1], sig[S_E2]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def adaptive_step_packed(t, q1, q2, dq1, dq2, alpha, beta, lam, b1, p, x, sig):
     qd1, qd2, dqd1, dqd2, ddqd1, ddqd2 = desired(t, p)
     tau1, tau2 = adaptive_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2,
@@ -290,7 +293,7 @@ def adaptive_step_packed(t, q1, q2, dq1, dq2, alpha, beta, lam, b1, p, x, sig):
     return tau1, tau2, sig[S_E1], sig[S_E2]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def fuzzy_step_packed(t, q1, q2, dq1, dq2, evaluate, gains, p, x, sig, table, scale, cells):
     qd1, qd2, dqd1, dqd2, ddqd1, ddqd2 = desired(t, p)
     tau1, tau2 = fuzzy_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2, evaluate,
