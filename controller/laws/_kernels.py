@@ -99,8 +99,12 @@ def cosine_desired(t, p):
     c2 = p[P_TRAJ + 6]
     cos1 = math.cos(w1 * t)
     sin1 = math.sin(w1 * t)
-    cos2 = math.cos(w2 * t)
-    sin2 = math.sin(w2 * t)
+    if w2 == w1 and w1 != 0.0:  # one frequency for both joints (every paper figure): the same doubles
+        cos2 = cos1
+        sin2 = sin1
+    else:
+        cos2 = math.cos(w2 * t)
+        sin2 = math.sin(w2 * t)
     return (a1 * cos1 + c1, a2 * cos2 + c2,
             -a1 * w1 * sin1, -a2 * w2 * sin2,
             -a1 * w1 * w1 * cos1, -a2 * w2 * w2 * cos2)
