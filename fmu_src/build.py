@@ -34,8 +34,8 @@ COMMON_SOURCES = ("model.c", "integrator.c")
 HEADERS = ("config.h", "variables.h", "variable_table.h", "model.h", "integrator.h", "instance.h")
 CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-O2", "-fPIC", "-shared", "-fvisibility=hidden")
 # The plant's step is the co-simulation's inner loop: -O3 and link-time optimisation (the wrappers' calls into
-# model.c inlined) make it about a fifth fewer instructions (benchmarks/bench_fmu.py). Never -ffast-math: the
-# same floating-point operations in the same order, and -std=c99 keeps contraction into FMA off, so the same bits.
+# model.c inlined) take about a sixth of its instructions off. Never -ffast-math: the same floating-point
+# operations in the same order, and -std=c99 keeps contraction into FMA off, so the same bits.
 PLANT_CFLAGS = CFLAGS + ("-O3", "-flto")
 # Fixed timestamp inside the archives, so the same sources give the same FMU bytes.
 ZIP_DATE = (2020, 1, 1, 0, 0, 0)
