@@ -17,8 +17,9 @@ its logs, as `run-scenario` does, and times the phases of `run_scenario` where t
   kernel check        the once-per-process check that the cached kernels are today's
   compiled code       the first block's call: Numba loads the loop from its cache
   finish              closing the writers, summary.json, the folder moved into place
-Interpreter start-up is a `python -c pass` of the same interpreter, and `total` the child's
-wall time seen from outside. Then `python -X importtime` of the same imports, self time summed
+Interpreter start-up is from the child's launch to its first line, process end from its last
+line to its exit (clock times the child prints), and `total` the child's wall time seen from
+outside. Then `python -X importtime` of the same imports, self time summed
 per top-level package: which imports dominate. Prints medians.
 """
 
@@ -42,7 +43,7 @@ PHASES = ("imports", "scenario", "FMU lookup", "FMU sha256", "FMU load", "Numba 
 
 def child(scenario_path: str, fmi: int, out: str) -> None:
     """One timed one-step run; prints {phase: seconds} as JSON."""
-    t = {}
+    t = {"launched": time.time()}
     start = time.perf_counter()
     import controller.cosim.cli  # noqa: F401  (what run-scenario imports)
     from controller.cosim import compiled, master, recorder
@@ -83,17 +84,22 @@ def child(scenario_path: str, fmi: int, out: str) -> None:
     master.run_scenario(scenario, Path(out), log_process=True)
     t["in-process total"] = time.perf_counter() - start
     t["law"] -= t.get("Numba start", 0.0)  # inside the law's set-up
+    t["ended"] = time.time()
     print(json.dumps(t))
 
 
 def run_child(args, out: Path) -> tuple[dict, float]:
+    """The child's phases (with "interpreter start-up" and "process end" added) and its wall time."""
     command = [sys.executable, __file__, "--child", str(args.scenario), str(args.fmi), str(out)]
-    begin = time.perf_counter()
+    begin = time.time()
     result = subprocess.run(command, capture_output=True, text=True, cwd=REPO, env={**os.environ, "PYTHONPATH": str(REPO)})
-    wall = time.perf_counter() - begin
+    end = time.time()
     if result.returncode != 0:
         raise SystemExit(result.stderr)
-    return json.loads(result.stdout.strip().splitlines()[-1]), wall
+    t = json.loads(result.stdout.strip().splitlines()[-1])
+    t["interpreter start-up"] = t.pop("launched") - begin
+    t["process end"] = end - t.pop("ended")
+    return t, end - begin
 
 
 def import_self_times() -> dict[str, float]:
@@ -119,27 +125,26 @@ def main(argv=None) -> None:
     from fmu_src.build import ensure_fmu
 
     ensure_fmu(args.fmi)  # built once here, so that the runs measure the lookup only
-    phases, walls, bare, imports = [], [], [], []
+    phases, walls, imports = [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         run_child(args, Path(tmp) / "warm")  # Numba's cache and the OS's file cache warm
         for i in range(args.repeats):
-            begin = time.perf_counter()
-            subprocess.run([sys.executable, "-c", "pass"], check=True)
-            bare.append(time.perf_counter() - begin)
             t, wall = run_child(args, Path(tmp) / f"run{i}")
             phases.append(t)
             walls.append(wall)
             imports.append(import_self_times())
-    med = {k: statistics.median(t.get(k, 0.0) for t in phases) for k in (*PHASES, "in-process total")}
+    med = {k: statistics.median(t.get(k, 0.0) for t in phases)
+           for k in (*PHASES, "in-process total", "interpreter start-up", "process end")}
     print(f"run-scenario {args.scenario.name} --fmi {args.fmi}, one control step, with logs; "
           f"median of {args.repeats} fresh processes (ms)")
     print(f"| {'phase':<22} | {'ms':>8} |")
     print(f"|{'-' * 24}|{'-' * 10}|")
-    print(f"| {'interpreter start-up':<22} | {statistics.median(bare) * 1e3:8.1f} |")
+    print(f"| {'interpreter start-up':<22} | {med['interpreter start-up'] * 1e3:8.1f} |")
     for k in PHASES:
         print(f"| {k:<22} | {med[k] * 1e3:8.1f} |")
     rest = med["in-process total"] - sum(med[k] for k in PHASES)
     print(f"| {'rest of run_scenario':<22} | {rest * 1e3:8.1f} |")
+    print(f"| {'process end':<22} | {med['process end'] * 1e3:8.1f} |")
     print(f"| {'total (wall, outside)':<22} | {statistics.median(walls) * 1e3:8.1f} |")
     packages = {k: statistics.median(d.get(k, 0.0) for d in imports) for k in imports[0]}
     top = sorted(packages.items(), key=lambda kv: -kv[1])[:10]

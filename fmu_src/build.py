@@ -205,15 +205,16 @@ def ensure_fmu(version: int = 2, build_dir: Path | str | None = None, model: str
     """Return the FMU of ``version`` under ``build_dir`` (default: `default_build_dir()`, the same from any
     current directory), building it when missing or older than fmu_src/. `model`: ``TwoLinkArm`` (the
     plant) or ``ArmController`` (the controller, fmu_src/controller_build.py)."""
-    from fmu_src import controller_build
-
     build_dir = default_build_dir() if build_dir is None else Path(build_dir)
-    build = {MODEL_IDENTIFIER: (fmu_path, lambda: build_fmus((version,), build_dir)),
-             controller_build.MODEL_IDENTIFIER: (controller_build.fmu_path,
-                                                 lambda: controller_build.build_controller_fmu(version, build_dir))}
-    if model not in build:
-        raise ValueError(f"model must be one of {tuple(build)}, not {model!r}")
-    where, make = build[model]
+    if model == MODEL_IDENTIFIER:  # run-scenario's start-up: the controller's build module is not imported
+        where, make = fmu_path, lambda: build_fmus((version,), build_dir)
+    else:
+        from fmu_src import controller_build
+
+        if model != controller_build.MODEL_IDENTIFIER:
+            raise ValueError(f"model must be one of {(MODEL_IDENTIFIER, controller_build.MODEL_IDENTIFIER)}, "
+                             f"not {model!r}")
+        where, make = controller_build.fmu_path, lambda: controller_build.build_controller_fmu(version, build_dir)
     target = where(version, build_dir)
     if not target.is_file() or target.stat().st_mtime < _newest_source_mtime():
         make()
