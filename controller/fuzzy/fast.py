@@ -49,59 +49,64 @@ def _trapezoid(t1, f1, t2, f2):
     return 0.5 * h * (f1 + f2), h * (t1 * (2.0 * f1 + f2) + t2 * (f1 + 2.0 * f2)) / 6.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _segment_integrals(a, b, m):
     """(integral f dt, integral t f dt) over one segment as scikit-fuzzy samples it with m
-    cells (m = 0: exactly). f is one of three polylines, by which clipped set is on top where
-    the falling set s (cut a) and the rising set s + 1 (cut b) meet, at t = tc:
+    cells (m = 0: exactly), for cuts a, b not both 0. f is one of three polylines, by which
+    clipped set is on top where the falling set s (cut a) and the rising set s + 1 (cut b)
+    meet, at t = tc:
     a, b >= 1/2: a | 1 - t | t | b, tc = 1/2;  a < 1/2, a <= b: a | t | b, tc = a;
     otherwise (b < a, b < 1/2): a | 1 - t | b, tc = 1 - b.
+    The three are written as one polyline (0, a) (x1, a) (x2, y2) (x3, b) (1, b) whose middle
+    piece has zero width in the last two cases, chosen by selects rather than branches (which
+    case applies changes from step to step when the cuts are near 1/2). A zero-width piece adds
+    exactly 0, so the sums round as the three cases written out would.
     """
-    if a >= 0.5 and b >= 0.5:
-        tc = 0.5
-        i0, i1 = _trapezoid(0.0, a, 1.0 - a, a)
-        j0, j1 = _trapezoid(1.0 - a, a, 0.5, 0.5)
-        k0, k1 = _trapezoid(0.5, 0.5, b, b)
+    if a == 0.0:  # only the rising set: a | t | b with a = 0, no corner inside
+        k0, k1 = _trapezoid(0.0, 0.0, b, b)
         l0, l1 = _trapezoid(b, b, 1.0, b)
-    elif a <= b:
-        tc = a
-        i0, i1 = _trapezoid(0.0, a, a, a)
-        j0, j1 = 0.0, 0.0
-        k0, k1 = _trapezoid(a, a, b, b)
-        l0, l1 = _trapezoid(b, b, 1.0, b)
-    else:
-        tc = 1.0 - b
+        return k0 + l0, k1 + l1
+    if b == 0.0:  # only the falling set: a | 1 - t | b with b = 0, no corner inside
         i0, i1 = _trapezoid(0.0, a, 1.0 - a, a)
-        j0, j1 = 0.0, 0.0
-        k0, k1 = _trapezoid(1.0 - a, a, tc, b)
-        l0, l1 = _trapezoid(tc, b, 1.0, b)
+        k0, k1 = _trapezoid(1.0 - a, a, 1.0, 0.0)
+        return i0 + k0, i1 + k1
+    both = (a >= 0.5) & (b >= 0.5)
+    rising = a <= b
+    x1 = a if rising and not both else 1.0 - a
+    x2 = 0.5 if both else (a if rising else 1.0 - a)
+    y2 = 0.5 if both else a
+    x3 = b if both or rising else 1.0 - b
+    tc = 0.5 if both else (a if rising else 1.0 - b)
+    i0, i1 = _trapezoid(0.0, a, x1, a)
+    j0, j1 = _trapezoid(x1, a, x2, y2)
+    k0, k1 = _trapezoid(x2, y2, x3, b)
+    l0, l1 = _trapezoid(x3, b, 1.0, b)
     i0 += j0 + k0 + l0
     i1 += j1 + k1 + l1
-    if m == 0 or not (0.0 < tc < 1.0):
+    if m == 0:
         return i0, i1
-    # scikit-fuzzy's polyline takes the chord of the sample cell around the corner tc; the
-    # cut points 1 - a and b are samples too and may narrow that cell.
+    # scikit-fuzzy's polyline takes the chord of the sample cell around the corner tc (here
+    # strictly inside the segment); the cut points 1 - a and b are samples too and may narrow
+    # that cell.
     j = math.floor(tc * m)
     tl = j / m
     tr = (j + 1) / m
     for cut in (1.0 - a, b):
-        if 0.0 < cut < 1.0:
-            if tl < cut <= tc:
-                tl = cut
-            if tc <= cut < tr:
-                tr = cut
-    if not (tl < tc < tr):
-        return i0, i1
+        inside = (0.0 < cut) & (cut < 1.0)
+        tl = cut if inside & (tl < cut) & (cut <= tc) else tl
+        tr = cut if inside & (tc <= cut) & (cut < tr) else tr
     fl = _f(tl, a, b)
     fc = _f(tc, a, b)
     fr = _f(tr, a, b)
     c0, c1 = _trapezoid(tl, fl, tr, fr)
     l0, l1 = _trapezoid(tl, fl, tc, fc)
     r0, r1 = _trapezoid(tc, fc, tr, fr)
-    return i0 + c0 - l0 - r0, i1 + c1 - l1 - r1
+    if (tl < tc) & (tc < tr):
+        return i0 + c0 - l0 - r0, i1 + c1 - l1 - r1
+    return i0, i1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _memberships(e, lo, width):
     """(segment s, membership in set s, membership in set s + 1) of a clipped input."""
     u = (e - lo) / width
@@ -114,43 +119,79 @@ def _memberships(e, lo, width):
     return s, 1.0 - t, t
 
 
+@njit(cache=True, inline="always")
+def _cut(k, k0, k1, k2, k3, w0, w1, w2, w3):
+    """Cut of output set k: the largest strength among the four rules that name it (0: none)."""
+    return max(max(w0 if k0 == k else 0.0, w1 if k1 == k else 0.0),
+               max(w2 if k2 == k else 0.0, w3 if k3 == k else 0.0))
+
+
+@njit(cache=True, inline="always")
+def _output(o, s1, s2, w0, w1, w2, w3, table, scale, cells):
+    """Centroid of output o given the strengths of the four rules around (s1, s2).
+
+    The cuts are computed from the four rules where needed rather than stored in an array
+    (no allocation per call), and only the segments from the lowest to the highest cut set are
+    visited, in increasing order and skipping empty ones, so the sums round as a sweep over all
+    seven would.
+    """
+    # A rule of zero strength names no set: -1 matches no k in _cut.
+    k0 = table[s1, s2, o] if w0 > 0.0 else -1
+    k1 = table[s1, s2 + 1, o] if w1 > 0.0 else -1
+    k2 = table[s1 + 1, s2, o] if w2 > 0.0 else -1
+    k3 = table[s1 + 1, s2 + 1, o] if w3 > 0.0 else -1
+    lo_k = N_SETS
+    hi_k = -1
+    for k in (k0, k1, k2, k3):
+        if k >= 0:
+            lo_k = min(lo_k, k)
+            hi_k = max(hi_k, k)
+    m = cells[o]
+    area = 0.0
+    moment = 0.0
+    first = max(lo_k - 1, 0)
+    a = _cut(first, k0, k1, k2, k3, w0, w1, w2, w3)
+    for s in range(first, min(hi_k, N_SEG - 1) + 1):
+        b = _cut(s + 1, k0, k1, k2, k3, w0, w1, w2, w3)
+        if a != 0.0 or b != 0.0:
+            i0, i1 = _segment_integrals(a, b, m)
+            area += i0
+            moment += s * i0 + i1
+        a = b
+    n_out = table.shape[2]
+    return scale[2 + o] + scale[2 + n_out + o] * moment / area
+
+
 @njit(cache=True)
 def fuzzy_gains(e1, e2, table, scale, out_cells):
     """(alpha, beta, lambda, b1) for errors (e1, e2): Table 1, Mamdani min/max, centroid.
 
     table: (8, 8, 4) output set per (e1 set, e2 set); scale: [input lo, input segment width,
     4 output lo, 4 output segment widths]; out_cells: grid cells per output segment (0: exact).
+    It runs at every control step of the compiled loop, so it allocates nothing; the outputs are
+    one loop rather than four inlined copies, which would compile ten times longer.
     """
     if math.isnan(e1) or math.isnan(e2):  # a diverged run: no gains rather than made-up ones
         return math.nan, math.nan, math.nan, math.nan
     s1, mu1a, mu1b = _memberships(e1, scale[0], scale[1])
     s2, mu2a, mu2b = _memberships(e2, scale[0], scale[1])
-    n_out = table.shape[2]
-    cut = np.zeros((n_out, N_SETS))
-    for di in range(2):
-        mu1 = mu1a if di == 0 else mu1b
-        for dj in range(2):
-            mu2 = mu2a if dj == 0 else mu2b
-            w = min(mu1, mu2)
-            if w > 0.0:
-                for o in range(n_out):
-                    k = table[s1 + di, s2 + dj, o]
-                    if w > cut[o, k]:
-                        cut[o, k] = w
-    result = np.empty(n_out)
-    for o in range(n_out):
-        area = 0.0
-        moment = 0.0
-        for s in range(N_SEG):
-            a = cut[o, s]
-            b = cut[o, s + 1]
-            if a == 0.0 and b == 0.0:
-                continue
-            i0, i1 = _segment_integrals(a, b, out_cells[o])
-            area += i0
-            moment += s * i0 + i1
-        result[o] = scale[2 + o] + scale[2 + n_out + o] * moment / area
-    return result[0], result[1], result[2], result[3]
+    # The four rules around (s1, s2): (s1, s2), (s1, s2 + 1), (s1 + 1, s2), (s1 + 1, s2 + 1).
+    w0 = min(mu1a, mu2a)
+    w1 = min(mu1a, mu2b)
+    w2 = min(mu1b, mu2a)
+    w3 = min(mu1b, mu2b)
+    r0 = r1 = r2 = r3 = 0.0
+    for o in range(4):
+        r = _output(o, s1, s2, w0, w1, w2, w3, table, scale, out_cells)
+        if o == 0:
+            r0 = r
+        elif o == 1:
+            r1 = r
+        elif o == 2:
+            r2 = r
+        else:
+            r3 = r
+    return r0, r1, r2, r3
 
 
 class FuzzyScheduler:
