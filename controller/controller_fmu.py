@@ -37,6 +37,9 @@ FMU_STARTS = {
     "controller.b1": 120.0,
     "trajectory.end": [-3.0, -3.0], "trajectory.duration": [1.0, 1.0],
 }
+# Keys the FMU has no parameter for. The C law holds Table 1 (arm_controller/variables.h), so a
+# scenario naming another scheduler file cannot be carried (parameter_values refuses it).
+NOT_IN_FMU = {"controller.scheduler"}
 # 0 is the FMU's "every control step" (None in a scenario).
 FMU_RULES = {"controller.schedule_period": "non_negative"}
 # In the FMU eps_p is always six numbers; one number (the norm form) is all six.
@@ -116,6 +119,8 @@ def scenario_keys() -> tuple[Key, ...]:
     keys: dict[str, Key] = {}
     for section, model, names in tables:
         for name, schema in model.model_json_schema(by_alias=True)["properties"].items():
+            if f"{section}.{name}" in NOT_IN_FMU:
+                continue
             key = _key(section, name, schema, names)
             if keys.setdefault(key.name, key) != key:
                 raise ValueError(f"{key.name}: two tables give it different types or defaults")
@@ -159,6 +164,13 @@ def variables() -> tuple[FmuVariable, ...]:
 def parameter_values(scenario) -> dict[str, float | str]:
     """The FMU parameters that carry a scenario: its [controller] and [trajectory] keys (with
     the FMU's start where the scenario leaves one at None), run.period and the plant's g."""
+    from controller.errors import InputError
+    from controller.fuzzy.scheduler_file import SchedulerSpec
+
+    spec = getattr(scenario.controller, "_spec", None)
+    if spec is not None and spec != SchedulerSpec.table1():
+        raise InputError(scenario.source, "controller.scheduler",
+                         "the controller FMU holds Table 1 only; this scheduler file cannot be exported")
     values: dict[str, float | str] = {"run.period": scenario.run.period,
                                       "plant.g": scenario.plant.resolved()["g"]}
     tables = {"controller": scenario.controller.model_dump(by_alias=True),

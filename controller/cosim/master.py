@@ -240,10 +240,15 @@ def _summary_head(scenario: Scenario, fmu: Path) -> dict:
     from controller import __version__
 
     run = scenario.run
-    return {"scenario": scenario.name, "status": "interrupted", "reason": None,
+    head = {"scenario": scenario.name, "status": "interrupted", "reason": None,
             "description": scenario.description, "t_end": 0.0, "steps": 0, "fmi": run.fmi,
             "period": run.period, "log_every": run.log_every, "logged_rows": 0,
             "fmu_path": str(fmu.resolve()), "fmu_sha256": sha256(fmu), "package_version": __version__}
+    # A scheduler file named by the scenario: which file, and exactly what it held.
+    scheduler = getattr(scenario.controller, "_spec_path", None)
+    if scheduler is not None:
+        head.update(scheduler_path=str(scheduler), scheduler_sha256=sha256(scheduler))
+    return head
 
 
 def _say_what_was_replaced(folder: results.ResultFolder | None, summary: dict, scenario: Scenario) -> None:

@@ -252,6 +252,13 @@ def _check_consistency(s: Scenario) -> None:
     if run.clock == "nanoseconds" and abs(run.period * 1e9 - round(run.period * 1e9)) > 1e-6:
         raise ScenarioError(src, "run.period", f"{run.period:g} s is not a whole number of nanoseconds "
                             "(run.clock = 'nanoseconds')")
+    # A law that reads a file names it relative to the scenario file (the fuzzy scheduler).
+    resolve = getattr(c, "resolve_scheduler", None)
+    if resolve is not None:
+        try:
+            resolve(src)
+        except InputError as exc:
+            raise ScenarioError(src, "controller.scheduler", str(exc)) from None
     # A law whose keys depend on the control period says so (e.g. the fuzzy schedule_period).
     check = getattr(c, "period_problem", None)
     found = check(run.period) if check is not None else None

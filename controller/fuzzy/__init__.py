@@ -1,16 +1,18 @@
-"""The fuzzy gain scheduler of Table 1 (docs/paper.md §7): the rules as data, the scikit-fuzzy
-reference and the fast evaluator the control law runs.
+"""The fuzzy gain scheduler (docs/paper.md §7): schedulers as data (Table 1 is the default file),
+the scikit-fuzzy reference and the fast evaluator the control law runs.
 
 The scikit-fuzzy reference is imported on first use: importing scikit-fuzzy costs about a
 second, which a control run does not need.
 """
 
 from .fast import FuzzyScheduler, paper_scheduler
-from .rules import OUTPUTS, RULES_CSV, read_rules
+from .rules import OUTPUTS, read_rules
+from .scheduler_file import TABLE1_FILE, SchedulerSpec, load_scheduler, write_scheduler
 
 _REFERENCE = ("paper_control_system", "paper_simulation", "reference_gains")
 
-__all__ = ["FuzzyScheduler", "OUTPUTS", "RULES_CSV", "paper_scheduler", "read_rules", *_REFERENCE]
+__all__ = ["FuzzyScheduler", "OUTPUTS", "SchedulerSpec", "TABLE1_FILE", "load_scheduler",
+           "paper_scheduler", "read_rules", "write_scheduler", *_REFERENCE]
 
 
 def __getattr__(name):

@@ -31,10 +31,36 @@ import math
 import numpy as np
 from numba import njit
 
-from .rules import (INPUT_UNIVERSE, N_SETS, OUTPUT_POINTS, OUTPUT_UNIVERSES, OUTPUTS,
-                    check_points, read_rules)
+from .rules import INPUTS, N_SETS, OUTPUT_POINTS, OUTPUTS, check_points
 
 N_SEG = N_SETS - 1
+# Layout of the `scale` argument: per input (lo, segment width), then per output a block of
+# (lo, segment width, 1.0 if the centres are evenly spaced else 0.0, the 8 centres).
+OUT_BASE = 2 * len(INPUTS)
+OUT_BLOCK = 3 + N_SETS
+
+
+def pack_scale(spec) -> np.ndarray:
+    """The `scale` array of fuzzy_gains for a SchedulerSpec (layout above)."""
+    from .scheduler_file import evenly_spaced
+    values = []
+    for n in INPUTS:
+        lo, hi = spec.inputs[n]
+        values += [lo, (hi - lo) / N_SEG]
+    for n in OUTPUTS:
+        c = spec.centres[n]
+        values += [c[0], (c[-1] - c[0]) / N_SEG, 1.0 if evenly_spaced(c) else 0.0, *c]
+    return np.array(values, dtype=np.float64)
+
+
+def unpack_scale(scale: np.ndarray) -> dict:
+    """pack_scale's array by name: {"e1": (lo, width), ..., "alpha": (lo, width, even, centres)}."""
+    out = {n: (float(scale[2 * i]), float(scale[2 * i + 1])) for i, n in enumerate(INPUTS)}
+    for o, n in enumerate(OUTPUTS):
+        b = OUT_BASE + o * OUT_BLOCK
+        out[n] = (float(scale[b]), float(scale[b + 1]), bool(scale[b + 2]),
+                  tuple(float(v) for v in scale[b + 3:b + 3 + N_SETS]))
+    return out
 
 
 @njit(cache=True, inline="always")
@@ -147,6 +173,8 @@ def _output(o, s1, s2, w0, w1, w2, w3, table, scale, cells):
             lo_k = min(lo_k, k)
             hi_k = max(hi_k, k)
     m = cells[o]
+    base = OUT_BASE + o * OUT_BLOCK
+    even = scale[base + 2] != 0.0
     area = 0.0
     moment = 0.0
     first = max(lo_k - 1, 0)
@@ -155,26 +183,33 @@ def _output(o, s1, s2, w0, w1, w2, w3, table, scale, cells):
         b = _cut(s + 1, k0, k1, k2, k3, w0, w1, w2, w3)
         if a != 0.0 or b != 0.0:
             i0, i1 = _segment_integrals(a, b, m)
-            area += i0
-            moment += s * i0 + i1
+            if even:  # in units of the common width, as the expression below expects
+                area += i0
+                moment += s * i0 + i1
+            else:  # x = c_s + w t on segment s of width w: dx = w dt
+                c = scale[base + 3 + s]
+                w = scale[base + 4 + s] - c
+                area += w * i0
+                moment += w * (c * i0 + w * i1)
         a = b
-    n_out = table.shape[2]
-    return scale[2 + o] + scale[2 + n_out + o] * moment / area
+    if even:
+        return scale[base] + scale[base + 1] * moment / area
+    return moment / area
 
 
 @njit(cache=True)
 def fuzzy_gains(e1, e2, table, scale, out_cells):
     """(alpha, beta, lambda, b1) for errors (e1, e2): Table 1, Mamdani min/max, centroid.
 
-    table: (8, 8, 4) output set per (e1 set, e2 set); scale: [input lo, input segment width,
-    4 output lo, 4 output segment widths]; out_cells: grid cells per output segment (0: exact).
+    table: (8, 8, 4) output set per (e1 set, e2 set); scale: see pack_scale; out_cells: grid
+    cells per output segment (0: exact).
     It runs at every control step of the compiled loop, so it allocates nothing; the outputs are
     one loop rather than four inlined copies, which would compile ten times longer.
     """
     if math.isnan(e1) or math.isnan(e2):  # a diverged run: no gains rather than made-up ones
         return math.nan, math.nan, math.nan, math.nan
     s1, mu1a, mu1b = _memberships(e1, scale[0], scale[1])
-    s2, mu2a, mu2b = _memberships(e2, scale[0], scale[1])
+    s2, mu2a, mu2b = _memberships(e2, scale[2], scale[3])
     # The four rules around (s1, s2): (s1, s2), (s1, s2 + 1), (s1 + 1, s2), (s1 + 1, s2 + 1).
     w0 = min(mu1a, mu2a)
     w1 = min(mu1a, mu2b)
@@ -195,20 +230,23 @@ def fuzzy_gains(e1, e2, table, scale, out_cells):
 
 
 class FuzzyScheduler:
-    """Callable (e1, e2) -> (alpha, beta, lambda, b1), equal to scikit-fuzzy's
-    ControlSystemSimulation of paper_control_system() on the same universes."""
+    """Callable (e1, e2) -> (alpha, beta, lambda, b1) of a SchedulerSpec (default Table 1), equal
+    to scikit-fuzzy's ControlSystemSimulation of the same spec on a universe of `output_points`
+    (controller.fuzzy.reference); output_points=None: the exact continuous centroid."""
 
-    def __init__(self, output_points: int | None = OUTPUT_POINTS, rules=None):
+    def __init__(self, output_points: int | None = OUTPUT_POINTS, rules=None, spec=None):
+        from .scheduler_file import SchedulerSpec
         self.output_points = None if output_points is None else check_points(
             output_points, "output_points")
-        self.table = read_rules() if rules is None else np.ascontiguousarray(rules, np.int64)
-        if self.table.shape != (N_SETS, N_SETS, len(OUTPUTS)):
-            raise ValueError(f"rules must be an (8, 8, 4) array, got {self.table.shape}")
-        lo, hi = INPUT_UNIVERSE
-        self.scale = np.array([lo, (hi - lo) / N_SEG]
-                              + [OUTPUT_UNIVERSES[n][0] for n in OUTPUTS]
-                              + [(OUTPUT_UNIVERSES[n][1] - OUTPUT_UNIVERSES[n][0]) / N_SEG
-                                 for n in OUTPUTS])
+        spec = SchedulerSpec.table1() if spec is None else spec
+        if rules is not None:
+            rules = np.asarray(rules)
+            if rules.shape != (N_SETS, N_SETS, len(OUTPUTS)):
+                raise ValueError(f"rules must be an (8, 8, 4) array, got {rules.shape}")
+            spec = SchedulerSpec(spec.description, spec.inputs, spec.centres, rules)
+        self.spec = spec
+        self.table = np.ascontiguousarray(spec.rules, np.int64)
+        self.scale = pack_scale(spec)
         cells = 0 if output_points is None else (self.output_points - 1) // N_SEG
         self.out_cells = np.full(len(OUTPUTS), cells, dtype=np.int64)
 

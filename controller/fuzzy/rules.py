@@ -1,17 +1,13 @@
-"""Table 1 of the paper as data, and the layout of the fuzzy variables (docs/paper.md §7, §A8).
-
-Both the scikit-fuzzy reference and the fast evaluator are built from what is defined here, so
-they always describe the same system.
+"""The layout of the fuzzy variables (docs/paper.md §7, §A8): names, set counts, Table 1's
+universes and the universe resolution. The schedulers themselves, Table 1 included, are data
+(controller.fuzzy.scheduler_file).
 """
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import numpy as np
-
-RULES_CSV = Path(__file__).with_name("table1_rules.csv")
 
 N_SETS = 8
 INPUTS = ("e1", "e2")
@@ -67,20 +63,9 @@ def check_points(points: int, what: str) -> int:
     return points
 
 
-def read_rules(path: Path | str = RULES_CSV) -> np.ndarray:
-    """Table 1 as an (8, 8, 4) int array: [e1 set, e2 set, output] -> output set, all 0-based,
-    outputs in OUTPUTS order. Every (e1, e2) pair must appear exactly once."""
-    table = np.full((N_SETS, N_SETS, len(OUTPUTS)), -1, dtype=np.int64)
-    with open(path, newline="") as f:
-        for row in csv.DictReader(f):
-            i, j = int(row["e1_set"]) - 1, int(row["e2_set"]) - 1
-            if table[i, j, 0] >= 0:
-                raise ValueError(f"{path}: rule (e1{i + 1}, e2{j + 1}) appears twice")
-            for o, name in enumerate(OUTPUTS):
-                k = int(row[f"{name}_set"])
-                if not 1 <= k <= N_SETS:
-                    raise ValueError(f"{path}: {name}_set {k} is outside 1..{N_SETS}")
-                table[i, j, o] = k - 1
-    if (table < 0).any():
-        raise ValueError(f"{path}: not every (e1, e2) pair has a rule")
-    return table
+def read_rules(path: Path | str | None = None) -> np.ndarray:
+    """The rules of a scheduler file (default Table 1, controller/fuzzy/table1.toml) as an
+    (8, 8, 4) int array: [e1 set, e2 set, output] -> output set, all 0-based, outputs in
+    OUTPUTS order."""
+    from .scheduler_file import TABLE1_FILE, load_scheduler
+    return np.array(load_scheduler(TABLE1_FILE if path is None else path).rules)

@@ -9,9 +9,11 @@ the gains in between. In `continuous()` the gains are functions of the current e
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
+from pydantic import PrivateAttr
 
 from controller.fuzzy.fast import FuzzyScheduler, paper_scheduler
 from controller.schema import Positive
@@ -29,10 +31,33 @@ def _whole_multiple(schedule_period: float, period: float) -> int | None:
 
 
 class FuzzyConfig(AdaptiveTermsConfig):
-    """`[controller] law = "fuzzy"`: the gains come from Table 1 (Figs. 12-15, 18-19)."""
+    """`[controller] law = "fuzzy"`: the gains come from Table 1 (Figs. 12-15, 18-19) or from the
+    scheduler file `scheduler` names."""
 
     law: Literal["fuzzy"] = "fuzzy"
     schedule_period: Positive | None = None   # s; None: every control step
+    # A scheduler file (docs/formats.md), relative to the scenario file; None: Table 1.
+    scheduler: str | None = None
+    _spec = PrivateAttr(default=None)     # the loaded file, set by resolve_scheduler
+    _spec_path = PrivateAttr(default=None)
+
+    def resolve_scheduler(self, source: str) -> None:
+        """Load `scheduler` relative to the scenario file `source` (an InputError naming the
+        scheduler file if it is missing or bad)."""
+        if self.scheduler is None:
+            return
+        from controller.fuzzy.scheduler_file import load_scheduler
+        path = Path(self.scheduler).expanduser()
+        if not path.is_absolute() and not source.startswith("<"):
+            path = Path(source).parent / path
+        self._spec = load_scheduler(path)
+        self._spec_path = path.resolve()
+
+    @property
+    def scheduler_spec(self):
+        """The SchedulerSpec this law runs (Table 1 when no file is named)."""
+        from controller.fuzzy.scheduler_file import SchedulerSpec
+        return self._spec if self._spec is not None else SchedulerSpec.table1()
 
     def period_problem(self, period: float) -> tuple[str, str] | None:
         """(key, problem) when the law cannot run at control period `period` (s)."""
@@ -43,16 +68,22 @@ class FuzzyConfig(AdaptiveTermsConfig):
 
 
 class FuzzyAdaptiveLaw(AdaptiveTerms):
-    """`scheduler`: (e1, e2) -> (alpha, beta, lambda, b1), default Table 1's
-    (controller.fuzzy.paper_scheduler); a FuzzyScheduler runs compiled, any other callable in
-    Python."""
+    """`scheduler`: (e1, e2) -> (alpha, beta, lambda, b1), default the config's scheduler file or
+    Table 1 (controller.fuzzy.paper_scheduler); a FuzzyScheduler runs compiled, any other
+    callable in Python."""
 
     Config = FuzzyConfig
 
     def __init__(self, trajectory, period, config=None, *, scheduler=None, **kw):
         super().__init__(trajectory, period, config, **kw)
         schedule_period = self.config.schedule_period
-        self.scheduler = paper_scheduler() if scheduler is None else scheduler
+        if scheduler is None:
+            spec = self.config._spec
+            if spec is None and self.config.scheduler is not None:  # a config built by hand
+                self.config.resolve_scheduler("<scenario>")
+                spec = self.config._spec
+            scheduler = paper_scheduler() if spec is None else FuzzyScheduler(spec=spec)
+        self.scheduler = scheduler
         if not callable(self.scheduler):
             raise ValueError(f"scheduler must be callable (e1, e2) -> 4 gains, got {scheduler!r}")
         if schedule_period is None:

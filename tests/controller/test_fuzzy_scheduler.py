@@ -6,12 +6,12 @@ import re
 import numpy as np
 import pytest
 
-from controller.fuzzy import RULES_CSV, paper_scheduler, paper_simulation, read_rules, reference_gains
+from controller.fuzzy import TABLE1_FILE, paper_scheduler, paper_simulation, read_rules, reference_gains
 from controller.fuzzy.rules import INPUT_UNIVERSE, OUTPUT_UNIVERSES, OUTPUTS
 
 # Table 1 as the paper prints it (a row per e2 set, two lines each: the (alpha, beta) then the
 # (lambda, b1) sets for e11..e18), typed in from the paper, so that the rule data
-# (controller/fuzzy/table1_rules.csv) is checked against another source than itself.
+# (controller/fuzzy/table1.toml) is checked against another source than itself.
 TABLE_1 = """
 e21 a1 be1 a2 be3 a6 be1 a5 be5 a7 be4 a8 be7 a1 be1 a2 be2
  te1 b11 te3 b15 te2 b15 te5 b18 te4 b18 te3 b14 te1 b13 te4 b15
@@ -63,7 +63,7 @@ def test_rule_table_in_the_project_equals_table_1_of_the_paper():
     assert len(printed) == 64
     for (i, j), sets in printed.items():
         assert rules[i, j].tolist() == sets, f"rule e1{i + 1}, e2{j + 1}"
-    assert read_rules(RULES_CSV).tolist() == rules.tolist()
+    assert read_rules(TABLE1_FILE).tolist() == rules.tolist()
 
 
 def peaks(lo, hi):

@@ -47,6 +47,14 @@ BAD_FILES = {
     "unknown_plant_parameter": (GOOD + "[plant]\nm3 = 1.0\n", "plant.m3", "unknown key"),
     "schedule_period_not_a_multiple": (
         GOOD.replace('"robust"', '"fuzzy"\nschedule_period = 1.5e-3'), "controller.schedule_period", "whole number"),
+    "missing_scheduler_file": (
+        GOOD.replace('"robust"', '"fuzzy"\nscheduler = "no_such_scheduler.toml"'), "controller.scheduler",
+        "no_such_scheduler.toml: file: No such file"),
+    "scheduler_file_that_is_a_scenario": (  # a scenario file is no scheduler file: its first key is refused
+        GOOD.replace('"robust"', f'"fuzzy"\nscheduler = "{Path(__file__).parents[2] / "scenarios" / "fig19.toml"}"'),
+        "controller.scheduler", "fig19.toml: run: unknown key"),
+    "scheduler_of_another_law": (GOOD + 'scheduler = "table1.toml"\n', "controller.scheduler",
+                                 "not used by law 'robust'"),
 }
 
 
