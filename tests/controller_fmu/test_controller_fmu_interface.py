@@ -12,6 +12,7 @@ from fmpy import extract, instantiate_fmu, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
+from controller.controller_fmu import NOT_IN_FMU
 from fmu_src.controller_sources import CONTROLLER_DIR, variables_h
 
 from fmu_loop import CONTROLLER_OUT
@@ -98,6 +99,9 @@ def test_every_key_of_every_law_and_trajectory_kind_is_a_parameter_with_the_pyth
     for section, model in tables:
         for name, field in model.model_fields.items():
             key = f"{section}.{field.alias or name}"
+            if key in NOT_IN_FMU:  # a file, not a number: the FMU holds Table 1 in C
+                assert key not in start, key
+                continue
             if field.is_required() or name in ("law", "kind"):
                 assert any(n == key or n.startswith(key + "[") for n in start), key
                 continue
