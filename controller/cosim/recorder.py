@@ -8,6 +8,7 @@ folder in place, or beside it as ``<out>.interrupted/``.
 
 from __future__ import annotations
 
+import shutil
 import sys
 import time
 
@@ -31,6 +32,9 @@ class RunRecorder:
         try:
             if folder is not None and logs:
                 folder.write_scenario(scenario_text(scenario))
+                scheduler = getattr(scenario.controller, "_spec_path", None)
+                if scheduler is not None:  # what ran, beside the scenario that named it
+                    shutil.copyfile(scheduler, folder.path("scheduler.toml"))
                 self._row_logs = open_row_logs(folder.path("timeseries.csv"), folder.path("run.mcap"), metadata={
                     key: head[key] for key in ("scenario", "description", "fmu_sha256", "package_version")
                 }, separate_process=log_process)

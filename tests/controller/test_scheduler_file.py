@@ -142,6 +142,7 @@ def test_a_scenario_naming_a_scheduler_file_runs_its_gains(tmp_path, fmu2_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["scheduler_sha256"] == hashlib.sha256(
         (tmp_path / "sched" / "moved.toml").read_bytes()).hexdigest()
+    assert (out / "scheduler.toml").read_bytes() == (tmp_path / "sched" / "moved.toml").read_bytes()
     rows = pd.read_csv(out / "timeseries.csv")
     fast = spec.fast()
     gains = np.array([fast(e1, e2) for e1, e2 in zip(rows["e1"], rows["e2"])])
