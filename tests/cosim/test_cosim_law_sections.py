@@ -87,7 +87,7 @@ def test_law_keys_are_the_fields_of_each_law_s_configuration():
     common = {"law", "Lambda", "K", "eps_p", "form", "pi0", "rho"}
     assert LAW_KEYS == {"robust": common,
                         "adaptive": common | {"eps_d", "friction_gain", "alpha", "beta", "lambda", "b1"},
-                        "fuzzy": common | {"eps_d", "friction_gain", "schedule_period"}}
+                        "fuzzy": common | {"eps_d", "friction_gain", "schedule_period", "scheduler"}}
 
 
 def test_a_trajectory_table_without_kind_is_the_paper_s_cosine():
