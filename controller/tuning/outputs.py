@@ -1,0 +1,105 @@
+"""What ``tune-fuzzy`` leaves in its output folder besides the journal (docs/formats.md,
+"The results of a tuning run"): ``best_scheduler.toml``, ``history.parquet`` and
+``summary.json``, each rebuilt from the journal and written aside, then renamed in."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import time
+from pathlib import Path
+
+import pandas as pd
+
+from controller import __version__
+from controller.sweep.store import write_atomically
+
+BEST = "best_scheduler.toml"
+HISTORY = "history.parquet"
+SUMMARY = "summary.json"
+
+
+def spec_of(record: dict, parametrisation):
+    """The scheduler an evaluation ran: the start itself for evaluation 0, else its vector's."""
+    if record["evaluation"] == 0:
+        return parametrisation.start
+    return parametrisation.spec(record["x"], description=f"tune-fuzzy evaluation {record['evaluation']}")
+
+
+def best_record(records: dict[int, dict]) -> dict | None:
+    """The lowest total score; the earliest evaluation among equals."""
+    if not records:
+        return None
+    return min(records.values(), key=lambda r: (r["total"], r["evaluation"]))
+
+
+def history_table(records: dict[int, dict], parametrisation, scenario_names) -> pd.DataFrame:
+    """One row per evaluation, in evaluation order: number, batch, the varied parameters by
+    name, each scenario's score, status and reason, the total, wall time, workers."""
+    rows = []
+    for n in sorted(records):
+        r = records[n]
+        row = {"evaluation": n, "batch": r["batch"]}
+        row.update(parametrisation.parameters(spec_of(r, parametrisation)))
+        for name in scenario_names:
+            row[f"score.{name}"] = r["scores"][name]
+            row[f"status.{name}"] = r["statuses"][name]
+            row[f"reason.{name}"] = r["reasons"][name]
+        row.update({"total": r["total"], "wall_time_s": r["wall_time_s"], "worker": r["worker"],
+                    "finished_at": r["finished_at"]})
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def write_best(out_dir: Path, record: dict, parametrisation, stem: str) -> None:
+    from controller.fuzzy.scheduler_file import write_scheduler
+
+    spec = spec_of(record, parametrisation)
+    spec = type(spec)(description=f"{stem}: the best of tune-fuzzy's evaluations (evaluation "
+                                  f"{record['evaluation']}, score {record['total']:.6g})",
+                      inputs=spec.inputs, centres=spec.centres, rules=spec.rules)
+    write_scheduler(spec, out_dir / BEST)
+
+
+def write_outputs(out_dir: Path, tuning, parametrisation, records: dict[int, dict], *,
+                  budget: int, batch: int, status: str, wall_time_s: float, sigma: float | None) -> dict:
+    """history.parquet, best_scheduler.toml and summary.json from the journal's records."""
+    names = [s.name for s in tuning.scenarios]
+    table = history_table(records, parametrisation, names)
+    if len(table):
+        write_atomically(out_dir / HISTORY, lambda p: table.to_parquet(p, index=False))
+    best = best_record(records)
+    if best is not None:
+        write_best(out_dir, best, parametrisation, tuning.stem)
+    start = records.get(0)
+    opt = tuning.file.optimiser
+    summary = {
+        "tuning_file": str(tuning.source),
+        "tuning_sha256": hashlib.sha256(tuning.text.encode("utf-8")).hexdigest(),
+        "problem_sha256": tuning.problem_sha256,
+        "status": status,
+        "evaluations": len(records),
+        "budget": budget,
+        "batch": batch,
+        "dimension": parametrisation.dimension,
+        "scenarios": {s.name: {"file": s.source, "weight": s.weight} for s in tuning.scenarios},
+        "objective": tuning.file.objective.model_dump(),
+        "start": None if start is None else {"score": start["total"], "scores": start["scores"]},
+        "best": None if best is None else {"evaluation": best["evaluation"], "batch": best["batch"],
+                                           "score": best["total"], "scores": best["scores"], "file": BEST},
+        "improvement": (start["total"] / best["total"]
+                        if start and best and best["total"] > 0 else None),
+        "optimiser": {"name": opt.name, "seed": opt.seed, "sigma0": opt.sigma0,
+                      "sigma": None if sigma is None or not math.isfinite(sigma) else sigma},
+        "wall_time_s": wall_time_s,
+        "evaluation_time_s": sum(r["wall_time_s"] for r in records.values()
+                                 if math.isfinite(r["wall_time_s"])),
+        "package_version": __version__,
+        "written_at": time.time(),
+        "tuning_text": tuning.text,
+    }
+    text = json.dumps(summary, indent=2, allow_nan=False) + "\n"
+    write_atomically(out_dir / SUMMARY, lambda p: p.write_text(text))
+    return summary
+
