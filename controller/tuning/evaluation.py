@@ -51,12 +51,12 @@ class _FmuPoint:
         return int(self.scenario["run"]["fmi"])
 
 
-def fmus_of(scenarios, source) -> dict[int, tuple[bytes, str, str]]:
+def fmus_of(scenarios, source, fmu_path=None) -> dict[int, tuple[bytes, str, str]]:
     """The plant FMU of each FMI version the scenarios use, built or read and started once here
     (a bad FMU is one line before anything runs)."""
     from controller.sweep.fmus import fmus_for
 
-    return fmus_for([_FmuPoint(i, s.scenario) for i, s in enumerate(scenarios)], source)
+    return fmus_for([_FmuPoint(i, s.scenario) for i, s in enumerate(scenarios)], source, fmu_path)
 
 
 class Evaluator:

@@ -129,11 +129,16 @@ def _centres(u: np.ndarray, lo: float, hi: float) -> tuple[float, ...]:
 
 
 def _weights_of(centres, lo: float, hi: float) -> np.ndarray:
-    """u of the 9 weights that give ``centres`` in [lo, hi] (inner weights scaled so that their
-    geometric mean is one unit)."""
+    """u of the 9 weights that give ``centres`` in [lo, hi]. The weights are known up to a
+    common unit: the geometric mean of the inner gaps, moved where every weight fits its box
+    when some unit lets them (so that any vector's centres encode back to them)."""
     c = np.clip(np.asarray(centres, dtype=float), lo, hi)
     inner = np.maximum(np.diff(c), 1e-12 * (hi - lo))
+    ends = max(c[0] - lo, hi - c[-1])
     unit = math.exp(float(np.mean(np.log(inner))))
+    least, most = max(inner.max() / 10.0, ends / END_WEIGHT), inner.min() * 10.0
+    if least <= most:
+        unit = min(max(unit, least), most)
     u = np.empty(N_SETS + 1)
     u[1:-1] = (np.log10(inner / unit) + 1.0) / 2.0
     u[0] = (c[0] - lo) / unit / END_WEIGHT

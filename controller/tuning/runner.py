@@ -52,10 +52,11 @@ def start_scheduler(tuning: TuningSpec):
 
 def tune(tuning: TuningSpec | str | Path, out_dir: str | Path | None = None, *,
          scheduler: str | None = None, workers: int | None = None,
-         progress: bool | None = None) -> TuneOutcome:
+         fmu_path: str | Path | None = None, progress: bool | None = None) -> TuneOutcome:
     """Run (or go on with) the tuning of ``tuning`` into ``out_dir`` (default
     ``results/tune-<stem>/``), on the Dask cluster at ``scheduler`` or a local one of
-    ``workers`` processes (:func:`controller.sweep.cluster.sweep_client`). Raises InputError
+    ``workers`` processes (:func:`controller.sweep.cluster.sweep_client`). ``fmu_path``: the
+    plant FMU (default: built when stale, as run-sweep does). Raises InputError
     for a bad tuning file, FMU or folder before anything is written."""
     from controller.sweep.cluster import sweep_client
     from controller.tuning.evaluation import Evaluator, fmus_of
@@ -69,7 +70,7 @@ def tune(tuning: TuningSpec | str | Path, out_dir: str | Path | None = None, *,
         batch = optimiser.batch
         batches = math.ceil((tuning.file.budget.evaluations - 1) / batch)
         out = Path(out_dir) if out_dir is not None else default_out_dir(tuning)
-        fmus = fmus_of(tuning.scenarios, tuning.source)
+        fmus = fmus_of(tuning.scenarios, tuning.source, fmu_path)
         outcome = TuneOutcome(out, 1 + batches * batch)
         weights = {s.name: s.weight for s in tuning.scenarios}
         objective = tuning.file.objective
@@ -88,6 +89,11 @@ def tune(tuning: TuningSpec | str | Path, out_dir: str | Path | None = None, *,
 
                 def done(n: int, results: dict[str, dict]) -> None:
                     b, x = by_number[n]
+                    if n == 0:  # a start that cannot run at all is a setup problem, not a score
+                        for name, r in results.items():
+                            if r["status"] == "failed":
+                                raise InputError(tuning.source, "start.scheduler",
+                                                 f"the start failed on scenario {name!r}: {r['reason']}")
                     scores = {name: scenario_score(objective, r["status"], r["summary"])
                               for name, r in results.items()}
                     times = [r["task_time_s"] for r in results.values()]
@@ -146,8 +152,9 @@ def tune(tuning: TuningSpec | str | Path, out_dir: str | Path | None = None, *,
             finally:
                 bar.close()
                 with stop.deferred():  # a second signal waits for the outputs
-                    _write(journal, "interrupted" if outcome.interrupted else
-                           ("complete" if len(journal.records) >= outcome.budget else "running"))
+                    if journal.records:
+                        _write(journal, "interrupted" if outcome.interrupted else
+                               ("complete" if len(journal.records) >= outcome.budget else "running"))
                 outcome.evaluations = len(journal.records)
     return outcome
 

@@ -150,7 +150,7 @@ def load_tuning_file(path: str | Path) -> TuningSpec:
         file = TuningFile.model_validate(raw)
     except ValidationError as exc:
         error = exc.errors()[0]
-        loc = tuple(p for p in error["loc"] if p not in ("function-after",))
+        loc = tuple(p for p in error["loc"] if p not in ("function-after", "[key]"))
         raise InputError(path, dotted(loc), problem(error)) from None
     scenarios = tuple(_resolve(path, i, entry, file.objective.metric)
                       for i, entry in enumerate(file.scenarios))
