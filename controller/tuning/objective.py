@@ -38,6 +38,8 @@ def combine(objective, scores: dict[str, float], weights: dict[str, float]) -> f
     """``geometric_mean``: exp(sum w log s / sum w), a weighted sum of logs that keeps the
     metric's unit, so a scenario with errors ten times smaller counts as much; ``worst``: the
     largest w s."""
+    if len(scores) == 1 and objective.combine == "geometric_mean":
+        return next(iter(scores.values()))  # exactly, not through exp(log(s))
     if objective.combine == "worst":
         return max(weights[name] * s for name, s in scores.items())
     total = sum(weights[name] for name in scores)

@@ -73,7 +73,7 @@ def test_a_tiny_run_improves_on_its_start(tiny_run, fmu2_path):
     # the start (Table 1) through run-scenario, without the tuner
     start = run_scenario(override(load_scenario(FIG13), {"run.duration": DURATION}), None,
                          fmu_path=fmu2_path, logs=False)
-    assert summary["start"]["score"] == max_abs_e(start)
+    assert summary["start"]["scores"]["fig13"] == max_abs_e(start)
     assert summary["best"]["score"] < max_abs_e(start)
 
 
@@ -102,7 +102,7 @@ def test_the_best_scheduler_file_reproduces_its_recorded_score_through_run_scena
     scenario.write_text(text)
     out = folder / "best-run"
     assert run_scenario_main([str(scenario), "--out", str(out), "--fmu", str(fmu2_path), "--quiet"]) == 0
-    assert max_abs_e(json.loads((out / "summary.json").read_text())) == summary["best"]["score"]
+    assert max_abs_e(json.loads((out / "summary.json").read_text())) == summary["best"]["scores"]["fig13"]
 
 
 def _journal_evaluations(out: Path) -> list[int]:
