@@ -4,9 +4,11 @@ tuning problem (fig13.toml as committed: 10 s, 1e5 control steps per evaluation)
     python benchmarks/bench_tuning.py [--repeats 3] [--batches 3] [--batch 16] [--fmu PATH]
 
 Each repeat, for 1 and then 2 workers, runs ``controller.tuning.runner.tune`` into a fresh
-folder on a fresh local cluster, with the committed tuning file's search space
-(scenarios/tuned/fig13_fig19.tune.toml) on Fig. 13 alone, and the same seed, so every repeat
-evaluates the same candidates. Two rates: the steady one, evaluations finished after the
+folder on a fresh local cluster, with the committed tuning file (scenarios/tuned/
+fig13_fig19.tune.toml) on Fig. 13 alone and the same seed, so every repeat evaluates the same
+candidates; its search space is cut to the input scales within [0.5, 1], where no candidate
+diverges, so every evaluation runs all 1e5 steps (a diverging candidate stops early and costs
+less). Two rates: the steady one, evaluations finished after the
 first over the time between the first and the last (from the journal's ``finished_at``), and
 the whole command's, evaluations over the time of the call (cluster start, FMU start and
 shipping included). Also the evaluations' own run time (``wall_time_s``). Medians over the
@@ -34,6 +36,7 @@ def _tuning_file(folder: Path, batches: int, batch: int) -> Path:
     raw = tomllib.loads(TUNE.read_text())
     raw["scenarios"] = [{"file": str(REPO / "scenarios" / "fig13.toml")}]
     raw["budget"] = {"evaluations": 1 + batches * batch, "batch": batch}
+    raw["vary"] = {"input_scale": {"e1": [0.5, 1.0], "e2": [0.5, 1.0]}}
     path = folder / "bench.tune.toml"
     path.write_text(tomli_w.dumps(raw))
     return path
@@ -48,6 +51,8 @@ def _one(tuning: Path, out: Path, workers: int, fmu: str | None) -> dict:
     lines = (out / "journal.jsonl").read_text().splitlines()[1:]
     records = sorted((json.loads(line) for line in lines), key=lambda r: r["finished_at"])
     span = records[-1]["finished_at"] - records[0]["finished_at"]
+    if any(r["statuses"]["fig13"] != "ok" for r in records):
+        raise SystemExit("a candidate did not run to the end: the rates would not be of full runs")
     return {"steady": (len(records) - 1) / span, "whole": outcome.ran / wall,
             "own_s": statistics.median(r["wall_time_s"] for r in records)}
 
