@@ -122,8 +122,9 @@ class TuningSpec:
 
     @property
     def problem_sha256(self) -> str:
-        """What the results of a journal depend on: the tuning file and its resolved scenarios."""
-        blob = json.dumps({"tuning": self.file.model_dump(mode="json"),
+        """What the results of a journal depend on: the tuning file and its resolved scenarios,
+        except the number of evaluations (a larger one goes on where a finished run stopped)."""
+        blob = json.dumps({"tuning": self.file.model_dump(mode="json", exclude={"budget": {"evaluations"}}),
                            "scenarios": [[s.name, s.weight, s.scenario] for s in self.scenarios],
                            "start": self.start_path and self.start_path.read_text()},
                           sort_keys=True, separators=(",", ":"))

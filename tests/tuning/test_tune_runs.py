@@ -164,3 +164,24 @@ def test_sigint_writes_the_outputs_and_exits_130(tmp_path, fmu2_path):
     history = pd.read_parquet(out / "history.parquet")
     assert list(history["evaluation"]) == sorted(_journal_evaluations(out))
     assert (out / "best_scheduler.toml").is_file()
+
+
+def test_a_larger_budget_goes_on_where_a_finished_run_stopped_and_another_problem_is_refused(
+        tiny_run, tmp_path, fmu2_path):
+    import shutil
+
+    from controller.errors import InputError
+
+    folder, _ = tiny_run
+    out = tmp_path / "out"
+    shutil.copytree(folder / "out", out)
+    before = _journal_evaluations(out)
+    longer = tmp_path / "longer"
+    longer.mkdir()
+    more = tune(tuning_file(longer, batches=4), out, workers=1, fmu_path=fmu2_path, progress=False)
+    after = _journal_evaluations(out)
+    assert more.ran == 4 and after[:13] == before and sorted(after[13:]) == [13, 14, 15, 16]
+    other = tuning_file(longer, batches=4).read_text().replace("seed = 3", "seed = 4")
+    (longer / "tiny.tune.toml").write_text(other)
+    with pytest.raises(InputError, match="another tuning problem"):
+        tune(longer / "tiny.tune.toml", out, workers=1, fmu_path=fmu2_path, progress=False)
