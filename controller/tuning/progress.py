@@ -24,7 +24,8 @@ class TuneProgress:
 
     def best(self, record: dict | None) -> None:
         if self.bar is not None and record is not None:
-            self.bar.set_postfix(best=f"{record['total']:.4g}", at=record["evaluation"], refresh=False)
+            self.bar.set_postfix({"best": f"{record['total']:.4g}", "of evaluation": record["evaluation"]},
+                                refresh=False)
 
     def advance(self, best: dict | None) -> None:
         if self._t0 is None:
