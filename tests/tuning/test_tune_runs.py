@@ -151,14 +151,15 @@ def test_a_killed_run_goes_on_from_its_journal_without_repeating_an_evaluation(t
     pd.testing.assert_frame_equal(got, want)
 
 
-def test_sigint_writes_the_outputs_and_exits_130(tmp_path, fmu2_path):
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_writes_the_outputs_and_exits_128_plus_its_number(tmp_path, fmu2_path, signum):
     tuning = tuning_file(tmp_path, batches=20)
     out = tmp_path / "out"
     proc = _start(tuning, out, fmu2_path)
     _wait_for(out, proc, 3)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(signum)
     _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 130, err
+    assert proc.returncode == 128 + signum, err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted"
     history = pd.read_parquet(out / "history.parquet")
