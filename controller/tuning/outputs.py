@@ -34,22 +34,34 @@ def best_record(records: dict[int, dict]) -> dict | None:
     return min(records.values(), key=lambda r: (r["total"], r["evaluation"]))
 
 
-def history_table(records: dict[int, dict], parametrisation, scenario_names) -> pd.DataFrame:
-    """One row per evaluation, in evaluation order: number, batch, the varied parameters by
-    name, each scenario's score, status and reason, the total, wall time, workers."""
-    rows = []
-    for n in sorted(records):
-        r = records[n]
-        row = {"evaluation": n, "batch": r["batch"]}
-        row.update(parametrisation.parameters(spec_of(r, parametrisation)))
-        for name in scenario_names:
+class History:
+    """The history's rows, one per evaluation, kept between rewrites: a row never changes once
+    its evaluation is journaled, and decoding thousands of vectors again every few seconds
+    would take the client's time from the runs."""
+
+    def __init__(self, parametrisation, scenario_names):
+        self.parametrisation = parametrisation
+        self.names = list(scenario_names)
+        self._rows: dict[int, dict] = {}
+
+    def row(self, r: dict) -> dict:
+        row = {"evaluation": r["evaluation"], "batch": r["batch"]}
+        row.update(self.parametrisation.parameters(spec_of(r, self.parametrisation)))
+        for name in self.names:
             row[f"score.{name}"] = r["scores"][name]
             row[f"status.{name}"] = r["statuses"][name]
             row[f"reason.{name}"] = r["reasons"][name]
         row.update({"total": r["total"], "wall_time_s": r["wall_time_s"], "worker": r["worker"],
                     "finished_at": r["finished_at"]})
-        rows.append(row)
-    return pd.DataFrame(rows)
+        return row
+
+    def table(self, records: dict[int, dict]) -> pd.DataFrame:
+        """One row per evaluation, in evaluation order: number, batch, the varied parameters by
+        name, each scenario's score, status and reason, the total, wall time, workers."""
+        for n, r in records.items():
+            if n not in self._rows:
+                self._rows[n] = self.row(r)
+        return pd.DataFrame([self._rows[n] for n in sorted(records)])
 
 
 def write_best(out_dir: Path, record: dict, parametrisation, stem: str) -> None:
@@ -62,11 +74,10 @@ def write_best(out_dir: Path, record: dict, parametrisation, stem: str) -> None:
     write_scheduler(spec, out_dir / BEST)
 
 
-def write_outputs(out_dir: Path, tuning, parametrisation, records: dict[int, dict], *,
+def write_outputs(out_dir: Path, tuning, parametrisation, records: dict[int, dict], history: History, *,
                   budget: int, batch: int, status: str, wall_time_s: float, sigma: float | None) -> dict:
     """history.parquet, best_scheduler.toml and summary.json from the journal's records."""
-    names = [s.name for s in tuning.scenarios]
-    table = history_table(records, parametrisation, names)
+    table = history.table(records)
     if len(table):
         write_atomically(out_dir / HISTORY, lambda p: table.to_parquet(p, index=False))
     best = best_record(records)

@@ -21,7 +21,7 @@ from controller.sweep.stopping import StopOnSignals
 from controller.tuning.journal import Journal
 from controller.tuning.objective import combine, scenario_score
 from controller.tuning.optimiser import make_optimiser
-from controller.tuning.outputs import best_record, write_best, write_outputs
+from controller.tuning.outputs import History, best_record, write_best, write_outputs
 from controller.tuning.parametrisation import Parametrisation
 from controller.tuning.progress import TuneProgress
 from controller.tuning.spec import TuningSpec, load_tuning_file
@@ -78,7 +78,9 @@ def tune(tuning: TuningSpec | str | Path, out_dir: str | Path | None = None, *,
             bar = TuneProgress(outcome.budget, len(journal.records), progress)
             bar.best(best_record(journal.records))
             evaluator = None
-            state = {"best": best_record(journal.records), "written": time.monotonic()}
+            history = History(par, [s.name for s in tuning.scenarios])
+            state = {"best": best_record(journal.records), "written": time.monotonic(),
+                     "every": OUTPUTS_EVERY_S}
 
             def run(candidates: list[tuple[int, int, list[float], object]]) -> None:
                 nonlocal evaluator
@@ -115,13 +117,16 @@ def tune(tuning: TuningSpec | str | Path, out_dir: str | Path | None = None, *,
                     bar.advance(state["best"])
 
                 evaluator.evaluate([(n, spec) for n, _, _, spec in candidates], done)
-                if time.monotonic() - state["written"] > OUTPUTS_EVERY_S:
+                now = time.monotonic()
+                if now - state["written"] > state["every"]:
                     with stop.deferred():
                         _write(journal, "running")
                     state["written"] = time.monotonic()
+                    # a long history takes long to write: keep that under ~5 % of the client's time
+                    state["every"] = max(OUTPUTS_EVERY_S, 20 * (state["written"] - now))
 
             def _write(journal, status):
-                outcome.summary = write_outputs(out, tuning, par, journal.records, budget=outcome.budget,
+                outcome.summary = write_outputs(out, tuning, par, journal.records, history, budget=outcome.budget,
                                                 batch=batch, status=status,
                                                 wall_time_s=time.monotonic() - began, sigma=optimiser.sigma)
 
