@@ -121,3 +121,17 @@ def test_help_lists_the_exit_codes_and_version_answers(capsys):
     with pytest.raises(SystemExit):
         main(["--version"])
     assert capsys.readouterr().out.startswith("tune-fuzzy ")
+
+
+def test_the_committed_tuning_file_tunes_on_figs_13_and_19_as_committed():
+    from controller.cosim.scenario import load_scenario
+
+    spec = load_tuning_file(REPO / "scenarios" / "tuned" / "fig13_fig19.tune.toml")
+    assert [s.name for s in spec.scenarios] == ["fig13", "fig19"]
+    for s in spec.scenarios:
+        committed = load_scenario(REPO / "scenarios" / f"{s.name}.toml").to_dict()
+        assert s.scenario == committed
+        assert s.scenario["run"]["period"] == 1e-4 and s.scenario["run"]["duration"] == 10.0
+    assert spec.file.objective.metric == "max_abs_e" and spec.file.objective.combine == "geometric_mean"
+    assert set(spec.file.vary.centres) == {"alpha", "beta", "lambda", "b1"}
+    assert spec.file.vary.consequents == ["alpha", "beta", "lambda", "b1"]
