@@ -130,6 +130,7 @@ def test_the_committed_tuning_file_tunes_on_figs_13_and_19_as_committed():
     assert [s.name for s in spec.scenarios] == ["fig13", "fig19"]
     for s in spec.scenarios:
         committed = load_scenario(REPO / "scenarios" / f"{s.name}.toml").to_dict()
+        committed["controller"].pop("scheduler", None)  # each candidate's own
         assert s.scenario == committed
         assert s.scenario["run"]["period"] == 1e-4 and s.scenario["run"]["duration"] == 10.0
     assert spec.file.objective.metric == "max_abs_e" and spec.file.objective.combine == "geometric_mean"
