@@ -141,8 +141,8 @@ def _relative(value):
 
 
 def read_evaluation(path: Path | None = None) -> pd.DataFrame:
-    """The committed table, floats read back exactly."""
-    return pd.read_csv(path or evaluation_file(), float_precision="round_trip", keep_default_na=False,
+    """The committed table (pandas reads the shortest repr of a float back to the same float)."""
+    return pd.read_csv(path or evaluation_file(), keep_default_na=False,
                        dtype={"set": str, "status": str})
 
 
