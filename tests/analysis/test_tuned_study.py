@@ -40,7 +40,7 @@ def test_the_committed_study_runs_give_the_committed_numbers_bit_for_bit(committ
         assert summary["status"] == row["status"], (run.case, run.controller)
         assert (summary["max_abs_e1"], summary["max_abs_e2"]) == (row["max_abs_e1"], row["max_abs_e2"]), \
             (run.case, run.controller)
-        assert row["max_abs_e"] == max(row["max_abs_e1"], row["max_abs_e2"])
+        assert row["max_abs_e"] == (max(row["max_abs_e1"], row["max_abs_e2"]) if row["status"] == "ok" else np.inf)
 
 
 def test_the_held_back_cases_are_not_what_the_tuner_tunes_on():
@@ -53,6 +53,15 @@ def test_the_held_back_cases_are_not_what_the_tuner_tunes_on():
         held.pop("description")
         for t in tuning:
             assert held != {k: v for k, v in t.items() if k != "description"}, name
+
+
+def test_the_tuned_scenarios_use_the_committed_scheduler_and_otherwise_their_figure():
+    for case in study.TUNING_CASES:
+        tuned = load_scenario(study.tuning_case_file(case, "tuned")).to_dict()
+        figure = load_scenario(study.tuning_case_file(case, "Table 1")).to_dict()
+        assert (study.tuned_dir() / tuned["controller"].pop("scheduler")).resolve() == study.scheduler_file()
+        assert {k: v for k, v in tuned.items() if k != "description"} == \
+               {k: v for k, v in figure.items() if k != "description"}
 
 
 def test_the_best_fixed_set_is_the_best_of_the_committed_sweep_scores(committed):
