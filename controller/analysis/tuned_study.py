@@ -134,7 +134,7 @@ def evaluate(runs: list[StudyRun] | None = None, *, extra: dict | None = None, f
 
 
 def _relative(value):
-    """A path inside the project as a repository-relative one (the table must not name /work/...)."""
+    """A path inside the project as a repository-relative one (the table names no absolute path)."""
     if isinstance(value, str) and value.startswith(str(project_root())):
         return Path(value).relative_to(project_root()).as_posix()
     return value
