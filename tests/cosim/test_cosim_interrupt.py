@@ -17,8 +17,9 @@ from cosim_helpers import RUN_SCENARIO, read_csv, read_mcap, read_mcap_unfinishe
 
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
 def test_killed_run_keeps_every_message_and_the_previous_result(signum, scenario_copy, fmu2_path, tmp_path):
-    # Fig. 8 at 100 kHz: a million steps, long enough to be killed midway.
-    path = scenario_copy("fig8", {"run.log_every": 10})
+    # Fig. 8 at 100 kHz for 100 s: ten million steps (about 4 s with the compiled loop and its
+    # logs), long enough to be killed midway and not just after the run, in the process's exit.
+    path = scenario_copy("fig8", {"run.log_every": 10, "run.duration": 100.0})
     out = tmp_path / "results" / "fig8"
     out.mkdir(parents=True)
     (out / "summary.json").write_text('{"status": "ok", "earlier": true}\n')
@@ -50,7 +51,7 @@ def test_killed_run_keeps_every_message_and_the_previous_result(signum, scenario
     assert sorted(p.name for p in out.parent.iterdir()) == ["fig8", "fig8.interrupted"]
     summary = read_summary(done)
     assert summary["status"] == "interrupted" and signal.Signals(signum).name in summary["reason"]
-    assert 0 < summary["steps"] < 1_000_000
+    assert 0 < summary["steps"] < 10_000_000
 
     after = read_mcap(done / "run.mcap")  # make_reader: the file was finished
     df = read_csv(done)
@@ -67,7 +68,7 @@ def test_hard_killed_master_still_leaves_a_finished_mcap(scenario_copy, fmu2_pat
     # it has (the rows still in the master's memory are lost; no summary is written).
     from mcap.reader import make_reader
 
-    path = scenario_copy("fig8", {"run.log_every": 10})
+    path = scenario_copy("fig8", {"run.log_every": 10, "run.duration": 100.0})  # as above
     out = tmp_path / "results" / "fig8"
     private_tmp = tmp_path / "tmp"  # the killed master cannot remove its unzipped FMU
     private_tmp.mkdir()
