@@ -1,8 +1,11 @@
-"""What every command line of the package shares: ``--version`` and the exit codes in ``--help``."""
+"""What every command line of the package shares: ``--version`` and the exit codes in ``--help``;
+options given at most once; the Dask options and the exit status of a stop by signal, shared by
+the commands that run on Dask (run-sweep, tune-fuzzy)."""
 
 from __future__ import annotations
 
 import argparse
+import signal
 
 from controller import __version__
 
@@ -14,3 +17,37 @@ def command_parser(prog: str, description: str, exit_codes: dict[int, str]) -> a
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     return parser
+
+
+class Once(argparse.Action):
+    """A value given at most once: argparse would silently keep the last of two."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        if getattr(namespace, self.dest) is not None:
+            parser.error(f"argument {option_string}: given twice (it may be given once)")
+        setattr(namespace, self.dest, values)
+
+
+def positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError("must be a positive integer")
+    return value
+
+
+def add_dask_options(parser: argparse.ArgumentParser) -> None:
+    """``--scheduler ADDRESS`` and ``--workers N``, as every command on Dask takes them."""
+    parser.add_argument("--scheduler", action=Once, metavar="ADDRESS",
+                        help="address of a running Dask scheduler, e.g. tcp://host:8786 "
+                             "(default: $DASK_SCHEDULER_ADDRESS, else a local cluster)")
+    parser.add_argument("--workers", action=Once, type=positive_int, metavar="N",
+                        help="local cluster: N worker processes (default: one per core); "
+                             "with a scheduler: wait until N workers have joined")
+
+
+def stopped_status(signum: int | None) -> int:
+    """The exit status of a command stopped by `signum` (SIGINT when not known)."""
+    return 128 + (signum or signal.SIGINT)

@@ -15,7 +15,7 @@ import sys
 import traceback
 from concurrent.futures import CancelledError
 
-from controller.cli_common import command_parser
+from controller.cli_common import Once, add_dask_options, command_parser, stopped_status
 from controller.sweep.spec import SweepError, load_sweep_file
 from controller.sweep.stopping import StopOnSignals
 from controller.sweep.store import StoreBusy
@@ -42,25 +42,6 @@ def _parse_logs(text: str) -> tuple[int, ...] | str:
     return indexes
 
 
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError("must be a positive integer")
-    return value
-
-
-class _Once(argparse.Action):
-    """A value given at most once: argparse would silently keep the last of two."""
-
-    def __call__(self, parser, namespace, values, option_string=None):
-        if getattr(namespace, self.dest) is not None:
-            parser.error(f"argument {option_string}: given twice (it may be given once)")
-        setattr(namespace, self.dest, values)
-
-
 class _AddLogs(argparse.Action):
     """``--logs`` may be repeated: the points add up (``all`` wins)."""
 
@@ -80,14 +61,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--logs, whose points add up.",
         EXIT_CODES)
     parser.add_argument("sweep", help="sweep file (TOML), e.g. scenarios/sweeps/smoke.toml")
-    parser.add_argument("--out", action=_Once, metavar="DIR", help="results folder (default: results/<sweep file stem>/)")
-    parser.add_argument("--scheduler", action=_Once, metavar="ADDRESS",
-                        help="address of a running Dask scheduler, e.g. tcp://host:8786 "
-                             "(default: $DASK_SCHEDULER_ADDRESS, else a local cluster)")
-    parser.add_argument("--workers", action=_Once, type=_positive, metavar="N",
-                        help="local cluster: N worker processes (default: one per core); "
-                             "with a scheduler: wait until N workers have joined")
-    parser.add_argument("--fmu", action=_Once, metavar="PATH",
+    parser.add_argument("--out", action=Once, metavar="DIR", help="results folder (default: results/<sweep file stem>/)")
+    add_dask_options(parser)
+    parser.add_argument("--fmu", action=Once, metavar="PATH",
                         help="the plant FMU to use (default: build/fmi<N>/TwoLinkArm.fmu, built when "
                              "stale); it is started once before any point runs")
     parser.add_argument("--logs", action=_AddLogs, type=_parse_logs, metavar="all|I,J,...",
@@ -97,10 +73,6 @@ def build_parser() -> argparse.ArgumentParser:
                         help="run again the points whose result is 'failed'")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
-
-
-def _stopped_status(signum: int | None) -> int:
-    return 128 + (signum or signal.SIGINT)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -127,7 +99,7 @@ def main(argv: list[str] | None = None) -> int:
               "the points done are kept: run again to finish".replace("\n", " "), file=sys.stderr)
         return 1
     except KeyboardInterrupt as stopped:  # before the points ran, or while the tables were written
-        status = _stopped_status(getattr(stopped, "signum", None))
+        status = stopped_status(getattr(stopped, "signum", None))
         print(f"run-sweep: {args.sweep}: stopped by {signal.Signals(status - 128).name}; "
               "the points done are in the journal", file=sys.stderr)
         return status
@@ -147,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
               + (f" ({earlier} in an earlier run, not run again)" if earlier else "")
               + ": their reasons are in sweep.csv, and --retry-failed runs them again", file=sys.stderr)
     if outcome.interrupted:
-        return _stopped_status(outcome.signum)
+        return stopped_status(outcome.signum)
     return 1 if outcome.failed_rows else 0
 
 

@@ -8,9 +8,8 @@ import sys
 import traceback
 from concurrent.futures import CancelledError
 
-from controller.cli_common import command_parser
+from controller.cli_common import Once, add_dask_options, command_parser, stopped_status
 from controller.errors import InputError
-from controller.sweep.cli import _Once, _positive, _stopped_status
 from controller.sweep.stopping import StopOnSignals
 
 EXIT_CODES = {
@@ -31,13 +30,8 @@ def build_parser():
         "by default). Run again with the same --out to go on from its journal.",
         EXIT_CODES)
     parser.add_argument("tuning", metavar="TUNE.toml", help="tuning file, e.g. scenarios/tuned/fig13_fig19.tune.toml")
-    parser.add_argument("--scheduler", action=_Once, metavar="ADDRESS",
-                        help="address of a running Dask scheduler, e.g. tcp://host:8786 "
-                             "(default: $DASK_SCHEDULER_ADDRESS, else a local cluster)")
-    parser.add_argument("--workers", action=_Once, type=_positive, metavar="N",
-                        help="local cluster: N worker processes (default: one per core); "
-                             "with a scheduler: wait until N workers have joined")
-    parser.add_argument("--out", action=_Once, metavar="DIR",
+    add_dask_options(parser)
+    parser.add_argument("--out", action=Once, metavar="DIR",
                         help="output folder (default: results/tune-<tuning file stem>/)")
     return parser
 
@@ -63,7 +57,7 @@ def main(argv: list[str] | None = None, *, fmu_path=None) -> int:
               "done are in the journal: run again to go on".replace("\n", " "), file=sys.stderr)
         return 1
     except KeyboardInterrupt as stopped:
-        status = _stopped_status(getattr(stopped, "signum", None))
+        status = stopped_status(getattr(stopped, "signum", None))
         print(f"tune-fuzzy: {args.tuning}: stopped by {signal.Signals(status - 128).name}", file=sys.stderr)
         return status
     except Exception as err:
@@ -78,7 +72,7 @@ def main(argv: list[str] | None = None, *, fmu_path=None) -> int:
           f"(evaluation {best.get('evaluation')})"
           + (", interrupted: run again to go on" if outcome.interrupted else ""))
     if outcome.interrupted:
-        return _stopped_status(outcome.signum)
+        return stopped_status(outcome.signum)
     return 0
 
 
