@@ -17,7 +17,6 @@ Prints the medians as tables.
 
 from __future__ import annotations
 
-import argparse
 import json
 import statistics
 import tempfile
@@ -27,12 +26,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from controller.cosim import load_scenario, override, run_scenario
+from controller.cosim import override, run_scenario
 from controller.cosim.float_text import csv_rows
 from controller.cosim.logs import TOPICS, message_fields
 from controller.cosim.mcap_log import CDR_HEADER, McapLog, ros2msg_schema, schema_name
 
-REPO = Path(__file__).resolve().parents[1]
+from bench_scenario import scenario_arguments  # the same options (benchmarks/ is on sys.path)
+
 BLOCK = 2000  # rows a block, as the masters hand them over
 
 
@@ -135,19 +135,7 @@ def timed(f, *args) -> float:
 
 
 def main(argv=None) -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--scenario", type=Path, default=REPO / "scenarios" / "fig19.toml")
-    p.add_argument("--fmu", type=Path, default=None, help="default: build/fmi<N>/TwoLinkArm.fmu (built if needed)")
-    p.add_argument("--fmi", type=int, choices=(2, 3), default=None, help="default: the scenario's run.fmi")
-    p.add_argument("--repeats", type=int, default=5)
-    args = p.parse_args(argv)
-    scenario = load_scenario(args.scenario)
-    if args.fmi is not None:
-        scenario = override(scenario, {"run.fmi": args.fmi})
-    if args.fmu is None:
-        from fmu_src.build import ensure_fmu
-
-        args.fmu = Path(ensure_fmu(scenario.run.fmi, build_dir=REPO / "build"))
+    args, scenario = scenario_arguments(__doc__.splitlines()[0], repeats=5, argv=argv)
     runs = {k: [] for k in ("no logs", "logs, writer process", "logs, in-process")}
     writers = {k: [] for k in ("CSV, repr per float (before)", "CSV, float_text", "run.mcap, mcap_log (CDR blocks)",
                                "mcap Writer, JSON per message (before)", "mcap Writer, CDR per message",

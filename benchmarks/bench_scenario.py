@@ -77,12 +77,14 @@ def writers_alone(df: pd.DataFrame, folder: Path) -> float:
     return time.perf_counter() - start
 
 
-def main(argv=None) -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def scenario_arguments(description: str, repeats: int, argv=None):
+    """(args, scenario) from --scenario (default Fig. 19), --fmi, --fmu (default: the checkout's
+    build/, built if needed) and --repeats; bench_logs.py takes the same options."""
+    p = argparse.ArgumentParser(description=description)
     p.add_argument("--scenario", type=Path, default=REPO / "scenarios" / "fig19.toml")
     p.add_argument("--fmu", type=Path, default=None, help="default: build/fmi<N>/TwoLinkArm.fmu (built if needed)")
     p.add_argument("--fmi", type=int, choices=(2, 3), default=None, help="default: the scenario's run.fmi")
-    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--repeats", type=int, default=repeats)
     args = p.parse_args(argv)
     scenario = load_scenario(args.scenario)
     if args.fmi is not None:
@@ -91,6 +93,11 @@ def main(argv=None) -> None:
         from fmu_src.build import ensure_fmu
 
         args.fmu = Path(ensure_fmu(scenario.run.fmi, build_dir=REPO / "build"))
+    return args, scenario
+
+
+def main(argv=None) -> None:
+    args, scenario = scenario_arguments(__doc__.splitlines()[0], repeats=3, argv=argv)
     steps, log_every = scenario.run.steps, scenario.run.log_every
     one_step = override(scenario, {"run.duration": scenario.run.period})
     results = {k: [] for k in ("run", "loop", "inline", "bare", "law", "writers")}
