@@ -10,7 +10,7 @@ docs/extending-signals.md.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Sequence
 
 # Where a value comes from: the step's time, the plant FMU's outputs (same name), the law's
 # signal array (filled by its kernel), the torque the law returned.
@@ -23,7 +23,7 @@ STATISTICS = ("max_abs", "rms", "ss_max_abs")
 
 @dataclass(frozen=True)
 class Topic:
-    """An MCAP topic and the title of its JSON schema."""
+    """An MCAP topic and the name of its message schema (controller.cosim.mcap_log.schema_name)."""
 
     name: str
     schema: str
@@ -108,8 +108,8 @@ class NamedSignals(tuple):
     names: `SignalTable.law_signals`, `LawSignals` for TABLE).
 
     Subscripted rather than a NamedTuple's attributes because `lambda` is a keyword. Underneath
-    it is a tuple of the values in table order, so that it is built, unpacked into a logged row
-    and sent to the writer process about as cheaply as a plain tuple.
+    it is a tuple of the values in table order, so that it is built and unpacked into a logged
+    row about as cheaply as a plain tuple.
     """
 
     __slots__ = ()
@@ -182,42 +182,10 @@ class SignalTable:
                                 {"__slots__": (), "names": self.law, "_index": self.law_index})
 
     def schema_description(self, name: str) -> str:
-        """The `description` of a field in the MCAP JSON schemas: the unit, then the note."""
+        """The comment of a field in the MCAP message schemas: the unit, then the note."""
         s = self.by_name[name]
         return f"{s.unit}, {s.note}" if s.note else s.unit
 
-    def row_assembler(self, plant_outputs: Sequence[str]) -> Callable[..., tuple]:
-        """`row(t, y, sig, tau1, tau2)`: one row in column order from what the master keeps of a
-        step: the time, the plant's outputs y (in `plant_outputs` order), the law's signals (in
-        law order) and the two torques (in table order).
-
-        Generated from the table, as collections.namedtuple does: every part is unpacked into
-        variables named after the signals and the row lists them by name, which is also faster
-        than indexing (about 0.5 us a row, in the writer process).
-        """
-        for s in self.signals:
-            if s.source == "plant" and s.name not in plant_outputs:
-                raise ValueError(f"signal {s.name!r}: the plant has no output of that name")
-        if len(self.torque) != 2:
-            raise ValueError(f"the master hands over two torques, the table has {self.torque}")
-        time, = self.time
-        variable = {"time": {time: "t"},
-                    "plant": {n: f"y_{n}" for n in plant_outputs},
-                    "law": {n: f"s_{n}" for n in self.law},
-                    "torque": dict(zip(self.torque, ("tau1", "tau2")))}
-        lines = ["def row(t, y, sig, tau1, tau2):"]
-        for part, names in (("y", variable["plant"]), ("sig", variable["law"])):
-            if names:
-                lines.append(f"    {''.join(v + ', ' for v in names.values())}= {part}")
-        columns = "".join(variable[s.source][s.name] + ", " for s in self.signals)
-        lines.append(f"    return ({columns})")
-        source = "\n".join(lines) + "\n"
-        namespace: dict = {}
-        exec(source, namespace)
-        row = namespace["row"]
-        row.source = source
-        return row
-
 
 TABLE = SignalTable(SIGNALS, TOPICS)
-LawSignals = TABLE.law_signals  # pickled by this name (rows go to the writer process)
+LawSignals = TABLE.law_signals  # importable by this name (so it pickles)
