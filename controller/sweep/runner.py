@@ -165,22 +165,30 @@ def _run_points(client: Client, spec: SweepSpec, todo: list[Point],
             by_key[key] = {point.hash: point for point in group}
         for key, future in zip(keys, client.map(
                 run_group_and_report, [[(p.hash, p.scenario, p.logs) for p in group] for group in batch],
-                [source] * len(batch), fmu, sha, path, key=keys, retries=0)):
+                [source] * len(batch), fmu, sha, path, key=keys, retries=0,
+                # the keys are given: pure=False spares Dask hashing every scenario of the batch
+                pure=False)):
             futures[key] = future
             future.add_done_callback(lambda f: inbox.put(("done", f)))
 
-    def record(point: Point, result: dict) -> None:
-        files = result.pop("files", {})
-        with stop.deferred():  # its files, its journal line and its count, or none of them
-            if files:
-                store.write_point_files(point, files)
-            store.append({"hash": point.hash, "index": point.index, "values": point.values,
-                          **result, "finished_at": time.time()})
-            outcome.counts[result["status"]] += 1
-        groups.cost.learn(result)
+    def record(finished: list[tuple[Point, dict]]) -> None:
+        if not finished:
+            return
+        records = []
+        with stop.deferred():  # their files, their journal lines and their counts, or none of them
+            for point, result in finished:
+                files = result.pop("files", {})
+                if files:
+                    store.write_point_files(point, files)
+                records.append({"hash": point.hash, "index": point.index, "values": point.values,
+                                **result, "finished_at": time.time()})
+            store.append(*records)
+            outcome.counts.update(result["status"] for _, result in finished)
+        for _, result in finished:
+            groups.cost.learn(result)
         if bar is not None:
             bar.set_postfix(_postfix(outcome.counts), refresh=False)
-            bar.update(1)
+            bar.update(len(finished))
 
     bar = progress_bar(len(todo) + outcome.skipped, outcome.skipped, progress)
     nthreads, threads_at = threads(), time.monotonic()
@@ -189,23 +197,32 @@ def _run_points(client: Client, spec: SweepSpec, todo: list[Point],
         submit_more(window(nthreads), nthreads)
         while futures:
             try:
-                kind, item = inbox.get(timeout=1.0)
+                arrived = [inbox.get(timeout=1.0)]
             except queue.Empty:
-                kind = None
-            if kind == "report":
-                points = by_key.get(item["key"], {})
-                point, result = points.get(item["hash"]), item["result"]
-                if point is not None:
-                    if result["files"]:  # recorded with its files, when its task has finished
-                        held.setdefault(item["key"], {})[point.hash] = result
-                    else:
-                        del points[point.hash]
-                        record(point, result)
-            elif kind == "done" and item.key in futures:
-                del futures[item.key]
-                for point, result in _results(client, item, by_key.pop(item.key), held.pop(item.key, {})):
-                    record(point, result)
-                item.release()
+                arrived = []
+            while arrived:  # what else arrived meanwhile shares the journal's fsync
+                try:
+                    arrived.append(inbox.get_nowait())
+                except queue.Empty:
+                    break
+            finished = []
+            for kind, item in arrived:
+                if kind == "report":
+                    points = by_key.get(item["key"], {})
+                    for report in item["reports"]:
+                        point, result = points.get(report["hash"]), report["result"]
+                        if point is None:  # already recorded (a task run again), or not this run's
+                            continue
+                        if result["files"]:  # recorded with its files, when its task has finished
+                            held.setdefault(item["key"], {})[point.hash] = result
+                        else:
+                            del points[point.hash]
+                            finished.append((point, result))
+                elif kind == "done" and item.key in futures:
+                    del futures[item.key]
+                    finished += _results(client, item, by_key.pop(item.key), held.pop(item.key, {}))
+                    item.release()
+            record(finished)
             now = time.monotonic()
             if now - threads_at > 10.0:
                 nthreads, threads_at = threads(), now

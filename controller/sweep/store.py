@@ -1,7 +1,8 @@
 """Results of a sweep on disk: an append-only journal and the tables rebuilt from it.
 
-``journal.jsonl`` gets one JSON line per finished point, flushed and fsynced before the next
-point is taken, so a kill loses at most the points still running. It is the record of truth:
+``journal.jsonl`` gets one JSON line per finished point, flushed and fsynced before the point
+counts as done (the points reported together share one fsync), so a kill loses at most the
+points still running or not yet reported. It is the record of truth:
 ``sweep.parquet`` and ``sweep.csv`` are rebuilt from it (written aside, then renamed), and a
 restarted sweep skips every point whose scenario hash is already in it. A line cut short by a
 kill is dropped when the journal is opened again.
@@ -72,12 +73,13 @@ class ResultStore:
         result for the same point, appended later, wins)."""
         self.records = {h: r for h, r in self.records.items() if r["status"] != status}
 
-    def append(self, record: dict) -> None:
-        """Add one finished point, durably, before returning."""
-        self._journal.write(json.dumps(record, separators=(",", ":")) + "\n")
+    def append(self, *records: dict) -> None:
+        """Add finished points, durably (one fsync for all of them), before returning."""
+        self._journal.write("".join(json.dumps(r, separators=(",", ":")) + "\n" for r in records))
         self._journal.flush()
         os.fsync(self._journal.fileno())
-        self.records[record["hash"]] = record
+        for record in records:
+            self.records[record["hash"]] = record
 
     def table(self, points: Iterable[Point], varied_keys: list[str]) -> pd.DataFrame:
         """One row per point that has a result, in point order."""

@@ -32,6 +32,10 @@ _heap_frozen = False
 # events of a topic (distributed.admin.low-level-log-length), so a long-lived scheduler holds
 # ~1 MB of them however many sweeps it has seen
 REPORTS_TOPIC = "twolink-sweep-results"
+# A finished point's result waits at most this long, plus the next point's run, before it leaves
+# with the others finished meanwhile: one event per ~10 short points rather than one each halves
+# what the client's process spends on a sweep (docs/sweeps.md)
+REPORT_EVERY_S = 0.2
 
 
 def _freeze_long_lived_heap() -> None:
@@ -127,10 +131,11 @@ def run_point(scenario: dict, source: str, fmu: bytes, fmu_sha256: str, fmu_clie
 def run_group_and_report(points: list[tuple[str, dict, bool]], source: str, fmu: bytes, fmu_sha256: str,
                          fmu_client_path: str) -> dict[str, dict[str, bytes]] | None:
     """What a sweep task runs: :func:`run_point` for each ``(hash, resolved scenario, logs)``
-    in turn, each result sent to the client as soon as it is done, as an event on
-    :data:`REPORTS_TOPIC` (``{"key": task key, "hash": point hash, "result": result without
-    its files}``); the task's own value is ``{hash: files}`` of the points with logs (None
-    without).
+    in turn, the results sent to the client as they are done, as events on
+    :data:`REPORTS_TOPIC` (``{"key": task key, "reports": [{"hash": point hash, "result":
+    result without its files}, ...]}``): one event for the points finished within
+    :data:`REPORT_EVERY_S` of the last one sent, and one for the rest at the end. The task's
+    own value is ``{hash: files}`` of the points with logs (None without).
 
     An event rides the worker's stream to the scheduler, ahead of the task-finished message,
     and the scheduler passes it on in that order. Fetching each result instead would cost a
@@ -146,7 +151,7 @@ def run_group_and_report(points: list[tuple[str, dict, bool]], source: str, fmu:
     if release is not None:
         release()
     done = reported_before(worker, key)
-    files = {}
+    files, reports, sent_at = {}, [], time.monotonic()
     for digest, scenario, logs in points:
         if digest in done and not logs:
             continue
@@ -155,7 +160,12 @@ def run_group_and_report(points: list[tuple[str, dict, bool]], source: str, fmu:
         result["files"] = sorted(point_files)  # names only: msgpack-able and small
         if point_files:
             files[digest] = point_files
-        worker.log_event(REPORTS_TOPIC, {"key": key, "hash": digest, "result": result})
+        reports.append({"hash": digest, "result": result})
+        if time.monotonic() - sent_at >= REPORT_EVERY_S:
+            worker.log_event(REPORTS_TOPIC, {"key": key, "reports": reports})
+            reports, sent_at = [], time.monotonic()
+    if reports:
+        worker.log_event(REPORTS_TOPIC, {"key": key, "reports": reports})
     return files or None
 
 
@@ -171,8 +181,11 @@ def reported_before(worker, key: str) -> set[str]:
     from distributed.utils import sync
 
     def on_scheduler(topic, key, dask_scheduler=None):  # a closure, pickled by value: nothing to import there
-        return [msg["hash"] for _, msg in dask_scheduler.get_events(topic)
-                if isinstance(msg, dict) and msg.get("key") == key]
+        task = dask_scheduler.tasks.get(key)
+        if task is not None and not task.suspicious:  # no worker died running it: a first attempt
+            return []
+        return [report["hash"] for _, msg in dask_scheduler.get_events(topic)
+                if isinstance(msg, dict) and msg.get("key") == key for report in msg["reports"]]
 
     try:
         reply = sync(worker.loop, worker.scheduler.run_function, function=pickle.dumps(on_scheduler),

@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 import os
 import signal
+import statistics
 import threading
 import time
 from collections import Counter
@@ -123,7 +124,8 @@ def test_each_point_of_a_group_is_journaled_while_its_task_still_runs(tmp_path, 
     from controller.sweep.runner import run_sweep
 
     n = 8
-    sweep, out = _sweep_file(tmp_path, n, 10.0), tmp_path / "out"
+    # points of ~0.25 s: longer than REPORT_EVERY_S, so that each leaves in an event of its own
+    sweep, out = _sweep_file(tmp_path, n, 80.0), tmp_path / "out"
     with sweep_client(workers=1) as client:
         runner, outcome = _in_thread(lambda: run_sweep(sweep, out, client=client, fmu_path=fmu2_path, progress=False))
         seen_while_running = set()
@@ -144,6 +146,31 @@ def test_each_point_of_a_group_is_journaled_while_its_task_still_runs(tmp_path, 
     assert finished == sorted(finished) and len(finished) == n
 
 
+def test_short_points_finished_together_leave_in_one_event_and_are_each_journaled_once(
+        tmp_path, fmu2_path, one_task_for_all):
+    from controller.sweep.cluster import sweep_client
+    from controller.sweep.points import resolve_points
+    from controller.sweep.runner import run_sweep
+    from controller.sweep.spec import load_sweep_file
+    from controller.sweep.task import REPORT_EVERY_S, REPORTS_TOPIC
+
+    n = 24
+    sweep, out = _sweep_file(tmp_path, n, 1.0), tmp_path / "out"  # ~5 ms a point
+    hashes = sorted(p.hash for p in resolve_points(load_sweep_file(sweep)))
+    with sweep_client(workers=1) as client:
+        outcome = run_sweep(sweep, out, client=client, fmu_path=fmu2_path, progress=False)
+        events = [msg for _, msg in client.get_events(REPORTS_TOPIC)]
+    journal = _journal(out)
+    assert outcome.counts == {"ok": n}
+    assert sorted(r["hash"] for r in journal) == hashes
+    assert sorted(r["hash"] for m in events for r in m["reports"]) == hashes
+    # every point waited at most REPORT_EVERY_S plus the run of the point after it
+    assert len(events) <= 1 + sum(r["task_time_s"] for r in journal) / REPORT_EVERY_S
+    assert len(events) < n and max(len(m["reports"]) for m in events) > 1
+    # the premise: the points are short (the first one loads the compiled loop in the new worker)
+    assert statistics.median(r["task_time_s"] for r in journal) < REPORT_EVERY_S / 4
+
+
 def test_a_worker_lost_mid_group_has_only_the_unreported_points_of_its_group_run_again(tmp_path, fmu2_path,
                                                                                       one_task_for_all):
     from controller.sweep.cluster import sweep_client
@@ -153,7 +180,8 @@ def test_a_worker_lost_mid_group_has_only_the_unreported_points_of_its_group_run
     from controller.sweep.task import REPORTS_TOPIC
 
     n = 8
-    sweep, out = _sweep_file(tmp_path, n, 20.0), tmp_path / "out"
+    # points of ~0.25 s: longer than REPORT_EVERY_S, so that each leaves in an event of its own
+    sweep, out = _sweep_file(tmp_path, n, 80.0), tmp_path / "out"
     hashes = {p.hash for p in resolve_points(load_sweep_file(sweep))}
     # two workers: the FMU's bytes are scattered to both, so one outlives the other's loss
     with sweep_client(workers=2) as client:
@@ -168,14 +196,15 @@ def test_a_worker_lost_mid_group_has_only_the_unreported_points_of_its_group_run
         os.kill(pids[running.pop()], signal.SIGKILL)  # the task runs again on the other worker
         runner.join(timeout=TIMEOUT)
         assert not runner.is_alive()
-        events = [msg for _, msg in client.get_events(REPORTS_TOPIC) if msg["hash"] in hashes]
+        reported = [r["hash"] for _, msg in client.get_events(REPORTS_TOPIC) for r in msg["reports"]
+                    if r["hash"] in hashes]
         tasks = _tasks_seen(client)
     assert 2 <= len(before_kill) < n, "the kill came too late to test a group run again"
     journal = _journal(out)
     assert sorted(r["hash"] for r in journal) == sorted(hashes)  # each point journaled exactly once
     assert len(tasks) == 1 and outcome["r"].counts == {"ok": n}
     # no point was reported twice: the second attempt ran none of the first attempt's reported points
-    assert Counter(m["hash"] for m in events) == Counter(hashes)
+    assert Counter(reported) == Counter(hashes)
     workers = {r["hash"]: r["worker"] for r in journal}
     assert len({workers[h] for h in before_kill}) == 1
     assert len(set(workers.values())) == 2  # the rest ran on the new worker

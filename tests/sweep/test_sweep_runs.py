@@ -181,10 +181,11 @@ def test_sweep_runs_on_a_cluster_started_elsewhere_and_its_scheduler_sees_the_ta
     assert 1 <= len(tasks) <= 4 and {_first_hash(k) for k in tasks} <= set(hashes)
     assert set(table["worker"]) == set(workers)  # all ran on the one worker we started
     assert list(executors.values()) == ["LoopWaitsThreadPoolExecutor"]  # the preload took
-    # The results came as events through the scheduler, one per point; none was fetched.
-    reported = {m["hash"]: m["result"] for m in events}
+    # The results came as events through the scheduler, each point once; none was fetched.
+    reports = [r for m in events for r in m["reports"]]
+    reported = {r["hash"]: r["result"] for r in reports}
     assert {m["key"] for m in events} == set(tasks)
-    assert len(events) == 4 and sorted(reported) == sorted(hashes)
+    assert len(reports) == 4 and sorted(reported) == sorted(hashes)
     for _, row in table.iterrows():
         assert reported[row["hash"]]["summary"]["max_abs_e1"] == row["max_abs_e1"]
     assert list(fetched.values()) == [0]

@@ -36,6 +36,24 @@ def test_a_line_cut_by_a_kill_is_dropped_and_the_journal_stays_appendable(tmp_pa
     assert [json.loads(line)["index"] for line in lines] == [0, 2]
 
 
+def test_results_appended_together_are_one_line_each_with_one_fsync(tmp_path, monkeypatch):
+    import os
+
+    points = _points(5)
+    synced = []
+    real_fsync = os.fsync
+    monkeypatch.setattr(os, "fsync", lambda fd: (synced.append(fd), real_fsync(fd))[-1])
+    with ResultStore(tmp_path) as store:
+        store.append(*[_record(p) for p in points[:4]])
+        assert len(synced) == 1
+        store.append(_record(points[4]))
+        assert len(synced) == 2
+    lines = (tmp_path / "journal.jsonl").read_text().splitlines()
+    assert [json.loads(line)["index"] for line in lines] == [0, 1, 2, 3, 4]
+    with ResultStore(tmp_path) as store:
+        assert set(store.records) == {p.hash for p in points}
+
+
 def test_tables_have_one_row_per_point_with_result_in_point_order(tmp_path):
     points = _points(4)
     with ResultStore(tmp_path) as store:
