@@ -1,7 +1,10 @@
-"""Benchmark: Fig. 19 end to end with its logging, against a bare FMU loop of the same length.
+"""Benchmark: Fig. 19 end to end with its logging, Python loop, against a bare FMU loop of the same length.
 
     python benchmarks/bench_scenario.py [--repeats 3] [--scenario scenarios/fig19.toml] [--fmi 2|3] [--fmu PATH]
 
+The runs use the Python loop (`master="python"`, `run-scenario --master python`), the one
+whose time this script takes apart; the compiled master, where the law and the loop are one
+piece of machine code, is measured by bench_compiled.py (no logs) and bench_logs.py (logs).
 Each repeat, in the same process:
   1. `run_scenario` on the scenario with its logs (CSV + MCAP + summary) into a temporary
      folder: wall time per control step, end to end (start-up included: FMU unzip and
@@ -33,6 +36,7 @@ from controller.cosim.logs import CsvLog, McapLog
 from controller.cosim.plant import FmuPlant
 
 REPO = Path(__file__).resolve().parents[1]
+MASTER = "python"  # the loop whose time is taken apart below (see the docstring)
 
 
 def bare_fmu_loop(fmu: Path, scenario, tau: np.ndarray, steps: int, log_every: int) -> float:
@@ -105,15 +109,15 @@ def main(argv=None) -> None:
         with tempfile.TemporaryDirectory() as tmp:
             out = Path(tmp) / scenario.name
             start = time.perf_counter()
-            run_scenario(one_step, Path(tmp) / "one_step", fmu_path=args.fmu)
+            run_scenario(one_step, Path(tmp) / "one_step", fmu_path=args.fmu, master=MASTER)
             startup = time.perf_counter() - start
             start = time.perf_counter()
-            summary = run_scenario(scenario, out, fmu_path=args.fmu)
+            summary = run_scenario(scenario, out, fmu_path=args.fmu, master=MASTER)
             total = time.perf_counter() - start
             results["run"].append(total / summary["steps"])
             results["loop"].append((total - startup) / summary["steps"])
             start = time.perf_counter()
-            run_scenario(scenario, Path(tmp) / "inline", fmu_path=args.fmu, log_process=False)
+            run_scenario(scenario, Path(tmp) / "inline", fmu_path=args.fmu, log_process=False, master=MASTER)
             results["inline"].append((time.perf_counter() - start) / summary["steps"])
             if summary["status"] != "ok":
                 raise SystemExit(f"{scenario.name}: {summary['status']}: {summary['reason']}")
@@ -125,7 +129,7 @@ def main(argv=None) -> None:
     us = {k: statistics.median(v) * 1e6 for k, v in results.items()}
     rest = us["loop"] - us["bare"] - us["law"]
     print(f"{scenario.name}: {steps} control steps of {scenario.run.period:g} s, logged every {log_every}, "
-          f"FMI {scenario.run.fmi}, median of {args.repeats}")
+          f"FMI {scenario.run.fmi}, the Python loop (--master python), median of {args.repeats}")
     print(f"| {'what':<48} | {'us/step':>8} |")
     print(f"|{'-' * 50}|{'-' * 10}|")
     for label, value in (
