@@ -11,7 +11,7 @@ for a result. So it waits at most ``budget`` seconds per point; a longer run goe
 loop as Dask would run it, and the worker stays as responsive as Dask expects. Only workers of
 one thread take it: with more, the loop would wait on one thread's run before starting the next.
 A task may end the wait early (:meth:`LoopWaitsThreadPoolExecutor.release`): a sweep's group
-of points does, so that each point's report leaves as soon as the point is done.
+of points does, so that its points' reports leave as they are sent.
 """
 
 from __future__ import annotations

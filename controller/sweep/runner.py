@@ -2,8 +2,9 @@
 (:mod:`controller.sweep.grouping`), each point's result is journaled as it arrives, and the
 tables are rebuilt from the journal (see :mod:`controller.sweep.store`).
 
-A task reports each point's result as an event as soon as the point is done
-(:func:`controller.sweep.task.run_group_and_report`); the client journals it then, and fetches
+A task reports its points' results in events as they are done, several short points to an
+event (:func:`controller.sweep.task.run_group_and_report`); the client journals them then, one
+line per point and one fsync for whatever arrived together, and fetches
 a task's value only for the files of points with logs, when the task has finished. One client
 runs one sweep at a time: it has one handler for the reports.
 """

@@ -4,8 +4,8 @@ Workers need not share a filesystem with the client: the FMU arrives as bytes (s
 per cluster) and is kept per worker host in a temp folder named by its SHA-256, and unzipped
 once per worker process; a run writes nothing, or, when its logs are wanted, into a private
 temp folder whose files travel back. An exception in a run becomes a ``failed`` result, so one
-bad point never stops a sweep. Each point's result travels to the client as an event on the
-sweep's topic as soon as it is done; only the files of a point with logs are fetched from the
+bad point never stops a sweep. Each point's result travels to the client in an event on the
+sweep's topic as it is done (the points done within :data:`REPORT_EVERY_S` share one); only the files of a point with logs are fetched from the
 worker, as the task's value. A group run again after its worker was lost skips the points
 whose results the scheduler already passed on (:func:`reported_before`).
 """
@@ -30,7 +30,7 @@ _unzipped: dict[str, UnzippedFmu] = {}  # sha256 -> the FMU unzipped once for th
 _heap_frozen = False
 # One topic for every sweep, whose task keys are their own: the scheduler keeps the last 1000
 # events of a topic (distributed.admin.low-level-log-length), so a long-lived scheduler holds
-# ~1 MB of them however many sweeps it has seen
+# a few MB of them however many sweeps it has seen
 REPORTS_TOPIC = "twolink-sweep-results"
 # A finished point's result waits at most this long, plus the next point's run, before it leaves
 # with the others finished meanwhile: one event per ~10 short points rather than one each halves
@@ -174,9 +174,10 @@ def reported_before(worker, key: str) -> set[str]:
     scheduler holds them: it reads a lost worker's last events before it hands that worker's
     tasks to others, so a point whose report left is here, one whose report did not is not.
     The scheduler keeps the last ``distributed.admin.low-level-log-length`` events of the topic
-    (1000 by default; the local cluster raises it): an older report is missed, and its point
-    runs again (the client keeps the first result). Nothing (a first attempt, or a scheduler
-    that refuses to run functions) is the empty set."""
+    (1000 by default): an older report is missed, and its point runs again (the client keeps
+    the first result). A first attempt (no worker died running the task, as the scheduler
+    counts them) is answered without reading the events; nothing (also from a scheduler that
+    refuses to run functions) is the empty set."""
     from distributed.protocol import pickle
     from distributed.utils import sync
 
