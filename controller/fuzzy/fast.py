@@ -30,6 +30,7 @@ import math
 
 import numpy as np
 from numba import njit
+from numba.cpython.unsafe.numbers import trailing_zeros
 
 from .rules import INPUTS, N_SETS, OUTPUT_POINTS, OUTPUTS, check_points
 
@@ -76,39 +77,61 @@ def _trapezoid(t1, f1, t2, f2):
 
 
 @njit(cache=True, inline="always")
-def _segment_integrals(a, b, m):
-    """(integral f dt, integral t f dt) over one segment as scikit-fuzzy samples it with m
-    cells (m = 0: exactly), for cuts a, b not both 0. f is one of three polylines, by which
-    clipped set is on top where the falling set s (cut a) and the rising set s + 1 (cut b)
-    meet, at t = tc:
-    a, b >= 1/2: a | 1 - t | t | b, tc = 1/2;  a < 1/2, a <= b: a | t | b, tc = a;
-    otherwise (b < a, b < 1/2): a | 1 - t | b, tc = 1 - b.
-    The three are written as one polyline (0, a) (x1, a) (x2, y2) (x3, b) (1, b) whose middle
-    piece has zero width in the last two cases, chosen by selects rather than branches (which
-    case applies changes from step to step when the cuts are near 1/2). A zero-width piece adds
-    exactly 0, so the sums round as the three cases written out would.
+def _flat(x, a):
+    """_trapezoid(0, a, x, a) for a > 0, x >= 0 without its zero terms (0 * y = +0, +0 + y = y)."""
+    return 0.5 * x * (a + a), x * (x * (2.0 * a + a)) / 6.0
+
+
+@njit(cache=True, inline="always")
+def _rising(b):
+    """(integral f dt, integral t f dt) over a segment where only the rising set is cut (at b > 0):
+    _trapezoid(0, 0, b, b) + _trapezoid(b, b, 1, b) without the zero terms."""
+    h = 1.0 - b
+    t = 2.0 * b + b
+    return 0.5 * b * b + 0.5 * h * (b + b), b * (b * (2.0 * b)) / 6.0 + h * (b * t + t) / 6.0
+
+
+@njit(cache=True, inline="always")
+def _falling(a):
+    """The same where only the falling set is cut (at a > 0):
+    _trapezoid(0, a, 1 - a, a) + _trapezoid(1 - a, a, 1, 0) without the zero terms."""
+    u = 1.0 - a
+    h = 1.0 - u
+    i0, i1 = _flat(u, a)
+    return i0 + 0.5 * h * a, i1 + h * (u * (2.0 * a) + a) / 6.0
+
+
+@njit(cache=True, inline="always")
+def _crossing(a, b, m):
+    """The same where both sets are cut (a, b > 0), as scikit-fuzzy samples it with m cells
+    (m = 0: exactly). f is one of three polylines, by which clipped set is on top where the
+    falling and the rising set meet, at the corner (tc, fc):
+    a, b >= 1/2: a | 1 - t | t | b, corner (1/2, 1/2);  a < 1/2, a <= b: a | t | b, corner (a, a);
+    otherwise (b < a, b < 1/2): a | 1 - t | b, corner (1 - b, f(1 - b)).
+    The sums are those of the polyline (0, a) (x1, a) (x2, y2) (x3, b) (1, b), whose piece from x1
+    to x2 has zero width in the last two cases: it adds exactly +0, so it is left out there.
     """
-    if a == 0.0:  # only the rising set: a | t | b with a = 0, no corner inside
-        k0, k1 = _trapezoid(0.0, 0.0, b, b)
+    if (a >= 0.5) & (b >= 0.5):
+        tc = fc = 0.5
+        i0, i1 = _flat(1.0 - a, a)
+        j0, j1 = _trapezoid(1.0 - a, a, 0.5, 0.5)
+        k0, k1 = _trapezoid(0.5, 0.5, b, b)
         l0, l1 = _trapezoid(b, b, 1.0, b)
-        return k0 + l0, k1 + l1
-    if b == 0.0:  # only the falling set: a | 1 - t | b with b = 0, no corner inside
-        i0, i1 = _trapezoid(0.0, a, 1.0 - a, a)
-        k0, k1 = _trapezoid(1.0 - a, a, 1.0, 0.0)
-        return i0 + k0, i1 + k1
-    both = (a >= 0.5) & (b >= 0.5)
-    rising = a <= b
-    x1 = a if rising and not both else 1.0 - a
-    x2 = 0.5 if both else (a if rising else 1.0 - a)
-    y2 = 0.5 if both else a
-    x3 = b if both or rising else 1.0 - b
-    tc = 0.5 if both else (a if rising else 1.0 - b)
-    i0, i1 = _trapezoid(0.0, a, x1, a)
-    j0, j1 = _trapezoid(x1, a, x2, y2)
-    k0, k1 = _trapezoid(x2, y2, x3, b)
-    l0, l1 = _trapezoid(x3, b, 1.0, b)
-    i0 += j0 + k0 + l0
-    i1 += j1 + k1 + l1
+        i0 += j0 + k0 + l0
+        i1 += j1 + k1 + l1
+    else:
+        if a <= b:
+            x1 = tc = fc = a  # = x2 = y2
+            x3 = b
+        else:
+            x1 = 1.0 - a
+            x3 = tc = 1.0 - b
+            fc = _f(tc, a, b)
+        i0, i1 = _flat(x1, a)
+        k0, k1 = _trapezoid(x1, a, x3, b)
+        l0, l1 = _trapezoid(x3, b, 1.0, b)
+        i0 += k0 + l0
+        i1 += k1 + l1
     if m == 0:
         return i0, i1
     # scikit-fuzzy's polyline takes the chord of the sample cell around the corner tc (here
@@ -121,15 +144,14 @@ def _segment_integrals(a, b, m):
         inside = (0.0 < cut) & (cut < 1.0)
         tl = cut if inside & (tl < cut) & (cut <= tc) else tl
         tr = cut if inside & (tc <= cut) & (cut < tr) else tr
+    if not ((tl < tc) & (tc < tr)):
+        return i0, i1
     fl = _f(tl, a, b)
-    fc = _f(tc, a, b)
     fr = _f(tr, a, b)
     c0, c1 = _trapezoid(tl, fl, tr, fr)
     l0, l1 = _trapezoid(tl, fl, tc, fc)
     r0, r1 = _trapezoid(tc, fc, tr, fr)
-    if (tl < tc) & (tc < tr):
-        return i0 + c0 - l0 - r0, i1 + c1 - l1 - r1
-    return i0, i1
+    return i0 + c0 - l0 - r0, i1 + c1 - l1 - r1
 
 
 @njit(cache=True, inline="always")
@@ -146,43 +168,74 @@ def _memberships(e, lo, width):
 
 
 @njit(cache=True, inline="always")
-def _cut(k, k0, k1, k2, k3, w0, w1, w2, w3):
-    """Cut of output set k: the largest strength among the four rules that name it (0: none)."""
-    return max(max(w0 if k0 == k else 0.0, w1 if k1 == k else 0.0),
-               max(w2 if k2 == k else 0.0, w3 if k3 == k else 0.0))
+def _cut(k, k0, k1, k2, k3, b0, b1, b2, b3):
+    """Cut of output set k, as the bits of a float64: the largest strength among the four rules
+    that name it (0: none). The strengths are >= +0, whose bits order as their values, so the
+    cut is worked out on integers, which leaves the floating-point units to the integrals."""
+    return max(max(b0 if k0 == k else 0, b1 if k1 == k else 0),
+               max(b2 if k2 == k else 0, b3 if k3 == k else 0))
 
 
 @njit(cache=True, inline="always")
-def _output(o, s1, s2, w0, w1, w2, w3, table, scale, cells):
-    """Centroid of output o given the strengths of the four rules around (s1, s2).
+def _bits(x):
+    return np.float64(x).view(np.int64)
 
-    The cuts are computed from the four rules where needed rather than stored in an array
-    (no allocation per call), and only the segments from the lowest to the highest cut set are
-    visited, in increasing order and skipping empty ones, so the sums round as a sweep over all
-    seven would.
+
+@njit(cache=True, inline="always")
+def _float(bits):
+    return np.int64(bits).view(np.float64)
+
+
+# error_model="numpy": no division here is by zero (width > 0, area > 0, m > 0 where divided
+# by), and without Python's zero-division checks Numba also drops the reference counting of
+# the three arrays.
+@njit(cache=True, error_model="numpy")
+def fuzzy_gains(e1, e2, table, scale, out_cells):
+    """(alpha, beta, lambda, b1) for errors (e1, e2): Table 1, Mamdani min/max, centroid.
+
+    table: (8, 8, 4) output set per (e1 set, e2 set); scale: see pack_scale; out_cells: grid
+    cells per output segment (0: exact).
+    It runs at every control step of the compiled loop, so it allocates nothing. Per output,
+    only the segments next to a cut set are visited, in increasing order, so the sums round as
+    a sweep over all seven would; the outputs are one loop rather than four inlined copies,
+    which would compile ten times longer.
     """
-    # A rule of zero strength names no set: -1 matches no k in _cut.
-    k0 = table[s1, s2, o] if w0 > 0.0 else -1
-    k1 = table[s1, s2 + 1, o] if w1 > 0.0 else -1
-    k2 = table[s1 + 1, s2, o] if w2 > 0.0 else -1
-    k3 = table[s1 + 1, s2 + 1, o] if w3 > 0.0 else -1
-    lo_k = N_SETS
-    hi_k = -1
-    for k in (k0, k1, k2, k3):
-        if k >= 0:
-            lo_k = min(lo_k, k)
-            hi_k = max(hi_k, k)
-    m = cells[o]
-    base = OUT_BASE + o * OUT_BLOCK
-    even = scale[base + 2] != 0.0
-    area = 0.0
-    moment = 0.0
-    first = max(lo_k - 1, 0)
-    a = _cut(first, k0, k1, k2, k3, w0, w1, w2, w3)
-    for s in range(first, min(hi_k, N_SEG - 1) + 1):
-        b = _cut(s + 1, k0, k1, k2, k3, w0, w1, w2, w3)
-        if a != 0.0 or b != 0.0:
-            i0, i1 = _segment_integrals(a, b, m)
+    if math.isnan(e1) or math.isnan(e2):  # a diverged run: no gains rather than made-up ones
+        return math.nan, math.nan, math.nan, math.nan
+    s1, mu1a, mu1b = _memberships(e1, scale[0], scale[1])
+    s2, mu2a, mu2b = _memberships(e2, scale[2], scale[3])
+    # The four rules around (s1, s2): (s1, s2), (s1, s2 + 1), (s1 + 1, s2), (s1 + 1, s2 + 1),
+    # their strengths as bits (see _cut).
+    b0 = _bits(min(mu1a, mu2a))
+    b1 = _bits(min(mu1a, mu2b))
+    b2 = _bits(min(mu1b, mu2a))
+    b3 = _bits(min(mu1b, mu2b))
+    r0 = r1 = r2 = r3 = 0.0
+    for o in range(4):
+        # A rule of zero strength names no set: N_SETS matches no k in _cut.
+        k0 = table[s1, s2, o] if b0 > 0 else N_SETS
+        k1 = table[s1, s2 + 1, o] if b1 > 0 else N_SETS
+        k2 = table[s1 + 1, s2, o] if b2 > 0 else N_SETS
+        k3 = table[s1 + 1, s2 + 1, o] if b3 > 0 else N_SETS
+        cut = (1 << k0) | (1 << k1) | (1 << k2) | (1 << k3)
+        # Segment s lies between sets s (falling, cut a) and s + 1 (rising, cut b); those next
+        # to a cut set, as bits.
+        segments = (cut | (cut >> 1)) & ((1 << N_SEG) - 1)
+        m = out_cells[o]
+        base = OUT_BASE + o * OUT_BLOCK
+        even = scale[base + 2] != 0.0
+        area = 0.0
+        moment = 0.0
+        b = _float(_cut(0, k0, k1, k2, k3, b0, b1, b2, b3))
+        while segments:
+            s = trailing_zeros(segments)
+            segments &= segments - 1
+            a = b  # if set s is cut, s = 0 or segment s - 1 was the last one visited
+            if cut & (2 << s):
+                b = _float(_cut(s + 1, k0, k1, k2, k3, b0, b1, b2, b3))
+                i0, i1 = _crossing(a, b, m) if cut & (1 << s) else _rising(b)
+            else:
+                i0, i1 = _falling(a)
             if even:  # in units of the common width, as the expression below expects
                 area += i0
                 moment += s * i0 + i1
@@ -191,33 +244,7 @@ def _output(o, s1, s2, w0, w1, w2, w3, table, scale, cells):
                 w = scale[base + 4 + s] - c
                 area += w * i0
                 moment += w * (c * i0 + w * i1)
-        a = b
-    if even:
-        return scale[base] + scale[base + 1] * moment / area
-    return moment / area
-
-
-@njit(cache=True)
-def fuzzy_gains(e1, e2, table, scale, out_cells):
-    """(alpha, beta, lambda, b1) for errors (e1, e2): Table 1, Mamdani min/max, centroid.
-
-    table: (8, 8, 4) output set per (e1 set, e2 set); scale: see pack_scale; out_cells: grid
-    cells per output segment (0: exact).
-    It runs at every control step of the compiled loop, so it allocates nothing; the outputs are
-    one loop rather than four inlined copies, which would compile ten times longer.
-    """
-    if math.isnan(e1) or math.isnan(e2):  # a diverged run: no gains rather than made-up ones
-        return math.nan, math.nan, math.nan, math.nan
-    s1, mu1a, mu1b = _memberships(e1, scale[0], scale[1])
-    s2, mu2a, mu2b = _memberships(e2, scale[2], scale[3])
-    # The four rules around (s1, s2): (s1, s2), (s1, s2 + 1), (s1 + 1, s2), (s1 + 1, s2 + 1).
-    w0 = min(mu1a, mu2a)
-    w1 = min(mu1a, mu2b)
-    w2 = min(mu1b, mu2a)
-    w3 = min(mu1b, mu2b)
-    r0 = r1 = r2 = r3 = 0.0
-    for o in range(4):
-        r = _output(o, s1, s2, w0, w1, w2, w3, table, scale, out_cells)
+        r = scale[base] + scale[base + 1] * moment / area if even else moment / area
         if o == 0:
             r0 = r
         elif o == 1:
