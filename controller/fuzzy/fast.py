@@ -137,9 +137,9 @@ def _crossing(a, b, m):
     # scikit-fuzzy's polyline takes the chord of the sample cell around the corner tc (here
     # strictly inside the segment); the cut points 1 - a and b are samples too and may narrow
     # that cell.
-    j = math.floor(tc * m)
+    j = np.floor(tc * m)  # a float: j / m is then the quotient of the same two doubles as int / int
     tl = j / m
-    tr = (j + 1) / m
+    tr = (j + 1.0) / m
     for cut in (1.0 - a, b):
         inside = (0.0 < cut) & (cut < 1.0)
         tl = cut if inside & (tl < cut) & (cut <= tc) else tl
