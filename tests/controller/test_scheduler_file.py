@@ -1,5 +1,6 @@
 """Scheduler files: round trip, Table 1 as the default file, the fast evaluator against
-scikit-fuzzy on random files, refusals, and a scenario that names a scheduler file."""
+scikit-fuzzy and against Simpson's rule on random files, refusals, and a scenario that names a
+scheduler file."""
 
 import sys
 
@@ -75,6 +76,67 @@ def test_fast_evaluator_equals_scikit_fuzzy_on_random_scheduler_files(seed):
         ref = np.array(reference_gains(simulation, e1, e2))
         worst = np.maximum(worst, np.abs(np.array(fast(e1, e2)) - ref) / ranges)
     assert np.all(worst <= 1e-6), worst
+
+
+def simpson_centroids(spec: SchedulerSpec, e1: float, e2: float) -> tuple[list[float], set]:
+    """Each output's continuous centroid, from the aggregated membership itself: the max over
+    all 64 rules of the rule's set clipped at its strength, integrated with Simpson's rule
+    between consecutive corners (exact for a piecewise linear f and for x f). Also the kinds of
+    crossing of neighbouring cut sets met ("both >= 1/2", "rising on top", "falling on top")."""
+    eye = np.eye(8)
+
+    def memberships(e, lo, hi):
+        e = min(max(e, lo), hi)
+        return np.array([np.interp(e, np.linspace(lo, hi, 8), eye[k]) for k in range(8)])
+
+    w = np.minimum.outer(memberships(e1, *spec.inputs["e1"]), memberships(e2, *spec.inputs["e2"]))
+    fired = [(w[i, j], i, j) for i in range(8) for j in range(8) if w[i, j] > 0]
+    ts = np.unique([0.0, 0.5, 1.0] + [v for s, _, _ in fired for v in (s, 1.0 - s)])
+    centroids, kinds = [], set()
+    for o, n in enumerate(OUTPUTS):
+        c = np.array(spec.centres[n])
+        x = np.unique(np.concatenate([c[s] + ts * (c[s + 1] - c[s]) for s in range(7)]))
+        x = x[(x >= c[0]) & (x <= c[-1])]
+        xm = 0.5 * (x[1:] + x[:-1])
+
+        def f(x):
+            return np.max([np.minimum(s, np.interp(x, c, eye[spec.rules[i, j, o]]))
+                           for s, i, j in fired], axis=0)
+
+        h = np.diff(x)
+        fx, fm = f(x), f(xm)
+        area = np.sum(h / 6 * (fx[:-1] + 4 * fm + fx[1:]))
+        moment = np.sum(h / 6 * (x[:-1] * fx[:-1] + 4 * xm * fm + x[1:] * fx[1:]))
+        centroids.append(moment / area)
+        cut = np.zeros(8)
+        for s, i, j in fired:
+            cut[spec.rules[i, j, o]] = max(cut[spec.rules[i, j, o]], s)
+        for a, b in zip(cut, cut[1:]):
+            if a > 0 and b > 0:
+                kinds.add("both >= 1/2" if a >= 0.5 and b >= 0.5 else
+                          "rising on top" if a <= b else "falling on top")
+    return centroids, kinds
+
+
+@pytest.mark.parametrize("seed", [None, 10, 11])  # Table 1, two random files
+def test_exact_evaluator_equals_simpsons_rule_between_the_corners_of_the_aggregated_sets(seed):
+    spec = SchedulerSpec.table1() if seed is None else random_spec(seed)
+    exact = spec.fast(output_points=None)
+    ranges = np.array([spec.universe(n)[1] - spec.universe(n)[0] for n in OUTPUTS])
+    rng = np.random.default_rng(20 if seed is None else seed)
+    (a1, b1), (a2, b2) = spec.inputs["e1"], spec.inputs["e2"]
+    p1, p2 = np.linspace(a1, b1, 8), np.linspace(a2, b2, 8)
+    e = np.column_stack([rng.uniform(1.3 * a1, 1.3 * b1, 150), rng.uniform(1.3 * a2, 1.3 * b2, 150)])
+    # on an e1 peak with e2 halfway between two peaks: two rules of strength 1/2; and 0
+    e[:16] = np.column_stack([p1[rng.integers(0, 8, 16)], 0.5 * (p2[:-1] + p2[1:])[rng.integers(0, 7, 16)]])
+    e[16] = 0.0
+    seen, worst = set(), np.zeros(4)
+    for e1, e2 in e:
+        centroids, kinds = simpson_centroids(spec, e1, e2)
+        seen |= kinds
+        worst = np.maximum(worst, np.abs(np.array(exact(e1, e2)) - centroids) / ranges)
+    assert np.all(worst <= 1e-12), worst
+    assert seen == {"both >= 1/2", "rising on top", "falling on top"}
 
 
 BAD = [
