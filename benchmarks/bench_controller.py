@@ -1,5 +1,6 @@
-"""Cost of the controller per call: the fuzzy evaluator against scikit-fuzzy, one step of each
-law, first-call JIT time, and the universe resolution of the scheduler.
+"""Cost of the controller per call: the fuzzy evaluator against scikit-fuzzy and inside a
+compiled loop, one step of each law, first-call JIT time, and the universe resolution of the
+scheduler.
 
     python benchmarks/bench_controller.py [--repeats 7]
 
@@ -17,11 +18,15 @@ import sys
 import tempfile
 import time
 import warnings
+from pathlib import Path
 
 import numpy as np
 
+from numba import njit
+
 from controller.dynamics import PI0, RHO, regressor
 from controller.fuzzy import paper_scheduler, paper_simulation, reference_gains
+from controller.fuzzy.fast import fuzzy_gains
 from controller.fuzzy.rules import OUTPUT_POINTS, OUTPUT_UNIVERSES, OUTPUTS
 from controller.laws import AdaptiveLaw, FuzzyAdaptiveLaw, RobustLaw
 from controller.trajectory import CosineTrajectory
@@ -40,6 +45,58 @@ def per_call_us(fn, inputs, repeats):
             fn(*args)
         times.append((time.perf_counter() - start) / len(inputs) * 1e6)
     return statistics.median(times)
+
+
+@njit
+def _independent_calls(e1, e2, table, scale, cells):
+    acc = 0.0
+    for i in range(e1.size):
+        a, b, lam, b1 = fuzzy_gains(e1[i], e2[i], table, scale, cells)
+        acc += a + b + lam + b1
+    return acc
+
+
+@njit
+def _chained_calls(e1, e2, table, scale, cells):
+    acc = 0.0
+    for i in range(e1.size):
+        z = acc - acc  # 0.0 that the compiler cannot drop: each call waits for the last one
+        a, b, lam, b1 = fuzzy_gains(e1[i] + z, e2[i] + z, table, scale, cells)
+        acc += a + b + lam + b1
+    return acc
+
+
+def compiled_loop_ns(repeats: int) -> dict[str, float]:
+    """ns per fuzzy_gains call inside a compiled loop over every step's errors of a 1 s Fig. 19
+    run, calls independent and each waiting for the previous one's gains (as the compiled master
+    does, the law's torque and the plant's step in between): median over repeats of CPU time."""
+    from controller.cosim import load_scenario, override, run_scenario
+    from fmu_src.build import ensure_fmu
+    repo = Path(__file__).resolve().parents[1]
+    scenario = override(load_scenario(repo / "scenarios" / "fig19.toml"),
+                        {"run.duration": 1.0, "run.log_every": 1})
+    with tempfile.TemporaryDirectory() as out:
+        run_scenario(scenario, Path(out) / "run", fmu_path=ensure_fmu(2, build_dir=repo / "build"),
+                     log_process=False)
+        rows = np.loadtxt(Path(out) / "run" / "timeseries.csv", delimiter=",", skiprows=1,
+                          usecols=_columns(Path(out) / "run" / "timeseries.csv", ("e1", "e2")))
+    e1, e2 = np.ascontiguousarray(rows[:, 0]), np.ascontiguousarray(rows[:, 1])
+    args = paper_scheduler().kernel_args
+    out = {}
+    for label, loop in (("independent calls", _independent_calls), ("each call waiting for the last", _chained_calls)):
+        loop(e1[:10], e2[:10], *args)
+        times = []
+        for _ in range(repeats):
+            start = time.thread_time()
+            loop(e1, e2, *args)
+            times.append((time.thread_time() - start) / e1.size * 1e9)
+        out[label] = statistics.median(times)
+    return out
+
+
+def _columns(csv: Path, names) -> list[int]:
+    header = csv.open().readline().strip().split(",")
+    return [header.index(n) for n in names]
 
 
 def numpy_robust_step(t, q1, q2, dq1, dq2, L=np.diag([30.0, 30.0]), K=np.diag([60.0, 60.0])):
@@ -124,6 +181,10 @@ def main(argv=None) -> int:
     print(f"{'what':<48} {'us/call':>10}  note")
     for label, us, note in rows:
         print(f"{label:<48} {us:>10.2f}  {note}")
+
+    print("\nfast evaluator inside a compiled loop, every step's errors of a 1 s Fig. 19 run")
+    for label, ns in compiled_loop_ns(args.repeats).items():
+        print(f"  {label:<32} {ns:6.1f} ns/call")
 
     print("\nfirst call (fresh interpreter: import + one step of each law)")
     for label, s in first_call_seconds().items():
