@@ -1,4 +1,5 @@
-"""Fast evaluator of the Table 1 scheduler: the numbers of scikit-fuzzy in about a microsecond.
+"""Fast evaluator of the Table 1 scheduler: the numbers of scikit-fuzzy in about 0.13 µs a call
+inside compiled code (benchmarks/bench_controller.py).
 
 With 8 evenly spaced triangles (docs/paper.md §A8) an input lies in one segment between two
 neighbouring peaks, so it belongs to at most two sets, and at most 2 x 2 = 4 rules fire
@@ -108,9 +109,10 @@ def _crossing(a, b, m):
     falling and the rising set meet, at the corner (tc, fc):
     a, b >= 1/2: a | 1 - t | t | b, corner (1/2, 1/2);  a < 1/2, a <= b: a | t | b, corner (a, a);
     otherwise (b < a, b < 1/2): a | 1 - t | b, corner (1 - b, f(1 - b)).
-    The sums are those of the polyline (0, a) (x1, a) (x2, y2) (x3, b) (1, b), whose piece from x1
+    (The first only at a = b = 1/2: at most one rule is stronger than 1/2.) The sums are those of the polyline (0, a) (x1, a) (x2, y2) (x3, b) (1, b), whose piece from x1
     to x2 has zero width in the last two cases: it adds exactly +0, so it is left out there.
     """
+    rising = False
     if (a >= 0.5) & (b >= 0.5):
         tc = fc = 0.5
         i0, i1 = _flat(1.0 - a, a)
@@ -120,7 +122,8 @@ def _crossing(a, b, m):
         i0 += j0 + k0 + l0
         i1 += j1 + k1 + l1
     else:
-        if a <= b:
+        rising = a <= b
+        if rising:
             x1 = tc = fc = a  # = x2 = y2
             x3 = b
         else:
@@ -146,8 +149,10 @@ def _crossing(a, b, m):
         tr = cut if inside & (tc <= cut) & (cut < tr) else tr
     if not ((tl < tc) & (tc < tr)):
         return i0, i1
-    fl = _f(tl, a, b)
-    fr = _f(tr, a, b)
+    # With the rising set on top, f is a left of the corner (tl < a < 1/2) and t right of it
+    # up to b (tc < tr <= b), exactly.
+    fl = a if rising else _f(tl, a, b)
+    fr = tr if rising else _f(tr, a, b)
     c0, c1 = _trapezoid(tl, fl, tr, fr)
     l0, l1 = _trapezoid(tl, fl, tc, fc)
     r0, r1 = _trapezoid(tc, fc, tr, fr)
@@ -170,10 +175,16 @@ def _memberships(e, lo, width):
 @njit(cache=True, inline="always")
 def _cut(k, k0, k1, k2, k3, b0, b1, b2, b3):
     """Cut of output set k, as the bits of a float64: the largest strength among the four rules
-    that name it (0: none). The strengths are >= +0, whose bits order as their values, so the
-    cut is worked out on integers, which leaves the floating-point units to the integrals."""
-    return max(max(b0 if k0 == k else 0, b1 if k1 == k else 0),
-               max(b2 if k2 == k else 0, b3 if k3 == k else 0))
+    that name it (0: none), for rules given strongest first, so the first that names k. The
+    strengths are >= +0, whose bits order as their values, so the cuts are worked out on
+    integers, which leaves the floating-point units to the integrals."""
+    return b0 if k0 == k else b1 if k1 == k else b2 if k2 == k else b3 if k3 == k else 0
+
+
+@njit(cache=True, inline="always")
+def _ordered(x, y):
+    """Two rules (strength bits, e1 set, e2 set), the stronger first."""
+    return (x, y) if x[0] >= y[0] else (y, x)
 
 
 @njit(cache=True, inline="always")
@@ -196,27 +207,35 @@ def fuzzy_gains(e1, e2, table, scale, out_cells):
     table: (8, 8, 4) output set per (e1 set, e2 set); scale: see pack_scale; out_cells: grid
     cells per output segment (0: exact).
     It runs at every control step of the compiled loop, so it allocates nothing. Per output,
-    only the segments next to a cut set are visited, in increasing order, so the sums round as
-    a sweep over all seven would; the outputs are one loop rather than four inlined copies,
-    which would compile ten times longer.
+    only the segments next to a cut set are visited (a bit mask, lowest first), in increasing
+    order, so the sums round as a sweep over all seven would; each cut is found once. The
+    outputs are one loop rather than four inlined copies, which compile four times longer and
+    run slower.
     """
     if math.isnan(e1) or math.isnan(e2):  # a diverged run: no gains rather than made-up ones
         return math.nan, math.nan, math.nan, math.nan
     s1, mu1a, mu1b = _memberships(e1, scale[0], scale[1])
     s2, mu2a, mu2b = _memberships(e2, scale[2], scale[3])
-    # The four rules around (s1, s2): (s1, s2), (s1, s2 + 1), (s1 + 1, s2), (s1 + 1, s2 + 1),
-    # their strengths as bits (see _cut).
-    b0 = _bits(min(mu1a, mu2a))
-    b1 = _bits(min(mu1a, mu2b))
-    b2 = _bits(min(mu1b, mu2a))
-    b3 = _bits(min(mu1b, mu2b))
+    # The four rules around (s1, s2) as (strength bits (see _cut), e1 set, e2 set), sorted
+    # strongest first by a sorting network, once for the four outputs.
+    ra = (_bits(min(mu1a, mu2a)), s1, s2)
+    rb = (_bits(min(mu1a, mu2b)), s1, s2 + 1)
+    rc = (_bits(min(mu1b, mu2a)), s1 + 1, s2)
+    rd = (_bits(min(mu1b, mu2b)), s1 + 1, s2 + 1)
+    ra, rb = _ordered(ra, rb)
+    rc, rd = _ordered(rc, rd)
+    ra, rc = _ordered(ra, rc)
+    rb, rd = _ordered(rb, rd)
+    rb, rc = _ordered(rb, rc)
+    (b0, p0, q0), (b1, p1, q1), (b2, p2, q2), (b3, p3, q3) = ra, rb, rc, rd
     r0 = r1 = r2 = r3 = 0.0
     for o in range(4):
-        # A rule of zero strength names no set: N_SETS matches no k in _cut.
-        k0 = table[s1, s2, o] if b0 > 0 else N_SETS
-        k1 = table[s1, s2 + 1, o] if b1 > 0 else N_SETS
-        k2 = table[s1 + 1, s2, o] if b2 > 0 else N_SETS
-        k3 = table[s1 + 1, s2 + 1, o] if b3 > 0 else N_SETS
+        # The output set of each rule; a rule of zero strength names none (N_SETS matches no k
+        # in _cut). The strongest rule's strength is >= 1/2: one membership of each input is.
+        k0 = table[p0, q0, o]
+        k1 = table[p1, q1, o] if b1 > 0 else N_SETS
+        k2 = table[p2, q2, o] if b2 > 0 else N_SETS
+        k3 = table[p3, q3, o] if b3 > 0 else N_SETS
         cut = (1 << k0) | (1 << k1) | (1 << k2) | (1 << k3)
         # Segment s lies between sets s (falling, cut a) and s + 1 (rising, cut b); those next
         # to a cut set, as bits.
@@ -226,7 +245,7 @@ def fuzzy_gains(e1, e2, table, scale, out_cells):
         even = scale[base + 2] != 0.0
         area = 0.0
         moment = 0.0
-        b = _float(_cut(0, k0, k1, k2, k3, b0, b1, b2, b3))
+        b = _float(_cut(0, k0, k1, k2, k3, b0, b1, b2, b3)) if cut & 1 else 0.0
         while segments:
             s = trailing_zeros(segments)
             segments &= segments - 1
