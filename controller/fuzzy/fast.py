@@ -31,11 +31,12 @@ import math
 
 import numpy as np
 from numba import njit
-from numba.cpython.unsafe.numbers import trailing_zeros
 
 from .rules import INPUTS, N_SETS, OUTPUT_POINTS, OUTPUTS, check_points
 
 N_SEG = N_SETS - 1
+# The lowest set bit of each N_SEG-bit mask of segments (a constant array inside compiled code)
+LOWEST_BIT = np.array([(m & -m).bit_length() - 1 for m in range(1 << N_SEG)], dtype=np.int64)
 # Layout of the `scale` argument: per input (lo, segment width), then per output a block of
 # (lo, segment width, 1.0 if the centres are evenly spaced else 0.0, the 8 centres).
 OUT_BASE = 2 * len(INPUTS)
@@ -247,7 +248,7 @@ def fuzzy_gains(e1, e2, table, scale, out_cells):
         moment = 0.0
         b = _float(_cut(0, k0, k1, k2, k3, b0, b1, b2, b3)) if cut & 1 else 0.0
         while segments:
-            s = trailing_zeros(segments)
+            s = LOWEST_BIT[segments]
             segments &= segments - 1
             a = b  # if set s is cut, s = 0 or segment s - 1 was the last one visited
             if cut & (2 << s):
