@@ -3,8 +3,9 @@ expected length, so that Dask's few milliseconds per task vanish beside the runs
 towards the end, so that no worker is left with a long group while the others are idle.
 
 A point's expected length is its planned steps (``run.duration / run.period``) times the cost of
-a step, plus a fixed cost per point; the cost of a step is learned from the results as they come
-(:class:`StepCost`), so a slower law or machine gets smaller groups. A point with logs has a
+a planned step, plus a fixed cost per point; that cost is learned from the results as they come
+(:class:`StepCost`), so a slower law or machine gets smaller groups, and a sweep whose points
+often diverge early (a gain map's unstable corner) larger ones. A point with logs has a
 task of its own: its files travel back as that task's value.
 """
 
@@ -29,18 +30,21 @@ def planned_steps(point: Point) -> float:
 
 
 class StepCost:
-    """Seconds per control step in a worker, from the results so far (a prior before)."""
+    """Seconds per planned control step in a worker, from the results so far (a prior before):
+    a point that diverged ran fewer steps than planned, so its cost is spread over its planned
+    ones, and the mean is what a point of this sweep costs per planned step."""
 
     def __init__(self) -> None:
         self._seconds = 0.0
-        self._steps = 0
+        self._steps = 0.0
 
-    def learn(self, result: dict) -> None:
-        """Take a finished point's own run time and steps (a failed point has neither)."""
-        seconds, steps = result.get("task_time_s"), (result.get("summary") or {}).get("steps")
-        if isinstance(seconds, float) and math.isfinite(seconds) and isinstance(steps, int) and steps > 0:
+    def learn(self, result: dict, planned: float) -> None:
+        """Take a finished point's own run time and its planned steps (a failed point has no
+        run time)."""
+        seconds = result.get("task_time_s")
+        if isinstance(seconds, float) and math.isfinite(seconds) and planned > 0:
             self._seconds += max(seconds - FIXED_S, 0.0)
-            self._steps += steps
+            self._steps += planned
 
     @property
     def per_step(self) -> float:

@@ -26,7 +26,7 @@ from distributed.client import FutureCancelledError
 
 from controller.sweep.cluster import sweep_client
 from controller.sweep.fmus import fmus_for
-from controller.sweep.grouping import Groups
+from controller.sweep.grouping import Groups, planned_steps
 from controller.sweep.points import Point, resolve_points
 from controller.sweep.progress import progress_bar
 from controller.sweep.spec import SweepSpec, load_sweep_file
@@ -185,8 +185,8 @@ def _run_points(client: Client, spec: SweepSpec, todo: list[Point],
                                 **result, "finished_at": time.time()})
             store.append(*records)
             outcome.counts.update(result["status"] for _, result in finished)
-        for _, result in finished:
-            groups.cost.learn(result)
+        for point, result in finished:
+            groups.cost.learn(result, planned_steps(point))
         if bar is not None:
             bar.set_postfix(_postfix(outcome.counts), refresh=False)
             bar.update(len(finished))

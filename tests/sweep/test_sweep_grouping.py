@@ -34,7 +34,7 @@ def _point(index: int, steps: int, fmi: int = 2, logs: bool = False) -> Point:
 def _cost(per_step: float, steps: int = 1_000_000) -> StepCost:
     """A StepCost that has seen one point of ``steps`` steps at ``per_step`` (plus the fixed cost)."""
     cost = StepCost()
-    cost.learn({"task_time_s": grouping.FIXED_S + steps * per_step, "summary": {"steps": steps}})
+    cost.learn({"task_time_s": grouping.FIXED_S + steps * per_step}, steps)
     return cost
 
 
@@ -48,10 +48,11 @@ def one_task_for_all(monkeypatch):
 def test_before_enough_results_the_step_cost_is_the_prior_then_the_measured_mean():
     cost = StepCost()
     assert cost.per_step == grouping.PRIOR_S_PER_STEP
-    cost.learn({"task_time_s": grouping.FIXED_S + 0.01, "summary": {"steps": 1000}})  # 10 ms: not enough yet
+    cost.learn({"task_time_s": grouping.FIXED_S + 0.01}, 1000)  # 10 ms: not enough yet
     assert cost.per_step == grouping.PRIOR_S_PER_STEP
-    cost.learn({"task_time_s": float("nan"), "summary": {}})  # a failed point teaches nothing
-    cost.learn({"task_time_s": grouping.FIXED_S + 0.09, "summary": {"steps": 100_000}})
+    cost.learn({"task_time_s": float("nan")}, 5000)  # a failed point teaches nothing
+    # a point that diverged after 1,000 of its 100,000 planned steps weighs by the planned ones
+    cost.learn({"task_time_s": grouping.FIXED_S + 0.09, "summary": {"steps": 1000}}, 100_000)
     assert cost.per_step == pytest.approx((0.01 + 0.09) / 101_000, rel=1e-12)
 
 
