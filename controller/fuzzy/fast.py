@@ -110,8 +110,9 @@ def _crossing(a, b, m):
     falling and the rising set meet, at the corner (tc, fc):
     a, b >= 1/2: a | 1 - t | t | b, corner (1/2, 1/2);  a < 1/2, a <= b: a | t | b, corner (a, a);
     otherwise (b < a, b < 1/2): a | 1 - t | b, corner (1 - b, f(1 - b)).
-    (The first only at a = b = 1/2: at most one rule is stronger than 1/2.) The sums are those of the polyline (0, a) (x1, a) (x2, y2) (x3, b) (1, b), whose piece from x1
-    to x2 has zero width in the last two cases: it adds exactly +0, so it is left out there.
+    (The first only at a = b = 1/2: at most one rule is stronger than 1/2.) The sums are those
+    of the polyline (0, a) (x1, a) (x2, y2) (x3, b) (1, b), whose piece from x1 to x2 has zero
+    width in the last two cases: it adds exactly +0, so it is left out there.
     """
     rising = False
     if (a >= 0.5) & (b >= 0.5):

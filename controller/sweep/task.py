@@ -5,9 +5,10 @@ per cluster) and is kept per worker host in a temp folder named by its SHA-256, 
 once per worker process; a run writes nothing, or, when its logs are wanted, into a private
 temp folder whose files travel back. An exception in a run becomes a ``failed`` result, so one
 bad point never stops a sweep. Each point's result travels to the client in an event on the
-sweep's topic as it is done (the points done within :data:`REPORT_EVERY_S` share one); only the files of a point with logs are fetched from the
-worker, as the task's value. A group run again after its worker was lost skips the points
-whose results the scheduler already passed on (:func:`reported_before`).
+sweep's topic as it is done (the points done within :data:`REPORT_EVERY_S` share one); only
+the files of a point with logs are fetched from the worker, as the task's value. A group run
+again after its worker was lost skips the points whose results the scheduler already passed
+on (:func:`reported_before`).
 """
 
 from __future__ import annotations
