@@ -1,6 +1,7 @@
 """How many points one sweep task runs: as many as fill about :data:`GROUP_S` seconds by their
 expected length, so that Dask's few milliseconds per task vanish beside the runs, and fewer
-towards the end, so that no worker is left with a long group while the others are idle.
+towards the end (down to :data:`TAIL_GROUP_S`), so that no worker is left with a long group
+while the others are idle.
 
 A point's expected length is its planned steps (``run.duration / run.period``) times the cost of
 a planned step, plus a fixed cost per point; that cost is learned from the results as they come
@@ -22,6 +23,7 @@ FIXED_S = 0.002          # a point's cost besides its steps in a worker (benchma
 PRIOR_S_PER_STEP = 1e-6  # until results say otherwise: about twice the compiled loop's step
 LEARNED_AFTER_S = 0.05   # of measured run time, before the measurement replaces the prior
 TAIL_GROUPS_PER_THREAD = 4  # at the end, each worker thread gets at least this many more tasks
+TAIL_GROUP_S = 0.1       # ... but none shorter: the last tasks differ by at most this much
 
 
 def planned_steps(point: Point) -> float:
@@ -74,7 +76,7 @@ class Groups:
         if not self._queue:
             return []
         left_s = len(self._queue) * FIXED_S + self._steps_left * self.cost.per_step
-        target = min(GROUP_S, left_s / (TAIL_GROUPS_PER_THREAD * max(threads, 1)))
+        target = min(GROUP_S, max(left_s / (TAIL_GROUPS_PER_THREAD * max(threads, 1)), TAIL_GROUP_S))
         group = [self._take()]
         spent = self.cost.of(group[0])
         while (not group[0].logs and self._queue and not self._queue[0].logs

@@ -66,19 +66,24 @@ def test_far_from_the_end_a_task_holds_as_many_points_as_fit_in_its_length():
     assert [p.index for p in first] == list(range(9))
 
 
-def test_near_the_end_tasks_shrink_so_that_each_thread_gets_several(monkeypatch):
+def test_near_the_end_tasks_shrink_so_that_each_thread_gets_several_but_not_below_the_tail_length(
+        monkeypatch):
     # powers of two throughout, so that every sum and ratio below is exact
     monkeypatch.setattr(grouping, "FIXED_S", 0.0)
     per_step, steps, n, threads = 2.0 ** -21, 2 ** 16, 100, 2
     groups = Groups([_point(i, steps) for i in range(n)], _cost(per_step, steps=2 ** 20))
     one = steps * per_step  # 1/32 s: GROUP_S holds 16
+    monkeypatch.setattr(grouping, "TAIL_GROUP_S", 3 * one)
     sizes = []
     while len(groups):
-        fit_now = min(grouping.GROUP_S, len(groups) * one / (grouping.TAIL_GROUPS_PER_THREAD * threads)) / one
+        left = len(groups)
+        fit_now = min(grouping.GROUP_S, max(left * one / (grouping.TAIL_GROUPS_PER_THREAD * threads),
+                                            grouping.TAIL_GROUP_S)) / one
         sizes.append(len(groups.next(threads)))
-        assert sizes[-1] == max(1, math.floor(fit_now)), (sizes, fit_now)
+        assert sizes[-1] == min(left, max(1, math.floor(fit_now))), (sizes, fit_now)
     assert sizes[:4] == [12, 11, 9, 8]  # 100/8, 88/8, 77/8, 68/8 points, rounded down
-    assert sum(sizes) == n and sizes[-1] == 1 and sizes == sorted(sizes, reverse=True)
+    assert sum(sizes) == n and sizes == sorted(sizes, reverse=True)
+    assert min(sizes[:-1]) == 3 and sizes[-1] <= 3  # the tail's floor; the last takes what is left
 
 
 def test_points_with_logs_run_alone_and_a_task_keeps_to_one_fmi_version(one_task_for_all):
