@@ -29,7 +29,10 @@ workers, the rate at which a cluster runs points, start-up aside) and one point 
 baseline, ``grouping.GROUP_S = 0``). The difference of the first two is the command's start and
 finish (imports, cluster start, first run's compiled-code load, tables, shutdown), the same for
 1 and 2 workers. Also the CPU time of this process, which holds the client, the scheduler and
-the nannies, per grouped sweep: on 2 cores it is taken from the workers. Then, in this process, what a point
+the nannies, per grouped sweep: on 2 cores it is taken from the workers. The baseline: the
+same points on a plain process pool of 1 and 2 processes pinned as the workers are (no Dask,
+no sweep), whose speed-up is what the machine itself allows at that moment; each repeat's
+speed-ups are printed side by side. Then, in this process, what a point
 costs besides its steps: ``run_point`` of a point that diverges at its 9th step with the FMU
 unzipped once per process and unzipped for each run (the previous way)."""
 
@@ -96,7 +99,7 @@ def own_run(scenario: dict, source: str, fmu: str, sha: str) -> float:
     from controller.sweep.task import run_point
 
     result = run_point(scenario, source, b"", sha, fmu, False)
-    assert result["status"] == "ok", result
+    assert result["status"] != "failed", result  # a diverged point is a result too (fig11_gains)
     return result["task_time_s"]
 
 
@@ -239,11 +242,18 @@ def gains(repeats: int, fmu: Path | None) -> int:
     alone = {1: [], 2: []}
     tasks_s = []
     client_cpu = {1: [], 2: []}  # CPU of this process (client, scheduler, nannies) per grouped sweep
+    pool_s = {1: [], 2: []}
     with tempfile.TemporaryDirectory(prefix="bench-gains-") as tmp:
         scratch = Path(tmp)
+        from controller.sweep.points import resolve_points
+        from controller.sweep.spec import load_sweep_file
+        calls = [(p.scenario, str(GAINS)) for p in resolve_points(load_sweep_file(GAINS))]
         for r in range(repeats):
             for workers in (1, 2):
                 command[workers].append(_command(workers, scratch / f"cmd{workers}r{r}", fmu))
+                with pinned_pool(workers) as pool:  # what the machine allows: no Dask, no sweep
+                    plain_pool(pool, calls[:1] * workers * 2, fmu, sha)  # warm-up, not timed
+                    pool_s[workers].append(plain_pool(pool, calls, fmu, sha)[0])
                 with sweep_client(workers=workers) as client:
                     # warm-up, not timed: imports, numba's cache and the FMU in every worker
                     run_sweep(GAINS, scratch / f"warm{workers}r{r}", client=client, fmu_path=fmu, progress=False)
@@ -271,6 +281,11 @@ def gains(repeats: int, fmu: Path | None) -> int:
     line("run-sweep, end to end (fresh process)", command, "(target: <= 12 s with 2)")
     line("run_sweep on a started cluster, grouped", grouped, "(target: >= 1.8x)")
     line("  the same, one point per task (baseline)", alone)
+    line("baseline: plain process pool (no Dask)", pool_s, "(the machine's own speed-up)")
+    paired = [a / b for a, b in zip(grouped[1], grouped[2])]
+    paired_pool = [a / b for a, b in zip(pool_s[1], pool_s[2])]
+    print(f"{'speed-up per repeat, grouped / pool':46s}" + " ".join(f"{x:.2f}" for x in paired) + "  /  "
+          + " ".join(f"{x:.2f}" for x in paired_pool))
     fixed = {w: statistics.median(command[w]) - statistics.median(grouped[w]) for w in (1, 2)}
     print(f"{'  start and finish of the command (difference)':46s}{fixed[1]:8.2f} s {'':9s}{fixed[2]:8.2f} s")
     print(f"{'CPU of the process holding client, scheduler':46s}{statistics.median(client_cpu[1]):8.2f} s "
@@ -279,7 +294,8 @@ def gains(repeats: int, fmu: Path | None) -> int:
     print(f"a point that diverges at its 9th step: {1e3 * once:.2f} ms with the FMU unzipped once per process, "
           f"{1e3 * each:.2f} ms unzipped for each run")
     print("per repeat, s:", "; ".join(f"{name}{w} " + " ".join(f"{t:.2f}" for t in times[w])
-                                      for name, times in (("cmd", command), ("grouped", grouped), ("alone", alone))
+                                      for name, times in (("cmd", command), ("grouped", grouped), ("alone", alone),
+                                                          ("pool", pool_s))
                                       for w in (1, 2)))
     return 0
 
