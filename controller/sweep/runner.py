@@ -207,23 +207,25 @@ def _run_points(client: Client, spec: SweepSpec, todo: list[Point],
                 except queue.Empty:
                     break
             finished = []
-            for kind, item in arrived:
-                if kind == "report":
-                    points = by_key.get(item["key"], {})
-                    for report in item["reports"]:
-                        point, result = points.get(report["hash"]), report["result"]
-                        if point is None:  # already recorded (a task run again), or not this run's
-                            continue
-                        if result["files"]:  # recorded with its files, when its task has finished
-                            held.setdefault(item["key"], {})[point.hash] = result
-                        else:
-                            del points[point.hash]
-                            finished.append((point, result))
-                elif kind == "done" and item.key in futures:
-                    del futures[item.key]
-                    finished += _results(client, item, by_key.pop(item.key), held.pop(item.key, {}))
-                    item.release()
-            record(finished)
+            try:
+                for kind, item in arrived:
+                    if kind == "report":
+                        points = by_key.get(item["key"], {})
+                        for report in item["reports"]:
+                            point, result = points.get(report["hash"]), report["result"]
+                            if point is None:  # already recorded (a task run again), or not this run's
+                                continue
+                            if result["files"]:  # recorded with its files, when its task has finished
+                                held.setdefault(item["key"], {})[point.hash] = result
+                            else:
+                                del points[point.hash]
+                                finished.append((point, result))
+                    elif kind == "done" and item.key in futures:
+                        del futures[item.key]
+                        finished += _results(client, item, by_key.pop(item.key), held.pop(item.key, {}))
+                        item.release()
+            finally:  # also when the cluster went away mid-batch: what arrived before is kept
+                record(finished)
             now = time.monotonic()
             if now - threads_at > 10.0:
                 nthreads, threads_at = threads(), now
