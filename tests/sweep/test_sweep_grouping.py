@@ -20,7 +20,6 @@ from controller.sweep import grouping
 from controller.sweep.grouping import Groups, StepCost
 from controller.sweep.points import Point
 
-FIG11 = Path(__file__).resolve().parents[2] / "scenarios" / "fig11.toml"
 TIMEOUT = 300  # s: generous, the machine is shared with other tests
 TIMING_COLUMNS = {"worker", "task_time_s", "wall_time_s", "us_per_step"}
 
@@ -98,14 +97,6 @@ def test_points_with_logs_run_alone_and_a_task_keeps_to_one_fmi_version(one_task
 
 # --- sweeps of grouped points on real clusters ---------------------------------------------
 
-def _sweep_file(tmp_path: Path, n: int, duration: float) -> Path:
-    path = tmp_path / "group.toml"
-    alphas = ", ".join(f"{50.0 + 5.0 * i}" for i in range(n))
-    path.write_text(f'base = "{FIG11}"\n[fixed]\n"run.duration" = {duration}\n"run.settling_time" = 0.0\n'
-                    f'[grid]\n"controller.alpha" = [{alphas}]\n')
-    return path
-
-
 def _tasks_seen(client) -> set[str]:
     return client.run_on_scheduler(lambda dask_scheduler: sorted(
         {str(t[0]) for t in dask_scheduler.transition_log if str(t[0]).startswith("run_points-")}))
@@ -125,13 +116,14 @@ def _in_thread(target) -> tuple[threading.Thread, dict]:
     return thread, outcome
 
 
-def test_each_point_of_a_group_is_journaled_while_its_task_still_runs(tmp_path, fmu2_path, one_task_for_all):
+def test_each_point_of_a_group_is_journaled_while_its_task_still_runs(tmp_path, fmu2_path, one_task_for_all,
+                                                                     alpha_sweep):
     from controller.sweep.cluster import sweep_client
     from controller.sweep.runner import run_sweep
 
     n = 8
     # points of ~0.25 s: longer than REPORT_EVERY_S, so that each leaves in an event of its own
-    sweep, out = _sweep_file(tmp_path, n, 80.0), tmp_path / "out"
+    sweep, out = alpha_sweep(n, 80.0), tmp_path / "out"
     with sweep_client(workers=1) as client:
         runner, outcome = _in_thread(lambda: run_sweep(sweep, out, client=client, fmu_path=fmu2_path, progress=False))
         seen_while_running = set()
@@ -153,7 +145,7 @@ def test_each_point_of_a_group_is_journaled_while_its_task_still_runs(tmp_path, 
 
 
 def test_short_points_finished_together_leave_in_one_event_and_are_each_journaled_once(
-        tmp_path, fmu2_path, one_task_for_all):
+        tmp_path, fmu2_path, one_task_for_all, alpha_sweep):
     from controller.sweep.cluster import sweep_client
     from controller.sweep.points import resolve_points
     from controller.sweep.runner import run_sweep
@@ -161,7 +153,7 @@ def test_short_points_finished_together_leave_in_one_event_and_are_each_journale
     from controller.sweep.task import REPORT_EVERY_S, REPORTS_TOPIC
 
     n = 24
-    sweep, out = _sweep_file(tmp_path, n, 1.0), tmp_path / "out"  # ~5 ms a point
+    sweep, out = alpha_sweep(n, 1.0), tmp_path / "out"  # ~5 ms a point
     hashes = sorted(p.hash for p in resolve_points(load_sweep_file(sweep)))
     with sweep_client(workers=1) as client:
         outcome = run_sweep(sweep, out, client=client, fmu_path=fmu2_path, progress=False)
@@ -178,7 +170,7 @@ def test_short_points_finished_together_leave_in_one_event_and_are_each_journale
 
 
 def test_a_worker_lost_mid_group_has_only_the_unreported_points_of_its_group_run_again(tmp_path, fmu2_path,
-                                                                                      one_task_for_all):
+                                                                                      one_task_for_all, alpha_sweep):
     from controller.sweep.cluster import sweep_client
     from controller.sweep.points import resolve_points
     from controller.sweep.runner import run_sweep
@@ -187,7 +179,7 @@ def test_a_worker_lost_mid_group_has_only_the_unreported_points_of_its_group_run
 
     n = 8
     # points of ~0.25 s: longer than REPORT_EVERY_S, so that each leaves in an event of its own
-    sweep, out = _sweep_file(tmp_path, n, 80.0), tmp_path / "out"
+    sweep, out = alpha_sweep(n, 80.0), tmp_path / "out"
     hashes = {p.hash for p in resolve_points(load_sweep_file(sweep))}
     # two workers: the FMU's bytes are scattered to both, so one outlives the other's loss
     with sweep_client(workers=2) as client:
@@ -216,11 +208,11 @@ def test_a_worker_lost_mid_group_has_only_the_unreported_points_of_its_group_run
     assert len(set(workers.values())) == 2  # the rest ran on the new worker
 
 
-def test_grouped_points_give_the_same_table_as_one_point_per_task(tmp_path, fmu2_path, monkeypatch):
+def test_grouped_points_give_the_same_table_as_one_point_per_task(tmp_path, fmu2_path, monkeypatch, alpha_sweep):
     from controller.sweep.cluster import sweep_client
     from controller.sweep.runner import run_sweep
 
-    sweep, tables, tasks = _sweep_file(tmp_path, 12, 2.0), {}, {}
+    sweep, tables, tasks = alpha_sweep(12, 2.0), {}, {}
     with sweep_client(workers=2) as client:
         for name, group_s, tail in (("grouped", 1e9, 1e-9), ("alone", 0.0, 4)):
             monkeypatch.setattr(grouping, "GROUP_S", group_s)

@@ -191,13 +191,14 @@ def test_sweep_runs_on_a_cluster_started_elsewhere_and_its_scheduler_sees_the_ta
     assert list(fetched.values()) == [0]
 
 
-def test_two_clients_sweeping_the_same_points_on_one_cluster_at_once_each_get_every_point(tmp_path, fmu2_path):
+def test_two_clients_sweeping_the_same_points_on_one_cluster_at_once_each_get_every_point(tmp_path, fmu2_path,
+                                                                                          alpha_sweep):
     from distributed import Client
 
     from controller.sweep.cluster import sweep_client
     from controller.sweep.runner import run_sweep
 
-    sweep = _short_sweep(tmp_path, 6, 2.0)
+    sweep = alpha_sweep(6, 2.0)
     with sweep_client(workers=2) as first, Client(first.scheduler.address, timeout=60) as second:
         start, outcomes = threading.Barrier(2), {}
 
@@ -219,11 +220,11 @@ def test_two_clients_sweeping_the_same_points_on_one_cluster_at_once_each_get_ev
             == pd.read_parquet(tmp_path / "second" / "sweep.parquet")["max_abs_e1"]).all()
 
 
-def test_only_the_files_of_points_with_logs_are_fetched_from_the_workers(tmp_path, fmu2_path):
+def test_only_the_files_of_points_with_logs_are_fetched_from_the_workers(tmp_path, fmu2_path, alpha_sweep):
     from controller.sweep.cluster import sweep_client
     from controller.sweep.runner import run_sweep
 
-    sweep = _short_sweep(tmp_path, 4, 0.2)
+    sweep = alpha_sweep(4, 0.2)
     sweep.write_text(sweep.read_text() + "[logs]\npoints = [2]\n")
     with sweep_client(workers=1) as client:
         outcome = run_sweep(sweep, tmp_path / "out", client=client, fmu_path=fmu2_path, progress=False)
@@ -241,17 +242,9 @@ def _journal_lines(path: Path) -> list[dict]:
     return [json.loads(line) for line in path.read_text().splitlines() if line.endswith("}")]
 
 
-def _short_sweep(tmp_path: Path, n: int, duration: float) -> Path:
-    path = tmp_path / "short.toml"
-    alphas = ", ".join(f"{50.0 + 5.0 * i}" for i in range(n))
-    path.write_text(f'base = "{FIG11}"\n[fixed]\n"run.duration" = {duration}\n"run.settling_time" = 0.0\n'
-                    f'[grid]\n"controller.alpha" = [{alphas}]\n')
-    return path
-
-
-def test_sweep_killed_midway_and_started_again_has_every_point_exactly_once(tmp_path, fmu2_path):
+def test_sweep_killed_midway_and_started_again_has_every_point_exactly_once(tmp_path, fmu2_path, alpha_sweep):
     n = 8
-    sweep = _short_sweep(tmp_path, n, 2.0)
+    sweep = alpha_sweep(n, 2.0)
     out = tmp_path / "out"
     journal = out / "journal.jsonl"
     cmd = [str(BIN / "run-sweep"), str(sweep), "--out", str(out), "--workers", "1", "--fmu", str(fmu2_path),
@@ -281,12 +274,12 @@ def test_sweep_killed_midway_and_started_again_has_every_point_exactly_once(tmp_
     assert sorted(table["point"]) == list(range(n)) and set(table["status"]) == {"ok"}
 
 
-def test_worker_killed_during_a_task_has_the_task_retried_elsewhere(tmp_path, fmu2_path):
+def test_worker_killed_during_a_task_has_the_task_retried_elsewhere(tmp_path, fmu2_path, alpha_sweep):
     from distributed import Client, LocalCluster
 
     from controller.sweep.runner import run_sweep
 
-    sweep = _short_sweep(tmp_path, 4, 6.0)  # 4 points for 2 workers: a task each (controller.sweep.grouping)
+    sweep = alpha_sweep(4, 6.0)  # 4 points for 2 workers: a task each (controller.sweep.grouping)
     out = tmp_path / "out"
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
                       local_directory=str(tmp_path / "dask")) as cluster, \
@@ -324,10 +317,10 @@ def _files(folder: Path) -> dict[str, bytes]:
 
 
 def test_a_rerun_that_finds_failed_points_says_so_and_exits_1_until_retry_failed_runs_them(tmp_path, fmu2_path,
-                                                                                           capsys):
+                                                                                           capsys, alpha_sweep):
     from controller.sweep.cli import main  # in this process where no point runs: no cluster to start
 
-    sweep, out = _short_sweep(tmp_path, 3, 0.05), tmp_path / "out"
+    sweep, out = alpha_sweep(3, 0.05), tmp_path / "out"
     journal = out / "journal.jsonl"
     first = _run_sweep(sweep, "--out", out, "--workers", 1, "--fmu", fmu2_path)
     assert first.returncode == 0, first.stderr
@@ -394,9 +387,9 @@ LAUNCHES = {
 @pytest.mark.parametrize("signum, launch", [(signal.SIGTERM, "directly"), (signal.SIGINT, "with & from a script")],
                          ids=["SIGTERM", "SIGINT_in_the_background"])
 def test_a_signal_stops_the_sweep_with_its_tables_written_and_the_cluster_stopped(tmp_path, fmu2_path,
-                                                                                 signum, launch):
+                                                                                 signum, launch, alpha_sweep):
     n = 16
-    sweep, out = _short_sweep(tmp_path, n, 1.0), tmp_path / "out"
+    sweep, out = alpha_sweep(n, 1.0), tmp_path / "out"
     cmd = [str(BIN / "run-sweep"), str(sweep), "--out", str(out), "--workers", "1", "--fmu", str(fmu2_path),
            "--no-progress"]
     argv, pid_from = LAUNCHES[launch](cmd, tmp_path)
