@@ -19,7 +19,7 @@ so the path measured is the real one):
 Interpreter start-up is from the child's launch to its first line, process end from its last
 line to its exit (clock times the child prints), and `total` the child's wall time seen from
 outside; `start and finish` is the total less the points. Also each worker's first run
-against a later one of the same sweep (the task's own clock, ``task_time_s``): what warming a
+against the median of the later ones (the task's own clock, ``task_time_s``): what warming a
 worker costs. Prints medians.
 """
 
@@ -97,9 +97,9 @@ def child(sweep: str, workers: int, out: str, fmu: str) -> None:
     t["cluster stop"] = marks["stop end"] - marks["stop begin"]
     t["rest"] = end - start - sum(t[k] for k in ("imports", "before the cluster", "cluster start", "first result",
                                                   "points", "cluster stop", "tables"))
-    # a worker's first run against the median of its later ones (the first ones of each are in order)
+    # a worker's first run against the median of every later one (a worker's results come in order)
     t["first run"] = statistics.median(runs[0] for runs in first_runs.values())
-    t["later run"] = statistics.median(statistics.median(runs[1:]) for runs in first_runs.values())
+    t["later run"] = statistics.median(run for runs in first_runs.values() for run in runs[1:])
     t["ended"] = time.time()
     print(json.dumps(t))
 
