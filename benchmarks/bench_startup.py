@@ -88,9 +88,10 @@ def child(scenario_path: str, fmi: int, out: str) -> None:
     print(json.dumps(t))
 
 
-def run_child(args, out: Path) -> tuple[dict, float]:
-    """The child's phases (with "interpreter start-up" and "process end" added) and its wall time."""
-    command = [sys.executable, __file__, "--child", str(args.scenario), str(args.fmi), str(out)]
+def timed_child(command: list[str]) -> tuple[dict, float]:
+    """Run ``command``, a child that prints its phases as JSON on its last line, with the clock
+    times "launched" and "ended" of its first and last lines: those phases, with "interpreter
+    start-up" and "process end" in place of the clock times, and its wall time seen from outside."""
     begin = time.time()
     result = subprocess.run(command, capture_output=True, text=True, cwd=REPO, env={**os.environ, "PYTHONPATH": str(REPO)})
     end = time.time()
@@ -100,6 +101,10 @@ def run_child(args, out: Path) -> tuple[dict, float]:
     t["interpreter start-up"] = t.pop("launched") - begin
     t["process end"] = end - t.pop("ended")
     return t, end - begin
+
+
+def run_child(args, out: Path) -> tuple[dict, float]:
+    return timed_child([sys.executable, __file__, "--child", str(args.scenario), str(args.fmi), str(out)])
 
 
 def import_self_times() -> dict[str, float]:

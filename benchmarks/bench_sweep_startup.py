@@ -27,14 +27,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
 from contextlib import contextmanager
 from pathlib import Path
+
+from bench_startup import timed_child  # the same child protocol (benchmarks/ is on sys.path)
 
 REPO = Path(__file__).resolve().parents[1]
 GAINS = REPO / "scenarios" / "sweeps" / "fig11_gains.toml"
@@ -105,17 +105,7 @@ def child(sweep: str, workers: int, out: str, fmu: str) -> None:
 
 
 def run_child(sweep: Path, workers: int, out: Path, fmu: Path) -> tuple[dict, float]:
-    command = [sys.executable, __file__, "--child", str(sweep), str(workers), str(out), str(fmu)]
-    begin = time.time()
-    result = subprocess.run(command, capture_output=True, text=True, cwd=REPO,
-                            env={**os.environ, "PYTHONPATH": str(REPO)})
-    end = time.time()
-    if result.returncode != 0:
-        raise SystemExit(result.stderr)
-    t = json.loads(result.stdout.strip().splitlines()[-1])
-    t["interpreter start-up"] = t.pop("launched") - begin
-    t["process end"] = end - t.pop("ended")
-    return t, end - begin
+    return timed_child([sys.executable, __file__, "--child", str(sweep), str(workers), str(out), str(fmu)])
 
 
 def main(argv=None) -> None:
