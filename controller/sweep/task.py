@@ -13,9 +13,9 @@ on (:func:`reported_before`).
 
 from __future__ import annotations
 
-import atexit
 import gc
 import hashlib
+import multiprocessing.util
 import os
 import socket
 import tempfile
@@ -86,7 +86,9 @@ def unzipped_on_this_host(content: bytes, sha256: str, client_path: str | None =
     goes when the process exits (or, killed, with the next plant that any process unzips)."""
     if sha256 not in _unzipped:
         if not _unzipped:
-            atexit.register(lambda: [u.remove() for u in _unzipped.values()])
+            # at the process's exit: multiprocessing's finalizers run in a worker forked from a
+            # forkserver too (controller.sweep.forkserver), which ends without atexit's handlers
+            multiprocessing.util.Finalize(None, lambda: [u.remove() for u in _unzipped.values()], exitpriority=0)
         _unzipped[sha256] = UnzippedFmu.of(fmu_on_this_host(content, sha256, client_path), sha256)
     return _unzipped[sha256]
 

@@ -156,14 +156,17 @@ def test_short_points_finished_together_leave_in_one_event_and_are_each_journale
     sweep, out = alpha_sweep(n, 1.0), tmp_path / "out"  # ~5 ms a point
     hashes = sorted(p.hash for p in resolve_points(load_sweep_file(sweep)))
     with sweep_client(workers=1) as client:
+        start = time.monotonic()
         outcome = run_sweep(sweep, out, client=client, fmu_path=fmu2_path, progress=False)
+        took = time.monotonic() - start
         events = [msg for _, msg in client.get_events(REPORTS_TOPIC)]
     journal = _journal(out)
     assert outcome.counts == {"ok": n}
     assert sorted(r["hash"] for r in journal) == hashes
     assert sorted(r["hash"] for m in events for r in m["reports"]) == hashes
-    # every point waited at most REPORT_EVERY_S plus the run of the point after it
-    assert len(events) <= 1 + sum(r["task_time_s"] for r in journal) / REPORT_EVERY_S
+    # an event leaves once REPORT_EVERY_S has passed since the last one (then one at the end):
+    # no more events than such spans in the task's time, which the sweep's time bounds
+    assert len(events) <= 1 + took / REPORT_EVERY_S
     assert len(events) < n and max(len(m["reports"]) for m in events) > 1
     # the premise: the points are short (the first one loads the compiled loop in the new worker)
     assert statistics.median(r["task_time_s"] for r in journal) < REPORT_EVERY_S / 4
