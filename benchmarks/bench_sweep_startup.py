@@ -6,12 +6,10 @@ Each repeat starts, for 1 and then 2 workers, a new Python process that runs the
 ``main`` (``controller.sweep.cli``) on the sweep file into a fresh folder, and times the phases
 where they happen (the runner's cluster and the store's journal and tables wrapped with timers,
 so the path measured is the real one):
-  imports            what run-sweep imports before it reads its options
-  before the cluster the sweep file read, the workers' server started (it then imports what
-                     they need meanwhile), the runner imported, the points, the FMU built or
-                     found and started once, the results folder and its journal
-  cluster start      the local cluster: scheduler, nannies, the workers (waiting for their
-                     server to be ready, then forked; or spawned, each importing it all)
+  imports            what run-sweep imports: its argument parser, then the runner
+  before the cluster the sweep file, its points, the FMU built or found and started once, the
+                     results folder and its journal
+  cluster start      the local cluster: scheduler, nannies, worker processes and their imports
   first result       from the cluster up to the first journal line: the FMU shipped, the first
                      tasks sent, each worker's first run (our modules, Numba's registries, the
                      compiled loop from its cache) and its first report
@@ -48,10 +46,12 @@ def child(sweep: str, workers: int, out: str, fmu: str) -> None:
     """One timed run-sweep; prints its phases (s), clock times and first runs as JSON."""
     t = {"launched": time.time()}
     start = time.perf_counter()
-    from controller.sweep import cli, store
+    from controller.sweep import cli
+    from controller.sweep import runner, store  # cli imports the runner once the options are read
 
     t["imports"] = time.perf_counter() - start
     marks, first_runs = {}, {}
+    own_client = runner.sweep_client
 
     @contextmanager
     def timed_client(*args, **kwargs):
@@ -83,18 +83,7 @@ def child(sweep: str, workers: int, out: str, fmu: str) -> None:
         finally:
             t["tables"] = t.get("tables", 0.0) + time.perf_counter() - begin
 
-    own_start = cli.start_forkserver_for
-
-    def start_then_time_the_cluster(scheduler):
-        # the command imports the runner once it has started the workers' server: so here too
-        own_start(scheduler)
-        from controller.sweep import runner
-
-        nonlocal own_client
-        own_client, runner.sweep_client = runner.sweep_client, timed_client
-
-    own_client = None
-    cli.start_forkserver_for = start_then_time_the_cluster
+    runner.sweep_client = timed_client
     store.ResultStore.append = timed_append
     store.ResultStore.write_tables = timed_tables
     status = cli.main([sweep, "--out", out, "--workers", str(workers), "--fmu", fmu, "--no-progress"])

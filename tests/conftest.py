@@ -43,15 +43,11 @@ def scratch_in_the_session_folder(tmp_path_factory):
     """Temporary files of the tests and of the processes they start (Dask's scratch space, a
     killed command's temporary folders) in this session's own folder, which pytest removes,
     never in /tmp for good."""
-    import multiprocessing.util
     import os
     import tempfile
 
     import dask
 
-    # multiprocessing's own folder (the local sweep workers' forkserver has its socket there)
-    # stays where it is, as it is removed at this process's exit, after pytest removes this one
-    multiprocessing.util.get_temp_dir()
     folder = str(tmp_path_factory.mktemp("scratch"))
     saved = {k: os.environ.get(k) for k in ("DASK_TEMPORARY_DIRECTORY", "TMPDIR")}
     os.environ.update(DASK_TEMPORARY_DIRECTORY=folder, TMPDIR=folder)

@@ -3,10 +3,9 @@
 ``spec`` reads and checks the sweep file, ``points`` generates, resolves and hashes its points,
 ``fmus`` builds or reads the plant FMU and starts it once before any point, ``store`` journals
 results and writes the tables, ``task`` is what a worker runs, ``executor`` how a local worker
-runs it (its event loop waits), ``forkserver`` how local workers start (forked from a server
-that has imported what they need: ``warm``), ``cluster`` picks the Dask cluster, ``stopping``
-how SIGINT and SIGTERM stop a sweep, ``progress`` the bar and its time left, ``runner`` ties
-them together, ``cli`` is the command (docs/sweeps-cli.md).
+runs it (its event loop waits), ``cluster`` picks the Dask cluster, ``stopping`` how SIGINT and
+SIGTERM stop a sweep, ``progress`` the bar and its time left, ``runner`` ties them together,
+``cli`` is the command (docs/sweeps-cli.md).
 """
 
 from controller.sweep.spec import SweepError, SweepSpec, load_sweep_file, parse_sweep

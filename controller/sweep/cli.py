@@ -16,7 +16,6 @@ import traceback
 from concurrent.futures import CancelledError
 
 from controller.cli_common import Once, add_dask_options, command_parser, stopped_status
-from controller.sweep.forkserver import start_forkserver_for
 from controller.sweep.spec import SweepError, load_sweep_file
 from controller.sweep.stopping import StopOnSignals
 from controller.sweep.store import StoreBusy
@@ -78,16 +77,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    from controller.sweep.runner import run_sweep  # after argument errors, which need no Dask
+
     try:
         with StopOnSignals():  # from the start (run_sweep sets its own as well)
             spec = load_sweep_file(args.sweep)
             if args.logs is not None:
                 spec = dataclasses.replace(spec, logs=args.logs)
-            # Dask after errors in the options and the file, which need none; the local workers'
-            # server first, so that it imports what they need while this process imports the rest
-            start_forkserver_for(args.scheduler)
-            from controller.sweep.runner import run_sweep
-
             outcome = run_sweep(spec, args.out, scheduler=args.scheduler, workers=args.workers,
                                 fmu_path=args.fmu, retry_failed=args.retry_failed,
                                 progress=False if args.no_progress else None)

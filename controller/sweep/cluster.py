@@ -13,7 +13,6 @@ from distributed import Client, LocalCluster
 
 from controller.sweep.cores import kept_off_the_workers, usable_cores
 from controller.sweep.executor import LoopWaitsForShortRuns
-from controller.sweep.forkserver import START_METHOD, start_forkserver
 
 # Dask's housekeeping, tuned for a cluster whose only job is long CPU-bound tasks. The
 # nannies and the scheduler live in this process and every worker in its own; at the
@@ -39,9 +38,6 @@ LOCAL_CLUSTER_CONFIG = {
     # run-sweep puts on every worker, would then live on one, and that worker's loss would
     # cancel every task still to run (a task runs many points; the runner replicates it)
     "distributed.scheduler.active-memory-manager.start": False,
-    # workers forked from one server that has imported what they need, rather than spawned,
-    # each importing it all (controller.sweep.forkserver)
-    "distributed.worker.multiprocessing-method": START_METHOD,
 }
 
 
@@ -61,8 +57,7 @@ def sweep_client(scheduler: str | None = None, workers: int | None = None,
     because a run is pure-Python CPU work that the GIL would serialise; the worker's event
     loop waits while a short run goes on (:mod:`controller.sweep.executor`); each worker has
     a core of its own, and this process keeps to the others while there are any
-    (:mod:`controller.sweep.cores`); the workers are forked from a server that has imported
-    what they need (:mod:`controller.sweep.forkserver`).
+    (:mod:`controller.sweep.cores`).
     """
     address = scheduler_address(scheduler)
     if address:
@@ -73,7 +68,6 @@ def sweep_client(scheduler: str | None = None, workers: int | None = None,
         return
     n = workers or os.cpu_count() or 1
     cores = usable_cores()
-    start_forkserver()  # unless run-sweep started it already
     # the workers' scratch space (their lock files) goes with the cluster, not into /tmp for good
     with tempfile.TemporaryDirectory(prefix="run-sweep-dask-") as scratch, \
             dask.config.set(LOCAL_CLUSTER_CONFIG), \

@@ -15,12 +15,11 @@ import json
 import math
 import os
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Iterable
+from typing import Any, Iterable
+
+import pandas as pd
 
 from controller.sweep.points import Point
-
-if TYPE_CHECKING:
-    import pandas as pd
 
 JOURNAL = "journal.jsonl"
 # Row columns before the varied keys and after them (then every other key of summary.json).
@@ -98,8 +97,6 @@ class ResultStore:
                          "worker": record.get("worker", ""),
                          "task_time_s": record.get("task_time_s", math.nan)})
         columns = [*LEAD_COLUMNS, *varied_keys, *OWN_COLUMNS, *summary_keys, *TAIL_COLUMNS]
-        import pandas as pd  # here: run-sweep imports this module before it starts the workers' server
-
         return pd.DataFrame(rows, columns=columns)
 
     def write_tables(self, points: Iterable[Point], varied_keys: list[str]) -> pd.DataFrame:

@@ -86,8 +86,9 @@ def unzipped_on_this_host(content: bytes, sha256: str, client_path: str | None =
     goes when the process exits (or, killed, with the next plant that any process unzips)."""
     if sha256 not in _unzipped:
         if not _unzipped:
-            # at the process's exit: multiprocessing's finalizers run in a worker forked from a
-            # forkserver too (controller.sweep.forkserver), which ends without atexit's handlers
+            # at the process's exit: multiprocessing's finalizers also run in a worker forked from
+            # a forkserver (Dask's distributed.worker.multiprocessing-method), which ends without
+            # atexit's handlers
             multiprocessing.util.Finalize(None, lambda: [u.remove() for u in _unzipped.values()], exitpriority=0)
         _unzipped[sha256] = UnzippedFmu.of(fmu_on_this_host(content, sha256, client_path), sha256)
     return _unzipped[sha256]

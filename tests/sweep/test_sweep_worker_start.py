@@ -1,5 +1,6 @@
 """A sweep's worker unzips the FMU once for all its runs (controller.cosim.plant.UnzippedFmu):
-the runs give the same summaries as run_scenario's own unzipping, and leave the folder be."""
+the runs give the same summaries as run_scenario's own unzipping, and leave the folder be; the
+worker removes it when it ends."""
 
 from __future__ import annotations
 
@@ -36,3 +37,26 @@ def test_runs_from_one_unzipped_fmu_have_the_summaries_of_runs_that_unzip_their_
     finally:
         unzipped.remove()
     assert not Path(unzipped.directory).exists()
+
+
+@pytest.mark.skipif(not Path("/proc/self").exists(), reason="/proc (Linux)")
+def test_a_worker_removes_its_unzipped_fmu_when_it_ends(tmp_path, fmu2_path, alpha_sweep):
+    import os
+    import tempfile
+    import time
+
+    from controller.cosim.plant import _UNZIP_PREFIX
+    from controller.sweep.cluster import sweep_client
+    from controller.sweep.runner import run_sweep
+
+    with sweep_client(workers=1) as client:
+        (pid, scratch), = client.run(lambda: (os.getpid(), tempfile.gettempdir())).values()
+        outcome = run_sweep(alpha_sweep(2, 0.05), tmp_path / "out", client=client, fmu_path=fmu2_path,
+                            progress=False)
+        assert outcome.counts == {"ok": 2}
+        assert list(Path(scratch).glob(f"{_UNZIP_PREFIX}{pid}-*"))  # unzipped, while the worker lives
+    deadline = time.monotonic() + 30
+    while Path(f"/proc/{pid}").exists() and time.monotonic() < deadline:  # the nanny waits for it only so long
+        time.sleep(0.05)
+    assert not Path(f"/proc/{pid}").exists()
+    assert not list(Path(scratch).glob(f"{_UNZIP_PREFIX}{pid}-*"))
