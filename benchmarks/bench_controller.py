@@ -70,6 +70,7 @@ def compiled_loop_ns(repeats: int) -> dict[str, float]:
     """ns per fuzzy_gains call inside a compiled loop over every step's errors of a 1 s Fig. 19
     run, calls independent and each waiting for the previous one's gains (as the compiled master
     does, the law's torque and the plant's step in between): median over repeats of CPU time."""
+    from controller.analysis.loading import load_timeseries
     from controller.cosim import load_scenario, override, run_scenario
     from fmu_src.build import ensure_fmu
     repo = Path(__file__).resolve().parents[1]
@@ -78,9 +79,8 @@ def compiled_loop_ns(repeats: int) -> dict[str, float]:
     with tempfile.TemporaryDirectory() as out:
         run_scenario(scenario, Path(out) / "run", fmu_path=ensure_fmu(2, build_dir=repo / "build"),
                      log_process=False)
-        rows = np.loadtxt(Path(out) / "run" / "timeseries.csv", delimiter=",", skiprows=1,
-                          usecols=_columns(Path(out) / "run" / "timeseries.csv", ("e1", "e2")))
-    e1, e2 = np.ascontiguousarray(rows[:, 0]), np.ascontiguousarray(rows[:, 1])
+        series = load_timeseries(Path(out) / "run")
+    e1, e2 = (np.ascontiguousarray(series[name].to_numpy(dtype=np.float64)) for name in ("e1", "e2"))
     args = paper_scheduler().kernel_args
     out = {}
     for label, loop in (("independent calls", _independent_calls), ("each call waiting for the last", _chained_calls)):
@@ -92,11 +92,6 @@ def compiled_loop_ns(repeats: int) -> dict[str, float]:
             times.append((time.thread_time() - start) / e1.size * 1e9)
         out[label] = statistics.median(times)
     return out
-
-
-def _columns(csv: Path, names) -> list[int]:
-    header = csv.open().readline().strip().split(",")
-    return [header.index(n) for n in names]
 
 
 def numpy_robust_step(t, q1, q2, dq1, dq2, L=np.diag([30.0, 30.0]), K=np.diag([60.0, 60.0])):

@@ -65,12 +65,18 @@ def _sweep_file(folder: Path, points: int, duration: float) -> Path:
 
 def _points(folder: Path, points: int, duration: float) -> tuple[Path, list[tuple]]:
     """The sweep file, and its points as the arguments of run_point (minus the FMU)."""
+    sweep = _sweep_file(folder, points, duration)
+    return sweep, _run_point_calls(sweep)
+
+
+def _run_point_calls(sweep: Path) -> list[tuple]:
+    """The points of a sweep file as the arguments of run_point (minus the FMU), as a sweep's
+    task gets them: each resolved scenario with the base scenario as its source."""
     from controller.sweep.points import resolve_points
     from controller.sweep.spec import load_sweep_file
 
-    sweep = _sweep_file(folder, points, duration)
     spec = load_sweep_file(sweep)
-    return sweep, [(p.scenario, str(spec.base)) for p in resolve_points(spec)]
+    return [(p.scenario, str(spec.base)) for p in resolve_points(spec)]
 
 
 def _pin_to_next_core(started, cores: list[int]) -> None:
@@ -245,9 +251,7 @@ def gains(repeats: int, fmu: Path | None) -> int:
     pool_s = {1: [], 2: []}
     with tempfile.TemporaryDirectory(prefix="bench-gains-") as tmp:
         scratch = Path(tmp)
-        from controller.sweep.points import resolve_points
-        from controller.sweep.spec import load_sweep_file
-        calls = [(p.scenario, str(GAINS)) for p in resolve_points(load_sweep_file(GAINS))]
+        calls = _run_point_calls(GAINS)
         for r in range(repeats):
             for workers in (1, 2):
                 command[workers].append(_command(workers, scratch / f"cmd{workers}r{r}", fmu))

@@ -39,13 +39,12 @@ def test_runs_from_one_unzipped_fmu_have_the_summaries_of_runs_that_unzip_their_
     assert not Path(unzipped.directory).exists()
 
 
-@pytest.mark.skipif(not Path("/proc/self").exists(), reason="/proc (Linux)")
 def test_a_worker_removes_its_unzipped_fmu_when_it_ends(tmp_path, fmu2_path, alpha_sweep):
     import os
     import tempfile
     import time
 
-    from controller.cosim.plant import _UNZIP_PREFIX
+    from controller.cosim.plant import _UNZIP_PREFIX, _alive
     from controller.sweep.cluster import sweep_client
     from controller.sweep.runner import run_sweep
 
@@ -56,7 +55,7 @@ def test_a_worker_removes_its_unzipped_fmu_when_it_ends(tmp_path, fmu2_path, alp
         assert outcome.counts == {"ok": 2}
         assert list(Path(scratch).glob(f"{_UNZIP_PREFIX}{pid}-*"))  # unzipped, while the worker lives
     deadline = time.monotonic() + 30
-    while Path(f"/proc/{pid}").exists() and time.monotonic() < deadline:  # the nanny waits for it only so long
+    while _alive(pid) and time.monotonic() < deadline:  # the nanny waits for it only so long
         time.sleep(0.05)
-    assert not Path(f"/proc/{pid}").exists()
+    assert not _alive(pid)
     assert not list(Path(scratch).glob(f"{_UNZIP_PREFIX}{pid}-*"))
