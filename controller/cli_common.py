@@ -51,3 +51,14 @@ def add_dask_options(parser: argparse.ArgumentParser) -> None:
 def stopped_status(signum: int | None) -> int:
     """The exit status of a command stopped by `signum` (SIGINT when not known)."""
     return 128 + (signum or signal.SIGINT)
+
+
+def internal_error(prog: str, exc: BaseException, where: str = "") -> int:
+    """Exit status 3 for a bug: its traceback, then one line that says so and what to send."""
+    import sys
+    import traceback
+
+    traceback.print_exc()
+    print(f"{prog}: internal error ({type(exc).__name__}: {exc}): a bug, not your input; please "
+          f"report it with the traceback above{where}", file=sys.stderr)
+    return 3

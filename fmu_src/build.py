@@ -11,6 +11,7 @@ that the same FMU is found from any current directory.
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import os
 import re
@@ -162,6 +163,21 @@ def _create_aside(folder: Path) -> Path:
             continue
 
 
+def check_replaceable(target: Path) -> None:
+    """FileExistsError unless `target` is absent or an FMU that build-fmu wrote (its model
+    description names our generator): a file of the user's at that place is never replaced."""
+    if not (target.exists() or target.is_symlink()):
+        return
+    try:
+        with zipfile.ZipFile(target) as zf:
+            ours = b'generationTool="fmu_src/' in zf.read("modelDescription.xml")
+    except (OSError, zipfile.BadZipFile, KeyError):
+        ours = False
+    if not ours:
+        raise FileExistsError(errno.EEXIST, "exists and was not written by build-fmu; give another --out or "
+                              "move it away", str(target))
+
+
 def check_generated_files() -> None:
     """Refuse to package sources that disagree with the variable table (fmu_src/variables.py)."""
     from fmu_src import generate
@@ -180,6 +196,7 @@ def build_fmus(versions=VERSIONS, build_dir: Path | str | None = None) -> dict[i
         if version not in VERSIONS:
             raise ValueError(f"FMI version must be one of {VERSIONS}, not {version!r}")
         target = fmu_path(version, build_dir)
+        check_replaceable(target)
         target.parent.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(prefix="twolinkarm-") as tmp:
             binary = Path(tmp) / f"{MODEL_IDENTIFIER}.so"
@@ -222,11 +239,12 @@ def ensure_fmu(version: int = 2, build_dir: Path | str | None = None, model: str
 
 
 EXIT_CODES = {0: "the FMUs were built", 1: "the build failed (no C compiler, a compiler error, stale generated sources)",
-              2: "bad command line, or the build folder cannot be written"}
+              2: "bad command line, or the build folder cannot be written (or holds a file build-fmu did not write)",
+              3: "internal error (a bug: with its traceback)"}
 
 
 def main(argv: list[str] | None = None) -> int:
-    from controller.cli_common import command_parser
+    from controller.cli_common import command_parser, internal_error
     from controller.errors import InputError
 
     parser = command_parser("build-fmu", "Build the TwoLinkArm plant and ArmController controller FMUs into "
@@ -238,8 +256,12 @@ def main(argv: list[str] | None = None) -> int:
     versions = VERSIONS if args.fmi == "all" else (int(args.fmi),)
     out = default_build_dir() if args.out is None else Path(args.out)
     try:
+        from fmu_src import controller_build
         from fmu_src.controller_build import build_controller_fmu
 
+        for v in versions:  # every target checked before any is written
+            check_replaceable(fmu_path(v, out))
+            check_replaceable(controller_build.fmu_path(v, out))
         built = [(v, p) for v, p in build_fmus(versions, out).items()]
         built += [(v, build_controller_fmu(v, out)) for v in versions]
     except BuildError as error:
@@ -248,6 +270,8 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as error:
         print(InputError(error.filename or out, "--out", error.strerror or str(error)), file=sys.stderr)
         return 2
+    except Exception as error:  # a bug, not bad input
+        return internal_error("build-fmu", error)
     for version, path in built:
         print(f"FMI {version}.0: {path}")
     return 0

@@ -14,7 +14,7 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from fmu_src.build import (CFLAGS, SOURCE_DIR, VERSIONS, ZIP_DATE, BuildError, _create_aside, binary_dir,
+from fmu_src.build import (CFLAGS, SOURCE_DIR, VERSIONS, ZIP_DATE, BuildError, _create_aside, binary_dir, check_replaceable,
                            default_build_dir, fmi_headers_dir, instantiation_token, package_version)
 from fmu_src.controller_sources import (CONTROLLER_DIR, MODEL_IDENTIFIER, documentation_html,
                                         model_description, variables_h)
@@ -62,6 +62,7 @@ def build_controller_fmu(version: int, build_dir: Path | str | None = None) -> P
         raise BuildError(f"{CONTROLLER_DIR / 'variables.h'}: out of date with controller/controller_fmu.py; "
                          "run python -m fmu_src.controller_sources")
     target = fmu_path(version, build_dir)
+    check_replaceable(target)
     target.parent.mkdir(parents=True, exist_ok=True)
     files = source_files(version)
     with tempfile.TemporaryDirectory(prefix="armcontroller-") as tmp:

@@ -101,15 +101,14 @@ def execute_notebook(path: Path, *, timeout: int = 3600, kernel_name: str = "pyt
 
 def write_html(notebook, target: Path) -> Path:
     """The executed notebook as one self-contained HTML file (figures embedded), written
-    aside and renamed so a reader never sees half a file."""
+    aside and renamed so a reader never sees half a file, and only over a report that
+    run-notebooks wrote (controller.written)."""
     from nbconvert import HTMLExporter
 
+    from controller.written import write_file
+
     body, _resources = HTMLExporter().from_notebook_node(notebook)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    partial = target.with_name(target.name + ".partial")
-    partial.write_text(body, encoding="utf-8")
-    partial.replace(target)
-    return target
+    return write_file(target, lambda tmp: tmp.write_text(body, encoding="utf-8"), "run-notebooks", "--out")
 
 
 def _parser():
@@ -152,6 +151,14 @@ def main(argv: list[str] | None = None) -> int:
     # The kernels run in the project root; their results go where run-scenario's would.
     os.environ.setdefault(RESULTS_ENV, str(Path.cwd().resolve() / "results"))
     out = args.out or reports_dir()
+    from controller.written import OutputError, check_may_write
+
+    try:  # every report checked before any notebook runs
+        for path in chosen:
+            check_may_write(out / f"{path.stem}.html", "run-notebooks", "--out")
+    except OutputError as exc:
+        print(exc, file=sys.stderr)
+        return 2
 
     failed = []
     for path in chosen:
@@ -163,7 +170,11 @@ def main(argv: list[str] | None = None) -> int:
             notebook, status = failure.notebook, "FAILED"
             failed.append(path.stem)
             print(f"run-notebooks: {failure}", file=sys.stderr)
-        html = write_html(notebook, out / f"{path.stem}.html")
+        try:
+            html = write_html(notebook, out / f"{path.stem}.html")
+        except OutputError as exc:  # a full disk, a folder gone read-only
+            print(exc, file=sys.stderr)
+            return 2
         print(f"{path.stem}: {status} in {time.perf_counter() - start:.1f} s -> {html}", flush=True)
     return 1 if failed else 0
 

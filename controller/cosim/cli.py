@@ -9,10 +9,9 @@ from __future__ import annotations
 import signal
 import sys
 import tomllib
-import traceback
 from pathlib import Path
 
-from controller.cli_common import command_parser
+from controller.cli_common import command_parser, internal_error
 from controller.cosim import results
 from controller.cosim.master import RunInterrupted, run_scenario
 from controller.cosim.scenario import ScenarioError, load_scenario, override
@@ -92,10 +91,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{args.scenario}: interrupted ({exc.summary.get('reason')}){where}", file=sys.stderr)
         return 128 + (exc.signum or signal.SIGINT)
     except Exception as exc:  # a bug, not bad input: show where, keep exit 1 for "diverged"
-        traceback.print_exc()
-        where = f"; the logs so far are in {out.with_name(out.name + '.interrupted')}" if out else ""
-        print(f"{args.scenario}: internal error ({type(exc).__name__}: {exc}){where}", file=sys.stderr)
-        return 3
+        where = f"; the logs so far are in {results.ResultFolder.interrupted_folder(out)}" if out else ""
+        return internal_error(str(args.scenario), exc, where)
     if summary["status"] == "diverged":
         print(f"{args.scenario}: diverged: {summary['reason']}; results in {out}", file=sys.stderr)
         return 1

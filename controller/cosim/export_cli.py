@@ -6,10 +6,11 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from controller.cli_common import command_parser
+from controller.cli_common import command_parser, internal_error
 from controller.cosim.cli import parse_set
 from controller.cosim.scenario import ScenarioError, load_scenario, override
 from controller.cosim.ssp import export_ssp
+from controller.written import OutputError
 
 EXIT_CODES = {0: "the SSP was written", 2: "bad input (one line on stderr)", 3: "internal error"}
 
@@ -43,12 +44,14 @@ def main(argv: list[str] | None = None) -> int:
 
         plant, controller = fmu_pair(scenario.run.fmi, scenario.source)
         path = export_ssp(scenario, args.out, plant, controller)
-    except ScenarioError as exc:
+    except (ScenarioError, OutputError) as exc:
         print(exc, file=sys.stderr)
         return 2
     except OSError as exc:
         print(f"{args.scenario}: --out: {args.out}: {exc.strerror or exc}", file=sys.stderr)
         return 2
+    except Exception as exc:  # a bug, not bad input
+        return internal_error("export-ssp", exc)
     print(f"{scenario.name}: {path}")
     return 0
 

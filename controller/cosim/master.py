@@ -242,7 +242,8 @@ def _bad_out(scenario: Scenario):
     try:
         yield
     except OSError as exc:
-        raise ScenarioError(scenario.source, "--out", str(exc)) from None
+        problem = f"{exc.filename}: cannot be written ({exc.strerror})" if exc.filename and exc.strerror else str(exc)
+        raise ScenarioError(scenario.source, "--out", problem) from None
 
 
 def _summary_head(scenario: Scenario, fmu: Path, digest: str | None = None) -> dict:
@@ -334,7 +335,8 @@ def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, 
         law = build_law(scenario) if engine is None else engine
         with _bad_out(scenario):
             folder = results.ResultFolder(Path(out_dir), index=bool(index)) if out_dir is not None else None
-        recorder = RunRecorder(scenario, folder, head, logs=logs, log_process=log_process, progress_bar=not quiet)
+            recorder = RunRecorder(scenario, folder, head, logs=logs, log_process=log_process,
+                                   progress_bar=not quiet)
         try:
             with stop:
                 law.reset()
@@ -345,10 +347,11 @@ def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, 
                 outcome = loop(stepped, step, plant.read_outputs(), scenario.run, recorder, stop)
         except BaseException as exc:
             error, outcome = exc, getattr(exc, "outcome", Outcome("interrupted", _stopped_by(exc, 0.0), 0))
-    summary = recorder.finish(outcome)
+    with _bad_out(scenario):  # a full disk, a folder gone read-only: one line, as at the start
+        summary = recorder.finish(outcome)
     _say_what_was_replaced(folder, summary, scenario)
     if error is not None and not isinstance(error, KeyboardInterrupt):
         raise error
     if outcome.status == "interrupted":
-        raise RunInterrupted(summary, folder.interrupted_dir if folder else None, stop.signum) from error
+        raise RunInterrupted(summary, folder.kept_at if folder else None, stop.signum) from error
     return summary

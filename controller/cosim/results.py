@@ -11,6 +11,7 @@ row per result folder.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import datetime
 import hashlib
@@ -18,11 +19,14 @@ import json
 import os
 import re
 import shutil
+import sys
+import tempfile
 import tomllib
 from pathlib import Path
 
 import tomli_w
 
+from controller import written
 from controller.cosim.logs import write_json
 
 RESULTS_ENV = "ARM_RESULTS_DIR"
@@ -132,42 +136,91 @@ def read_overrides(scenario_toml: Path) -> dict:
 
 # --- the folder of one run ----------------------------------------------------------------------
 
+COMMAND = "run-scenario"
+RESULT_FILES = ("timeseries.csv", "run.mcap", "summary.json", "scenario.toml", "scheduler.toml")
+
+
+def _earlier_result_without_record(folder: Path) -> bool:
+    """A result written before folders had a record: a run's summary.json beside its scenario."""
+    try:
+        summary = json.loads((folder / "summary.json").read_text())
+    except (OSError, ValueError):
+        return False
+    return (isinstance(summary, dict) and {"scenario", "status", "package_version"} <= summary.keys()
+            and (folder / "scenario.toml").is_file())
+
+
+def result_record(folder: Path) -> dict | None:
+    """The record (controller.written) of `folder` when it is an earlier result of run-scenario,
+    else None."""
+    record = written.read_record(folder)
+    if record["folder"] == COMMAND:
+        return record
+    if record["folder"] is None and _earlier_result_without_record(folder):
+        record["files"].update({name: COMMAND for name in RESULT_FILES if (folder / name).exists()})
+        return {**record, "folder": COMMAND}
+    return None
+
+
+def _absolute(out_dir: Path) -> Path:
+    """`out_dir` with a name and a parent ("." and ".." resolved)."""
+    return Path(os.path.abspath(out_dir)) if out_dir.name in ("", "..") else out_dir
+
+
 def check_writable(out_dir: Path) -> None:
-    """Raise NotADirectoryError or PermissionError, naming `out_dir` or the file in its way,
-    when a result cannot be written there (checked before anything runs)."""
+    """Raise an OSError naming `out_dir` (or the file in its way) when a result may not be
+    written there: a file stands in the way, the parent is not writable, or `out_dir` holds
+    entries that are not an earlier result of run-scenario (checked before anything runs)."""
     out_dir = Path(out_dir)
     existing = next(folder for folder in (out_dir, *out_dir.parents) if folder.exists())
     if not existing.is_dir():
         raise NotADirectoryError(f"{existing} is a file, not a folder")
     # The result is written beside out_dir (then renamed in), so into its parent.
-    parent = out_dir.parent if existing == out_dir else existing
+    parent = _absolute(out_dir).parent if existing == out_dir else existing
     if not os.access(parent, os.W_OK | os.X_OK):
         raise PermissionError(f"{out_dir}: cannot write into {parent} (permission denied)")
+    if existing == out_dir and os.listdir(out_dir):
+        record = result_record(out_dir)
+        if record is None:
+            raise FileExistsError(f"{written.describe_foreign(out_dir, written.foreign_entries(out_dir), COMMAND)}; "
+                                  "give a new or empty folder, or an earlier result of run-scenario")
+        clash = [name for name in RESULT_FILES if (out_dir / name).exists() and name not in record["files"]]
+        if clash:
+            raise FileExistsError(f"{out_dir / clash[0]} was not written by run-scenario; move it away")
 
 
 class ResultFolder:
-    """The results folder of one run, written aside and put in place only when complete.
+    """The results folder of one run, written aside and put in place only when complete; an
+    earlier result there is replaced, every entry the run does not produce kept (plots, notes).
 
     `index`: refresh ``index.csv`` of the parent folder once the result is in place.
     """
 
     def __init__(self, out_dir: Path, *, index: bool = False):
-        self.out_dir = Path(out_dir)
+        self.out_dir = _absolute(Path(out_dir))
         self.index = index
         self.replaced: dict | None = None  # summary.json and scenario.toml of what commit() replaced
+        self.kept_at: Path | None = None  # where keep_interrupted() put the run
         check_writable(self.out_dir)
-        self.work_dir = self.out_dir.with_name(f"{self.out_dir.name}.partial-{os.getpid()}")
         try:
             self.out_dir.parent.mkdir(parents=True, exist_ok=True)
-            if self.work_dir.exists():
-                shutil.rmtree(self.work_dir)
-            self.work_dir.mkdir()
+            self.work_dir = self.out_dir.with_name(f"{self.out_dir.name}.partial-{os.getpid()}")
+            try:
+                self.work_dir.mkdir()
+            except FileExistsError:  # left by an earlier process of that pid: not ours to remove
+                self.work_dir = Path(tempfile.mkdtemp(prefix=f"{self.work_dir.name}-", dir=self.out_dir.parent))
         except OSError as exc:  # name the folder the user gave, not the partial one
             raise type(exc)(f"{self.out_dir}: cannot write there ({exc.strerror or exc})") from None
 
+    @staticmethod
+    def interrupted_folder(out_dir: Path) -> Path:
+        """Where an interrupted run into `out_dir` goes."""
+        out_dir = _absolute(Path(out_dir))
+        return out_dir.with_name(out_dir.name + ".interrupted")
+
     @property
     def interrupted_dir(self) -> Path:
-        return self.out_dir.with_name(self.out_dir.name + ".interrupted")
+        return self.interrupted_folder(self.out_dir)
 
     def path(self, name: str) -> Path:
         return self.work_dir / name
@@ -188,25 +241,82 @@ class ResultFolder:
         return self._move_to(self.out_dir)
 
     def keep_interrupted(self) -> Path:
-        """Move an interrupted run beside the result folder, which stays as it was."""
-        return self._move_to(self.interrupted_dir)
+        """Move an interrupted run beside the result folder, which stays as it was (the run stays
+        in its partial folder when `<folder>.interrupted` is not ours to replace)."""
+        try:
+            self.kept_at = self._move_to(self.interrupted_dir)
+        except OSError:
+            self.kept_at = self.work_dir
+        return self.kept_at
 
     def _move_to(self, target: Path) -> Path:
-        old = None
-        if target.exists():
-            old = target.with_name(f"{target.name}.old-{os.getpid()}")
-            if old.exists():
-                shutil.rmtree(old)
-            os.rename(target, old)
-        os.rename(self.work_dir, target)
+        produced = os.listdir(self.work_dir)
+        record = result_record(target) if target.exists() and os.listdir(target) else {"folder": None, "files": {}}
+        if record is None:
+            raise FileExistsError(f"{target}: holds files that run-scenario did not write; the run is in {self.work_dir}")
+        # Entries the run does not produce stay: another command's (plot.png), the user's (notes).
+        kept = [name for name in (os.listdir(target) if target.exists() else ())
+                if name != written.RECORD and record["files"].get(name) != COMMAND]
+        if clash := sorted(set(kept) & set(produced)):
+            raise FileExistsError(f"{target / clash[0]} was not written by run-scenario; the run is in {self.work_dir}")
+        written.write_record(self.work_dir, {"folder": COMMAND, "files": {
+            **{name: record["files"][name] for name in kept if name in record["files"]},
+            **{name: COMMAND for name in produced}}})
+        if not target.exists() or not os.listdir(target):
+            os.rename(self.work_dir, target)  # onto an empty folder too
+            return self._finish(target, record, kept, None)
+        moved = [name for name in kept if not _linked(target / name, self.work_dir / name)]
+        old = Path(tempfile.mkdtemp(prefix=f"{target.name}.old-{os.getpid()}-", dir=target.parent))
+        os.rename(target, old)
+        try:
+            for name in moved:
+                os.rename(old / name, self.work_dir / name)
+            os.rename(self.work_dir, target)
+        except OSError:  # put back what moved: the earlier result stays as it was
+            for name in moved:
+                if (self.work_dir / name).exists() and not (old / name).exists():
+                    os.rename(self.work_dir / name, old / name)
+            os.rename(old, target)
+            raise
+        return self._finish(target, record, kept, old)
+
+    def _finish(self, target: Path, record: dict, kept: list[str], old: Path | None) -> Path:
         if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
+            _remove_old(old, target, record, kept)
         if self.index:
             write_index(target.parent)
         return target
 
     def discard(self) -> None:
         shutil.rmtree(self.work_dir, ignore_errors=True)
+
+
+def _linked(source: Path, link: Path) -> bool:
+    """Hard-link the plain file `source` as `link`; False for anything else, or when the file
+    system has no hard links (then the entry is moved instead)."""
+    if source.is_symlink() or not source.is_file():
+        return False
+    try:
+        os.link(source, link)
+    except OSError:
+        return False
+    return True
+
+
+def _remove_old(old: Path, target: Path, record: dict, kept: list[str]) -> None:
+    """Remove the replaced result in `old`: our files, and the twins of the kept entries now
+    hard-linked in `target`. Anything else stays, and `old` with it (never lost)."""
+    for name in os.listdir(old):
+        ours = name == written.RECORD or record["files"].get(name) == COMMAND
+        twin = name in kept and (target / name).exists() and os.path.samefile(old / name, target / name)
+        if ours or twin:
+            with contextlib.suppress(OSError):
+                os.unlink(old / name)
+    try:
+        os.rmdir(old)
+    except OSError:
+        print(f"{target}: the replaced result kept in {old}: it held entries made while the run was "
+              "being put in place", file=sys.stderr)
 
 
 # --- the index of a results folder --------------------------------------------------------------
@@ -236,12 +346,28 @@ def index_rows(root: Path) -> list[dict]:
 
 
 def write_index(root: Path) -> Path:
-    """Write ``<root>/index.csv`` from the result folders in `root` (aside, then renamed in)."""
+    """Write ``<root>/index.csv`` from the result folders in `root` (aside, then renamed in),
+    unless an index.csv there was not written by run-scenario: that one stays, with a line."""
     target = Path(root) / INDEX
-    aside = target.with_name(f".{INDEX}.{os.getpid()}")
-    with open(aside, "w", newline="", encoding="utf-8") as f:
-        writer = csv.DictWriter(f, fieldnames=INDEX_COLUMNS)
-        writer.writeheader()
-        writer.writerows(index_rows(root))
-    os.replace(aside, target)
+    if target.exists() and INDEX not in written.read_record(root)["files"] and not _earlier_index(target):
+        print(f"{target}: not written by run-scenario; left as it is, not updated", file=sys.stderr)
+        return target
+
+    def write(tmp: Path) -> None:
+        with open(tmp, "w", newline="", encoding="utf-8") as f:
+            writer = csv.DictWriter(f, fieldnames=INDEX_COLUMNS)
+            writer.writeheader()
+            writer.writerows(index_rows(root))
+
+    written.replace_with(target, write)
+    written.remember(root, [INDEX], COMMAND)
     return target
+
+
+def _earlier_index(path: Path) -> bool:
+    """An index.csv written before folders had a record: its header is ours."""
+    try:
+        with open(path, encoding="utf-8") as f:
+            return f.readline().rstrip("\r\n") == ",".join(INDEX_COLUMNS)
+    except (OSError, UnicodeDecodeError):
+        return False

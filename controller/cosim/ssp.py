@@ -11,13 +11,13 @@ leaves the order to the engine) apply the torque one period late: docs/ssp.md.
 
 from __future__ import annotations
 
-import os
-import tempfile
 import zipfile
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 from fmpy import read_model_description
+
+from controller.written import write_file
 
 NAMESPACES = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -109,7 +109,8 @@ def system_structure(scenario, plant_md, controller_md, plant_values: dict, cont
 
 
 def export_ssp(scenario, out_dir: Path | str, plant_fmu: Path, controller_fmu: Path) -> Path:
-    """Write ``out_dir/<scenario stem>.ssp`` (aside, then renamed in); return its path."""
+    """Write ``out_dir/<scenario stem>.ssp`` (aside, then renamed in, and only over an SSP that
+    export-ssp wrote: controller.written); return its path."""
     from controller.controller_fmu import parameter_values
 
     plant_md = read_model_description(str(plant_fmu))
@@ -119,25 +120,12 @@ def export_ssp(scenario, out_dir: Path | str, plant_fmu: Path, controller_fmu: P
             raise ValueError(f"{fmu} is FMI {md.fmiVersion}, {plant_fmu} is FMI {plant_md.fmiVersion}")
     ssd = system_structure(scenario, plant_md, controller_md, scenario.plant.resolved(),
                            parameter_values(scenario))
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    target = out_dir / f"{scenario.name}.ssp"
-    fd, aside = tempfile.mkstemp(prefix=f".{scenario.name}.", suffix=".ssp.part", dir=out_dir)
-    os.close(fd)
-    try:
+    def write(aside: Path) -> None:
         with zipfile.ZipFile(aside, "w", zipfile.ZIP_DEFLATED) as zf:
             zf.writestr("SystemStructure.ssd", ssd)
             zf.write(plant_fmu, "resources/TwoLinkArm.fmu")
             zf.write(controller_fmu, "resources/ArmController.fmu")
-        os.chmod(aside, 0o666 & ~_umask())
-        os.replace(aside, target)
-    finally:
-        if os.path.exists(aside):
-            os.unlink(aside)
-    return target
+
+    return write_file(Path(out_dir) / f"{scenario.name}.ssp", write, "export-ssp", "--out")
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask

@@ -19,9 +19,11 @@ from typing import Any, Iterable
 
 import pandas as pd
 
+from controller import written
 from controller.sweep.points import Point
 
 JOURNAL = "journal.jsonl"
+FILES = (JOURNAL, ".lock", "sweep.parquet", "sweep.csv", "points")  # what a sweep writes in its folder
 # Row columns before the varied keys and after them (then every other key of summary.json).
 # OWN_COLUMNS are the sweep's own: its description of the point replaces the summary's, which
 # is the base scenario's on every row.
@@ -37,7 +39,8 @@ class StoreBusy(RuntimeError):
 class ResultStore:
     def __init__(self, out_dir: str | Path):
         self.out_dir = Path(out_dir)
-        self.out_dir.mkdir(parents=True, exist_ok=True)
+        # Never into a folder of the user's, nor over a file run-sweep did not write.
+        written.claim_folder(self.out_dir, "run-sweep", FILES, earlier=lambda folder: (folder / JOURNAL).is_file())
         self._lock = open(self.out_dir / ".lock", "w")
         try:
             fcntl.flock(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)

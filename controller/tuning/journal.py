@@ -14,6 +14,7 @@ import json
 import os
 from pathlib import Path
 
+from controller import written
 from controller.errors import InputError
 
 JOURNAL = "journal.jsonl"
@@ -21,9 +22,13 @@ JOURNAL = "journal.jsonl"
 
 class Journal:
     def __init__(self, out_dir: str | Path, problem: str, dimension: int):
+        from controller.tuning.outputs import BEST, HISTORY, SUMMARY
+
         self.out_dir = Path(out_dir)
+        # Never into a folder of the user's, nor over a file tune-fuzzy did not write.
+        written.claim_folder(self.out_dir, "tune-fuzzy", (JOURNAL, ".lock", BEST, HISTORY, SUMMARY),
+                             earlier=lambda folder: (folder / JOURNAL).is_file())
         try:
-            self.out_dir.mkdir(parents=True, exist_ok=True)
             self._lock = open(self.out_dir / ".lock", "w")
         except OSError as err:
             raise InputError(self.out_dir, "--out", f"cannot write there: {err.strerror or err}") from None

@@ -28,9 +28,7 @@ def _guarded(prog: str, work) -> int:
         print(exc, file=sys.stderr)
         return 2
     except Exception as exc:  # a bug, not bad input: show where
-        traceback.print_exc()
-        print(f"{prog}: internal error ({type(exc).__name__}: {exc})", file=sys.stderr)
-        return 3
+        return internal_error(prog, exc)
     return 0
 
 
@@ -51,14 +49,15 @@ def plot_main(argv: list[str] | None = None) -> int:
     args = plot_parser().parse_args(argv)
 
     def work():
-        from .files import check_target
+        from controller.written import check_may_write
+
         from .plot import output_format, plot_runs, save_figure
         from .results import open_results
 
         out = args.out if args.out is not None else args.results[0] / "plot.png"
         output_format(out)
         runs = open_results(args.results)
-        check_target(out, "--out")
+        check_may_write(out, "plot-run", "--out")
         fig = plot_runs(runs)
         save_figure(fig, out, runs)
         print(f"plot-run: wrote {out}")
@@ -95,17 +94,17 @@ def compare_main(argv: list[str] | None = None) -> int:
         from . import compare
         from .results import open_results
 
-        from .files import check_target, write_aside
+        from controller.written import check_may_write, write_file
 
         table = compare.compare_runs(open_results(args.results))
         outputs = {"--csv": (args.csv, compare.to_csv), "--markdown": (args.markdown, compare.to_markdown)}
         files = {option: (path, render) for option, (path, render) in outputs.items()
                  if path is not None and str(path) != "-"}
         for option, (path, _render) in files.items():  # both checked before either is written
-            check_target(path, option)
+            check_may_write(path, "compare-runs", option)
         for option, (path, render) in files.items():
             text = render(table)
-            write_aside(path, lambda tmp: tmp.write_text(text, encoding="utf-8"), option)
+            write_file(path, lambda tmp: tmp.write_text(text, encoding="utf-8"), "compare-runs", option)
             print(f"compare-runs: wrote {path}", file=sys.stderr)
         if stdout:
             path, render = outputs[stdout[0]]

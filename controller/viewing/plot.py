@@ -23,7 +23,7 @@ from matplotlib.lines import Line2D
 from controller.errors import InputError
 from controller.fuzzy.rules import OUTPUT_UNIVERSES
 
-from .files import write_aside
+from controller.written import write_file
 from .results import RunResult
 
 
@@ -172,7 +172,8 @@ def _save_png(fig: Figure, path: Path, dpi: int = 100) -> None:
 def save_figure(fig: Figure, path: Path | str, runs: list[RunResult] | None = None) -> Path:
     """Write `fig` as PNG, SVG or a self-contained HTML page (chosen by the suffix).
 
-    The file is written aside and renamed in, so an old file is never half overwritten.
+    The file is written aside and renamed in, so an old file is never half overwritten, and
+    only over a file that plot-run wrote (controller.written).
     The HTML page also holds the runs' table of compare_runs when `runs` are given.
     """
     fmt = output_format(path)
@@ -188,4 +189,4 @@ def save_figure(fig: Figure, path: Path | str, runs: list[RunResult] | None = No
         else:
             fig.savefig(tmp, format=fmt)
 
-    return write_aside(path, write, "--out")
+    return write_file(path, write, "plot-run", "--out")

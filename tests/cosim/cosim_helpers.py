@@ -36,6 +36,18 @@ def write_scenario_copy(folder: Path, name: str, changes: dict | None = None) ->
     return path
 
 
+EARLIER_SUMMARY = '{"scenario": "case", "status": "ok", "package_version": "0.1.0", "earlier": true}\n'
+
+
+def write_earlier_result(folder: Path) -> Path:
+    """A result folder as an earlier version of run-scenario left it (a run's summary.json
+    beside its scenario.toml, no record of what wrote them): EARLIER_SUMMARY must survive."""
+    folder.mkdir(parents=True)
+    (folder / "summary.json").write_text(EARLIER_SUMMARY)
+    (folder / "scenario.toml").write_text('description = "an earlier run"\n')
+    return folder
+
+
 def read_csv(folder: Path) -> pd.DataFrame:
     return pd.read_csv(folder / "timeseries.csv")
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from controller.cosim.cli import main
-from cosim_helpers import RUN_SCENARIO
+from cosim_helpers import EARLIER_SUMMARY, RUN_SCENARIO, write_earlier_result
 
 GOOD = """
 description = "a valid scenario"
@@ -61,10 +61,7 @@ BAD_FILES = {
 @pytest.fixture
 def previous_result(tmp_path):
     """An output folder holding an earlier complete result; its bytes must survive."""
-    out = tmp_path / "results" / "case"
-    out.mkdir(parents=True)
-    (out / "summary.json").write_text('{"status": "ok", "earlier": true}\n')
-    return out
+    return write_earlier_result(tmp_path / "results" / "case")
 
 
 def _assert_one_line_and_untouched(capsys, rc, path, key, word, out):
@@ -75,7 +72,7 @@ def _assert_one_line_and_untouched(capsys, rc, path, key, word, out):
     assert lines[0].startswith(f"{path}: {key}: "), lines[0]
     assert word in lines[0]
     assert "Traceback" not in captured.err + captured.out
-    assert (out / "summary.json").read_text() == '{"status": "ok", "earlier": true}\n'
+    assert (out / "summary.json").read_text() == EARLIER_SUMMARY
     assert sorted(p.name for p in out.parent.iterdir()) == [out.name]  # no partial folder left
 
 

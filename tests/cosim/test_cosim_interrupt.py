@@ -11,7 +11,8 @@ import time
 
 import pytest
 
-from cosim_helpers import RUN_SCENARIO, read_csv, read_mcap, read_mcap_unfinished, read_summary
+from cosim_helpers import (EARLIER_SUMMARY, RUN_SCENARIO, read_csv, read_mcap, read_mcap_unfinished, read_summary,
+                           write_earlier_result)
 
 
 
@@ -21,8 +22,7 @@ def test_killed_run_keeps_every_message_and_the_previous_result(signum, scenario
     # logs), long enough to be killed midway and not just after the run, in the process's exit.
     path = scenario_copy("fig8", {"run.log_every": 10, "run.duration": 100.0})
     out = tmp_path / "results" / "fig8"
-    out.mkdir(parents=True)
-    (out / "summary.json").write_text('{"status": "ok", "earlier": true}\n')
+    write_earlier_result(out)
     proc = subprocess.Popen([*RUN_SCENARIO, str(path), "--out", str(out), "--fmu", str(fmu2_path)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     partial = out.with_name(f"fig8.partial-{proc.pid}") / "run.mcap"
@@ -46,7 +46,7 @@ def test_killed_run_keeps_every_message_and_the_previous_result(signum, scenario
     assert "interrupted" in err and "Traceback" not in err
 
     # The previous complete result is untouched; the interrupted one is beside it.
-    assert (out / "summary.json").read_text() == '{"status": "ok", "earlier": true}\n'
+    assert (out / "summary.json").read_text() == EARLIER_SUMMARY
     done = out.with_name("fig8.interrupted")
     assert sorted(p.name for p in out.parent.iterdir()) == ["fig8", "fig8.interrupted"]
     summary = read_summary(done)

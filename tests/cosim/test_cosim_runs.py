@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from controller.cosim import run_scenario
+from controller.written import RECORD
 from cosim_helpers import RUN_SCENARIO, read_csv, read_mcap, read_summary
 
 CONTRACT_COLUMNS = ("t, q1, q2, dq1, dq2, qd1, qd2, e1, e2, tau1, tau2, tau_f1, tau_f2, tau_d1, tau_d2, "
@@ -167,13 +168,14 @@ def test_high_gains_at_1_khz_diverge_as_reading_5_says(scenario_copy, fmu2_path,
     assert len(df) == summary["logged_rows"] and math.isclose(df["t"].iloc[-1], summary["t_end"])
 
 
-def test_a_new_complete_result_replaces_the_old_one(scenario_copy, fmu2_path, tmp_path):
+def test_a_new_complete_result_replaces_the_old_one_and_keeps_the_users_files(scenario_copy, fmu2_path, tmp_path):
     out = tmp_path / "out"
     first = run_scenario(scenario_copy("fig5", {"run.duration": 0.1}), out, fmu_path=fmu2_path)
-    (out / "stale.txt").write_text("from the first run")
+    (out / "notes.txt").write_text("the user's notes on the first run")
     second = run_scenario(scenario_copy("fig5", {"run.duration": 0.2}), out, fmu_path=fmu2_path)
     assert (first["steps"], second["steps"]) == (1000, 2000)
-    assert read_summary(out)["steps"] == 2000 and not (out / "stale.txt").exists()
+    assert read_summary(out)["steps"] == 2000
+    assert (out / "notes.txt").read_text() == "the user's notes on the first run"
     assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith("out")) == ["out"]
 
 
@@ -250,7 +252,7 @@ def test_without_logs_only_the_summary_is_written(scenario_copy, fmu2_path, tmp_
     path = scenario_copy("fig11", {"run.duration": 0.1})
     with_logs = run_scenario(path, tmp_path / "full", fmu_path=fmu2_path)
     summary = run_scenario(path, tmp_path / "summary_only", fmu_path=fmu2_path, logs=False)
-    assert sorted(p.name for p in (tmp_path / "summary_only").iterdir()) == ["summary.json"]
+    assert sorted(p.name for p in (tmp_path / "summary_only").iterdir() if p.name != RECORD) == ["summary.json"]
     assert read_summary(tmp_path / "summary_only") == summary
     nothing = run_scenario(path, None, fmu_path=fmu2_path, logs=False)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["full", "scenarios", "summary_only"]
