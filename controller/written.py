@@ -67,14 +67,25 @@ def check_may_write(path: Path | str, command: str, option: str) -> Path:
     path = Path(path)
     if path.is_dir():
         raise OutputError(path, option, "is a folder; give a file name")
-    ancestor = path.parent
-    while not ancestor.exists() and ancestor != ancestor.parent:
-        ancestor = ancestor.parent
-    if not ancestor.is_dir():
-        raise OutputError(path, option, f"{ancestor} is a file, not a folder")
+    try:
+        folder_to_write_in(path.parent)
+    except OSError as exc:
+        raise OutputError(path, option, str(exc)) from None
     if (path.exists() or path.is_symlink()) and read_record(path.parent)["files"].get(path.name) != command:
         raise OutputError(path, option, f"exists and was not written by {command}; give another name or move it away")
     return path
+
+
+def folder_to_write_in(folder: Path) -> Path:
+    """The nearest existing folder of `folder` and its parents, which a new entry would go
+    into; NotADirectoryError or PermissionError (naming it) when it is a file or not writable."""
+    existing = next(f for f in (folder, *folder.parents) if f.exists() or f == f.parent)
+    if not existing.is_dir():
+        raise NotADirectoryError(f"{existing} is a file, not a folder")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        why = "read-only file system" if os.statvfs(existing).f_flag & os.ST_RDONLY else "permission denied"
+        raise PermissionError(f"cannot write into {existing} ({why})")
+    return existing
 
 
 def replace_with(path: Path, write: Callable[[Path], None]) -> None:
@@ -132,7 +143,14 @@ def claim_folder(folder: Path, command: str, names: Iterable[str],
         clash = [name for name in names if (folder / name).exists() and record["files"].get(name) != command]
         if clash:
             raise OutputError(folder, "--out", f"{folder / clash[0]} was not written by {command}; move it away")
+        made = not folder.exists()
         folder.mkdir(parents=True, exist_ok=True)
-        write_record(folder, {"folder": command, "files": {**record["files"], **{name: command for name in names}}})
+        try:
+            write_record(folder, {"folder": command, "files": {**record["files"], **dict.fromkeys(names, command)}})
+        except OSError:
+            if made:  # nothing left behind on a full disk
+                with contextlib.suppress(OSError):
+                    folder.rmdir()
+            raise
     except OSError as exc:
         raise OutputError(folder, "--out", f"cannot write there ({exc.strerror or exc})") from None

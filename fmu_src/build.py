@@ -11,6 +11,7 @@ that the same FMU is found from any current directory.
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import hashlib
 import os
@@ -238,6 +239,20 @@ def ensure_fmu(version: int = 2, build_dir: Path | str | None = None, model: str
     return target
 
 
+@contextlib.contextmanager
+def _new_folders_removed_on_failure(*folders: Path):
+    """On an exception, remove those of `folders` (and their parents) that did not exist
+    before and are still empty: a build that failed on a full disk leaves nothing behind."""
+    new = sorted({p for f in folders for p in (Path(f), *Path(f).parents) if not p.exists()}, key=lambda p: -len(p.parts))
+    try:
+        yield
+    except BaseException:
+        for folder in new:
+            with contextlib.suppress(OSError):
+                folder.rmdir()
+        raise
+
+
 EXIT_CODES = {0: "the FMUs were built", 1: "the build failed (no C compiler, a compiler error, stale generated sources)",
               2: "bad command line, or the build folder cannot be written (or holds a file build-fmu did not write)",
               3: "internal error (a bug: with its traceback)"}
@@ -262,8 +277,9 @@ def main(argv: list[str] | None = None) -> int:
         for v in versions:  # every target checked before any is written
             check_replaceable(fmu_path(v, out))
             check_replaceable(controller_build.fmu_path(v, out))
-        built = [(v, p) for v, p in build_fmus(versions, out).items()]
-        built += [(v, build_controller_fmu(v, out)) for v in versions]
+        with _new_folders_removed_on_failure(out, *(fmu_path(v, out).parent for v in versions)):
+            built = [(v, p) for v, p in build_fmus(versions, out).items()]
+            built += [(v, build_controller_fmu(v, out)) for v in versions]
     except BuildError as error:
         print(f"build-fmu: {error}", file=sys.stderr)
         return 1

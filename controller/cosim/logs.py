@@ -13,11 +13,13 @@ and MCAP hold bit-identical values, NaN and infinities included.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import multiprocessing
 import os
 import signal
+import sys
 from pathlib import Path
 from typing import Sequence
 
@@ -122,9 +124,10 @@ class RowLogs:
             self._mcap.close()
 
 
-def _writer_process(conn, sender, csv_path, mcap_path, metadata) -> None:
+def _writer_process(conn, sender, errors, csv_path, mcap_path, metadata) -> None:
     """Body of the writer process: blocks of rows from the pipe until an empty one or the end
-    of file, then finish the files.
+    of file, then finish the files. A file that cannot be written (a full disk) is sent back
+    on `errors` as (errno, strerror, filename).
 
     It ignores SIGINT and SIGTERM: a Ctrl-C reaches the whole process group, and the master
     (which stops at a step boundary) tells the writer when to finish; if the master dies, the
@@ -133,8 +136,9 @@ def _writer_process(conn, sender, csv_path, mcap_path, metadata) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     sender.close()  # the forked copy of the master's end: else the pipe never reaches its end
-    logs = RowLogs(Path(csv_path), Path(mcap_path), metadata)
+    logs = None
     try:
+        logs = RowLogs(Path(csv_path), Path(mcap_path), metadata)
         while True:
             try:
                 data = conn.recv_bytes()
@@ -143,8 +147,17 @@ def _writer_process(conn, sender, csv_path, mcap_path, metadata) -> None:
             if not data:
                 break
             logs.write(np.frombuffer(data, np.float64).reshape(-1, logs.width))
-    finally:
         logs.close()
+    except OSError as exc:  # a full disk: the master raises it, named, instead of a traceback here
+        errors.send((exc.errno, exc.strerror, exc.filename or csv_path))
+        if logs is not None:
+            with contextlib.suppress(Exception):
+                logs.close()
+        sys.exit(1)
+    except BaseException:
+        if logs is not None:
+            logs.close()
+        raise
 
 
 class RowLogsProcess:
@@ -155,26 +168,37 @@ class RowLogsProcess:
         # fork: no re-import of __main__ (a script without a main guard would start itself again)
         ctx = multiprocessing.get_context("fork")
         receiver, self._conn = ctx.Pipe(duplex=False)
+        self._errors, errors = ctx.Pipe(duplex=False)
+        self._failure: Exception | None = None
         self._proc = ctx.Process(target=_writer_process, name="run-scenario-logs",
-                                 args=(receiver, self._conn, str(csv_path), str(mcap_path), metadata))
+                                 args=(receiver, self._conn, errors, str(csv_path), str(mcap_path), metadata))
         self._proc.start()
         receiver.close()
+        errors.close()
 
     def write(self, block: np.ndarray) -> None:
         _check_width(block, len(ROW_LAYOUT))
         if len(block):
-            self._conn.send_bytes(np.ascontiguousarray(block, dtype=np.float64))
+            try:
+                self._conn.send_bytes(np.ascontiguousarray(block, dtype=np.float64))
+            except OSError:  # the writer stopped: its own error says why
+                self.close()
+                raise
 
     def close(self) -> None:
-        try:
-            self._conn.send_bytes(b"")
-        except (BrokenPipeError, OSError):
-            pass
-        finally:
-            self._conn.close()
+        if not self._conn.closed:
+            try:
+                self._conn.send_bytes(b"")
+            except OSError:
+                pass
+            finally:
+                self._conn.close()
         self._proc.join()
         if self._proc.exitcode != 0:
-            raise RuntimeError(f"the log writer process failed (exit code {self._proc.exitcode})")
+            if self._failure is None:
+                self._failure = (OSError(*self._errors.recv()) if self._errors.poll() else
+                                 RuntimeError(f"the log writer process failed (exit code {self._proc.exitcode})"))
+            raise self._failure
 
 
 def open_row_logs(csv_path: Path, mcap_path: Path, metadata: dict[str, str] | None = None, *,

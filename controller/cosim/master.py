@@ -237,12 +237,12 @@ def _open(scenario: Scenario, fmu: Path, unzipped=None) -> FmuPlant:
 
 
 @contextmanager
-def _bad_out(scenario: Scenario):
+def _bad_out(scenario: Scenario, out_dir=None):
     """An output folder that cannot be written is bad input, named as the user gave it."""
     try:
         yield
     except OSError as exc:
-        problem = f"{exc.filename}: cannot be written ({exc.strerror})" if exc.filename and exc.strerror else str(exc)
+        problem = f"{out_dir}: cannot be written ({exc.strerror})" if out_dir and exc.strerror else str(exc)
         raise ScenarioError(scenario.source, "--out", problem) from None
 
 
@@ -333,7 +333,7 @@ def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, 
     engine = _libcosim(scenario, fmu) if scenario.run.engine == "libcosim" else None
     with _open(scenario, fmu, unzipped) as plant:
         law = build_law(scenario) if engine is None else engine
-        with _bad_out(scenario):
+        with _bad_out(scenario, out_dir):
             folder = results.ResultFolder(Path(out_dir), index=bool(index)) if out_dir is not None else None
             recorder = RunRecorder(scenario, folder, head, logs=logs, log_process=log_process,
                                    progress_bar=not quiet)
@@ -347,8 +347,10 @@ def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, 
                 outcome = loop(stepped, step, plant.read_outputs(), scenario.run, recorder, stop)
         except BaseException as exc:
             error, outcome = exc, getattr(exc, "outcome", Outcome("interrupted", _stopped_by(exc, 0.0), 0))
-    with _bad_out(scenario):  # a full disk, a folder gone read-only: one line, as at the start
+    with _bad_out(scenario, out_dir):  # a full disk, a folder gone read-only: one line
         summary = recorder.finish(outcome)
+        if isinstance(error, OSError):  # the logs failed while the loop ran
+            raise error
     _say_what_was_replaced(folder, summary, scenario)
     if error is not None and not isinstance(error, KeyboardInterrupt):
         raise error

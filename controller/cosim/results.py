@@ -172,14 +172,13 @@ def check_writable(out_dir: Path) -> None:
     written there: a file stands in the way, the parent is not writable, or `out_dir` holds
     entries that are not an earlier result of run-scenario (checked before anything runs)."""
     out_dir = Path(out_dir)
-    existing = next(folder for folder in (out_dir, *out_dir.parents) if folder.exists())
-    if not existing.is_dir():
-        raise NotADirectoryError(f"{existing} is a file, not a folder")
-    # The result is written beside out_dir (then renamed in), so into its parent.
-    parent = _absolute(out_dir).parent if existing == out_dir else existing
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise PermissionError(f"{out_dir}: cannot write into {parent} (permission denied)")
-    if existing == out_dir and os.listdir(out_dir):
+    if out_dir.exists() and not out_dir.is_dir():
+        raise NotADirectoryError(f"{out_dir} is a file, not a folder")
+    try:  # the result is written beside out_dir (then renamed in), so into its parent
+        written.folder_to_write_in(_absolute(out_dir).parent)
+    except PermissionError as exc:
+        raise PermissionError(f"{out_dir}: {exc}") from None
+    if out_dir.is_dir() and os.listdir(out_dir):
         record = result_record(out_dir)
         if record is None:
             raise FileExistsError(f"{written.describe_foreign(out_dir, written.foreign_entries(out_dir), COMMAND)}; "
@@ -190,8 +189,9 @@ def check_writable(out_dir: Path) -> None:
 
 
 class ResultFolder:
-    """The results folder of one run, written aside and put in place only when complete; an
-    earlier result there is replaced, every entry the run does not produce kept (plots, notes).
+    """The results folder of one run, written aside and put in place only when complete: renamed
+    in whole where there was no folder, else file by file (each replaced at once, summary.json
+    last), keeping every entry the run does not produce (plots, notes).
 
     `index`: refresh ``index.csv`` of the parent folder once the result is in place.
     """
@@ -250,73 +250,36 @@ class ResultFolder:
         return self.kept_at
 
     def _move_to(self, target: Path) -> Path:
-        produced = os.listdir(self.work_dir)
-        record = result_record(target) if target.exists() and os.listdir(target) else {"folder": None, "files": {}}
-        if record is None:
-            raise FileExistsError(f"{target}: holds files that run-scenario did not write; the run is in {self.work_dir}")
-        # Entries the run does not produce stay: another command's (plot.png), the user's (notes).
-        kept = [name for name in (os.listdir(target) if target.exists() else ())
-                if name != written.RECORD and record["files"].get(name) != COMMAND]
-        if clash := sorted(set(kept) & set(produced)):
-            raise FileExistsError(f"{target / clash[0]} was not written by run-scenario; the run is in {self.work_dir}")
-        written.write_record(self.work_dir, {"folder": COMMAND, "files": {
-            **{name: record["files"][name] for name in kept if name in record["files"]},
-            **{name: COMMAND for name in produced}}})
-        if not target.exists() or not os.listdir(target):
-            os.rename(self.work_dir, target)  # onto an empty folder too
-            return self._finish(target, record, kept, None)
-        moved = [name for name in kept if not _linked(target / name, self.work_dir / name)]
-        old = Path(tempfile.mkdtemp(prefix=f"{target.name}.old-{os.getpid()}-", dir=target.parent))
-        os.rename(target, old)
-        try:
-            for name in moved:
-                os.rename(old / name, self.work_dir / name)
+        produced = sorted(os.listdir(self.work_dir))
+        if not target.exists():
+            written.write_record(self.work_dir, {"folder": COMMAND, "files": dict.fromkeys(produced, COMMAND)})
             os.rename(self.work_dir, target)
-        except OSError:  # put back what moved: the earlier result stays as it was
-            for name in moved:
-                if (self.work_dir / name).exists() and not (old / name).exists():
-                    os.rename(self.work_dir / name, old / name)
-            os.rename(old, target)
-            raise
-        return self._finish(target, record, kept, old)
-
-    def _finish(self, target: Path, record: dict, kept: list[str], old: Path | None) -> Path:
-        if old is not None:
-            _remove_old(old, target, record, kept)
+        else:  # file by file into the folder, which stays (a shell in it, the user's files in it)
+            record = result_record(target) if os.listdir(target) else {"folder": None, "files": {}}
+            if record is None:
+                raise FileExistsError(f"{target} holds files that run-scenario did not write; "
+                                      f"the run is in {self.work_dir}")
+            if clash := [name for name in produced
+                         if (target / name).exists() and record["files"].get(name) != COMMAND]:
+                raise FileExistsError(f"{target / clash[0]} was not written by run-scenario; "
+                                      f"the run is in {self.work_dir}")
+            stale = [name for name, command in record["files"].items() if command == COMMAND and name not in produced]
+            files = {**record["files"], **dict.fromkeys(produced, COMMAND)}
+            written.write_record(target, {"folder": COMMAND, "files": files})  # before any file moves
+            for name in sorted(produced, key=lambda name: name == "summary.json"):  # the summary last
+                os.replace(self.work_dir / name, target / name)
+            for name in stale:  # an earlier run's file this one does not write (scheduler.toml)
+                with contextlib.suppress(FileNotFoundError):
+                    os.unlink(target / name)
+                del files[name]
+            written.write_record(target, {"folder": COMMAND, "files": files})
+            os.rmdir(self.work_dir)
         if self.index:
             write_index(target.parent)
         return target
 
     def discard(self) -> None:
         shutil.rmtree(self.work_dir, ignore_errors=True)
-
-
-def _linked(source: Path, link: Path) -> bool:
-    """Hard-link the plain file `source` as `link`; False for anything else, or when the file
-    system has no hard links (then the entry is moved instead)."""
-    if source.is_symlink() or not source.is_file():
-        return False
-    try:
-        os.link(source, link)
-    except OSError:
-        return False
-    return True
-
-
-def _remove_old(old: Path, target: Path, record: dict, kept: list[str]) -> None:
-    """Remove the replaced result in `old`: our files, and the twins of the kept entries now
-    hard-linked in `target`. Anything else stays, and `old` with it (never lost)."""
-    for name in os.listdir(old):
-        ours = name == written.RECORD or record["files"].get(name) == COMMAND
-        twin = name in kept and (target / name).exists() and os.path.samefile(old / name, target / name)
-        if ours or twin:
-            with contextlib.suppress(OSError):
-                os.unlink(old / name)
-    try:
-        os.rmdir(old)
-    except OSError:
-        print(f"{target}: the replaced result kept in {old}: it held entries made while the run was "
-              "being put in place", file=sys.stderr)
 
 
 # --- the index of a results folder --------------------------------------------------------------
