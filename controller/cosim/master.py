@@ -347,10 +347,13 @@ def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, 
                 outcome = loop(stepped, step, plant.read_outputs(), scenario.run, recorder, stop)
         except BaseException as exc:
             error, outcome = exc, getattr(exc, "outcome", Outcome("interrupted", _stopped_by(exc, 0.0), 0))
-    with _bad_out(scenario, out_dir):  # a full disk, a folder gone read-only: one line
+    try:
         summary = recorder.finish(outcome)
         if isinstance(error, OSError):  # the logs failed while the loop ran
             raise error
+    except OSError as exc:  # a full disk, a folder gone read-only: one line, as at the start
+        kept = f"; the rows written before are in {folder.kept_at}" if folder is not None and folder.kept_at else ""
+        raise ScenarioError(scenario.source, "--out", f"{out_dir}: cannot be written ({exc.strerror or exc}){kept}") from None
     _say_what_was_replaced(folder, summary, scenario)
     if error is not None and not isinstance(error, KeyboardInterrupt):
         raise error

@@ -90,8 +90,7 @@ class RunRecorder:
     def finish(self, outcome) -> dict:
         """The summary of a run that ended with `outcome` (status, reason, steps), written into
         the folder, which is then put in place (or moved to ``<out>.interrupted/``). A writer
-        that failed makes the run "interrupted" and is raised afterwards; one that could not
-        write (OSError: a full disk) leaves nothing of the run behind."""
+        that failed (e.g. a full disk) makes the run "interrupted" and is raised afterwards."""
         status, reason, log_error = outcome.status, outcome.reason, None
         try:
             self.close()  # part of the run's wall time
@@ -103,18 +102,14 @@ class RunRecorder:
         summary["us_per_step"] = summary["wall_time_s"] / max(outcome.steps, 1) * 1e6
         summary = finite_or_none(summary)  # as in summary.json: JSON has no NaN
         if self.folder is not None:
-            if isinstance(log_error, OSError):  # a full disk: broken logs, nothing worth keeping
-                self.folder.discard()
+            try:
+                self.folder.write_summary(summary)
+            except OSError as exc:  # a full disk: the rows written stay, without their summary
+                status, log_error = "interrupted", log_error or exc
+            if status == "interrupted":
+                self.folder.keep_interrupted()
             else:
-                try:
-                    self.folder.write_summary(summary)
-                except OSError:
-                    self.folder.discard()
-                    raise
-                if status == "interrupted":
-                    self.folder.keep_interrupted()
-                else:
-                    self.folder.commit()
+                self.folder.commit()
         if log_error is not None:
             raise log_error
         return summary

@@ -17,6 +17,7 @@ def test_a_full_disk_makes_the_run_interrupted_and_keeps_the_rows_written_before
                                                                                  tmp_path):
     from controller.cosim import logs, run_scenario
     from controller.cosim.master import STAT_BLOCK
+    from controller.cosim.scenario import ScenarioError
 
     real_write, blocks = logs.CsvLog.write_rows, []
 
@@ -30,7 +31,7 @@ def test_a_full_disk_makes_the_run_interrupted_and_keeps_the_rows_written_before
     # 3 blocks of STAT_BLOCK steps, every step logged: the compiled loop hands over one block each
     path = scenario_copy("fig11", {"run.duration": 3 * STAT_BLOCK * 1e-4, "run.log_every": 1})
     out = tmp_path / "results" / "fig11"
-    with pytest.raises((OSError, RuntimeError)):
+    with pytest.raises(ScenarioError, match=r"\(No space left on device\); the rows written before are in .*fig11.interrupted"):
         run_scenario(path, out, fmu_path=fmu2_path, log_process=log_process)
     assert not out.exists()
     done = out.with_name("fig11.interrupted")

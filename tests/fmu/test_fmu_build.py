@@ -119,7 +119,7 @@ def test_build_fmu_answers_version_and_lists_its_exit_codes():
     assert (version.returncode, version.stdout.strip()) == (0, f"build-fmu {__version__}")
     usage = subprocess.run([*BUILD_FMU, "--help"], capture_output=True, text=True, timeout=60).stdout
     exit_status = usage.split("exit status:")[1]
-    assert [line.split()[0] for line in exit_status.strip().splitlines()] == ["0", "1", "2"]
+    assert [line.split()[0] for line in exit_status.strip().splitlines()] == ["0", "1", "2", "3"]
 
 
 BAD_COMMAND_LINES = [

@@ -168,8 +168,9 @@ def test_short_points_finished_together_leave_in_one_event_and_are_each_journale
     # no more events than such spans in the task's time, which the sweep's time bounds
     assert len(events) <= 1 + took / REPORT_EVERY_S
     assert len(events) < n and max(len(m["reports"]) for m in events) > 1
-    # the premise: the points are short (the first one loads the compiled loop in the new worker)
-    assert statistics.median(r["task_time_s"] for r in journal) < REPORT_EVERY_S / 4
+    # the premise: a point is shorter than the report window (the first one loads the compiled
+    # loop in the new worker); ~5 ms idle, several times that with both cores busy elsewhere
+    assert statistics.median(r["task_time_s"] for r in journal) < REPORT_EVERY_S
 
 
 def test_a_worker_lost_mid_group_has_only_the_unreported_points_of_its_group_run_again(tmp_path, fmu2_path,
