@@ -18,7 +18,7 @@ from controller.analysis.paths import QUICK_ENV, RESULTS_ENV, project_root, repo
 from controller.cli_common import command_parser
 
 EXIT_CODES = {0: "every notebook ran", 1: "a cell of some notebook raised or timed out",
-              2: "bad input (one line on stderr)"}
+              2: "bad input (one line on stderr)", 3: "internal error (a bug: with its traceback)"}
 
 
 def _kernel_config(sockets: Path):
@@ -132,6 +132,15 @@ def _parser():
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    try:
+        return _run(args)
+    except Exception as exc:  # a bug, not bad input: exit 3, never 1 (a notebook's cell failed)
+        from controller.cli_common import internal_error
+
+        return internal_error("run-notebooks", exc)
+
+
+def _run(args) -> int:
     folder = args.notebooks or project_root() / "notebooks"
     if not folder.is_dir():
         print(f"run-notebooks: --notebooks: {folder}: no such folder", file=sys.stderr)

@@ -8,10 +8,9 @@ Exit status: 0 done, 2 bad input (one line `path: key: problem` on stderr, nothi
 from __future__ import annotations
 
 import sys
-import traceback
 from pathlib import Path
 
-from controller.cli_common import command_parser
+from controller.cli_common import command_parser, internal_error
 from controller.errors import InputError
 
 # The work's modules (pandas, matplotlib) are imported inside the commands: --help and

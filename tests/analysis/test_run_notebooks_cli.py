@@ -49,7 +49,7 @@ def test_version_and_exit_codes_in_help(tmp_path):
     assert version.returncode == 0 and version.stdout.strip() == f"run-notebooks {__version__}"
     help_text = _run("--help", cwd=tmp_path).stdout
     codes = re.findall(r"^\s+(\d)\s+\S", help_text.split("exit status:")[1], flags=re.M)
-    assert codes == ["0", "1", "2"]
+    assert codes == ["0", "1", "2", "3"]
 
 
 def test_reports_have_the_figures_and_a_failing_cell_gives_one_plain_line_and_exit_1(tmp_path):
