@@ -4,7 +4,7 @@
 Each folder a command writes into holds a small record, ``.twolink-written.json``: for each
 file or folder name, the command that wrote it, and for a folder that is itself the output of
 one command (a run's result, a sweep), that command. A command replaces a name only when the
-record says one of our commands wrote it; it writes into an existing folder only when the folder
+record says that it wrote it; it writes into an existing folder of its own only when the folder
 is empty or is its own output, and then keeps every entry it does not produce.
 """
 
