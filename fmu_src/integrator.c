@@ -6,7 +6,7 @@ long integrator_substeps(double h, double h_max) {
     double estimate = ceil(h / h_max);
     long n;
     if (!(estimate >= 1.0)) return 1;
-    if (estimate > 1e15) estimate = 1e15;
+    if (!(estimate <= MAX_SUBSTEPS)) return 0;
     n = (long)estimate;
     /* ceil of a rounded quotient can be one off either way: settle on exact comparisons */
     while (n > 1 && h / (double)(n - 1) <= h_max) n--;
@@ -40,6 +40,11 @@ int model_do_step(Model *m, double t_start, double h, char *msg, size_t msg_size
         m->substeps.valid = 1;
     }
     n = m->substeps.n;
+    if (n == 0) {
+        snprintf(msg, msg_size, "communicationStepSize = %g needs more than %.0f sub-steps of h_max = %g; "
+                 "the step is refused", h, MAX_SUBSTEPS, m->h_max);
+        return -1;
+    }
     hs = h / (double)n;
     model_disturbance(m, t_start, d0);
     for (k = 0; k < n; k++) {
