@@ -58,7 +58,10 @@ static const InstanceHooks hooks = { log_error, allocate, deallocate };
 /* A shared function's result: it has logged any error already. */
 #define STATUS(result) ((result) == 0 ? fmi2OK : fmi2Error)
 
-/* Every function first checks that the instance may be called in its current state. */
+/* Every function first checks that the instance may be called in its current state: `allowed` is its row of the
+ * FMI 2.0 Co-Simulation state table (section 4.2.4; Error is the table's "error" state, entered by any fmi2Error).
+ * Getters are also allowed before initialisation, to read start values. */
+#define SETTABLE (Instantiated | InitializationMode | StepMode)
 #define ENTER(c, f, allowed) \
     Instance *inst = (Instance *)(c); \
     if (!inst) return fmi2Error; \
@@ -133,7 +136,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
 }
 
 fmi2Status fmi2Terminate(fmi2Component c) {
-    ENTER(c, "fmi2Terminate", StepMode | Error);
+    ENTER(c, "fmi2Terminate", StepMode);
     inst->state = Terminated;
     return fmi2OK;
 }
@@ -155,26 +158,26 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
     size_t i;
-    ENTER(c, "fmi2SetReal", Instantiated | InitializationMode | StepMode);
+    ENTER(c, "fmi2SetReal", SETTABLE);
     CHECK(nvr == 0 || (vr && value), inst, "fmi2SetReal: vr or value is NULL");
     for (i = 0; i < nvr; i++)
         if (instance_set(inst, "fmi2SetReal", vr[i], value[i]) != 0) return fmi2Error;
     return fmi2OK;
 }
 /* No integer or boolean variables (nor strings, unless config.h says so): only empty requests succeed. */
-#define NO_VARIABLES(f, T) \
+#define NO_VARIABLES(f, T, allowed) \
     fmi2Status f(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, T value[]) { \
-        ENTER(c, #f, ANY_STATE); (void)vr; (void)value; \
+        ENTER(c, #f, allowed); (void)vr; (void)value; \
         CHECK(nvr == 0, inst, #f ": " MODEL_IDENTIFIER_STRING " has no variables of this type"); \
         return fmi2OK; \
     }
-NO_VARIABLES(fmi2GetInteger, fmi2Integer)
-NO_VARIABLES(fmi2GetBoolean, fmi2Boolean)
-NO_VARIABLES(fmi2SetInteger, const fmi2Integer)
-NO_VARIABLES(fmi2SetBoolean, const fmi2Boolean)
+NO_VARIABLES(fmi2GetInteger, fmi2Integer, ANY_STATE)
+NO_VARIABLES(fmi2GetBoolean, fmi2Boolean, ANY_STATE)
+NO_VARIABLES(fmi2SetInteger, const fmi2Integer, SETTABLE)
+NO_VARIABLES(fmi2SetBoolean, const fmi2Boolean, SETTABLE)
 #ifndef HAS_STRING_VARIABLES
-NO_VARIABLES(fmi2GetString, fmi2String)
-NO_VARIABLES(fmi2SetString, const fmi2String)
+NO_VARIABLES(fmi2GetString, fmi2String, ANY_STATE)
+NO_VARIABLES(fmi2SetString, const fmi2String, SETTABLE)
 #else
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
     size_t i;
@@ -187,7 +190,7 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
     size_t i;
-    ENTER(c, "fmi2SetString", Instantiated | InitializationMode | StepMode);
+    ENTER(c, "fmi2SetString", SETTABLE);
     CHECK(nvr == 0 || (vr && value), inst, "fmi2SetString: vr or value is NULL");
     for (i = 0; i < nvr; i++)
         if (instance_set_string(inst, "fmi2SetString", vr[i], value[i]) != 0) return fmi2Error;
@@ -269,7 +272,7 @@ fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *va
 }
 
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
-    ENTER(c, "fmi2GetRealStatus", ANY_STATE);
+    ENTER(c, "fmi2GetRealStatus", StepMode | Terminated);
     CHECK(s == fmi2LastSuccessfulTime && value, inst, "fmi2GetRealStatus: only fmi2LastSuccessfulTime is available");
     *value = inst->model.time;
     return fmi2OK;
@@ -282,7 +285,7 @@ fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Int
 }
 
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
-    ENTER(c, "fmi2GetBooleanStatus", ANY_STATE);
+    ENTER(c, "fmi2GetBooleanStatus", StepMode | Terminated);
     CHECK(s == fmi2Terminated && value, inst, "fmi2GetBooleanStatus: only fmi2Terminated is available");
     *value = fmi2False;
     return fmi2OK;

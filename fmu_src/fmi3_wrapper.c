@@ -58,7 +58,10 @@ static const InstanceHooks hooks = { log_error, allocate, deallocate };
 /* A shared function's result: it has logged any error already. */
 #define STATUS(result) ((result) == 0 ? fmi3OK : fmi3Error)
 
-/* Every function first checks that the instance may be called in its current state. */
+/* Every function first checks that the instance may be called in its current state: `allowed` is what the FMI 3.0
+ * state machine allows there (sections 2.3, 4.2). An fmi3Error enters Terminated: the state Error here, allowed
+ * wherever Terminated is, except fmi3Terminate. Getters are also allowed before initialisation, to read start values. */
+#define SETTABLE (Instantiated | InitializationMode | StepMode)
 #define ENTER(c, f, allowed) \
     Instance *inst = (Instance *)(c); \
     if (!inst) return fmi3Error; \
@@ -139,7 +142,7 @@ fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
 }
 
 fmi3Status fmi3Terminate(fmi3Instance instance) {
-    ENTER(instance, "fmi3Terminate", StepMode | Error);
+    ENTER(instance, "fmi3Terminate", StepMode);
     inst->state = Terminated;
     return fmi3OK;
 }
@@ -165,7 +168,7 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
 fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                           const fmi3Float64 values[], size_t nValues) {
     size_t i;
-    ENTER(instance, "fmi3SetFloat64", Instantiated | InitializationMode | StepMode);
+    ENTER(instance, "fmi3SetFloat64", SETTABLE);
     CHECK(nValues == nValueReferences, inst, "fmi3SetFloat64: nValues = %lu, expected %lu (all scalars)",
           (unsigned long)nValues, (unsigned long)nValueReferences);
     CHECK(nValueReferences == 0 || (valueReferences && values), inst, "fmi3SetFloat64: NULL argument");
@@ -183,7 +186,7 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
     }
 #define NO_SETTER(f, T) \
     fmi3Status f(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const T values[], size_t nValues) { \
-        ENTER(instance, #f, ANY_STATE); (void)vr; (void)values; (void)nValues; \
+        ENTER(instance, #f, SETTABLE); (void)vr; (void)values; (void)nValues; \
         CHECK(nvr == 0, inst, #f ": " MODEL_IDENTIFIER_STRING " has no variables of this type"); \
         return fmi3OK; \
     }
@@ -228,7 +231,7 @@ fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference valueRe
 fmi3Status fmi3SetString(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                          const fmi3String values[], size_t nValues) {
     size_t i;
-    ENTER(instance, "fmi3SetString", Instantiated | InitializationMode | StepMode);
+    ENTER(instance, "fmi3SetString", SETTABLE);
     CHECK(nValues == nValueReferences, inst, "fmi3SetString: nValues = %lu, expected %lu (all scalars)",
           (unsigned long)nValues, (unsigned long)nValueReferences);
     CHECK(nValueReferences == 0 || (valueReferences && values), inst, "fmi3SetString: NULL argument");
@@ -248,7 +251,7 @@ fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference vr[], s
 
 fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const size_t valueSizes[],
                          const fmi3Binary values[], size_t nValues) {
-    ENTER(instance, "fmi3SetBinary", ANY_STATE);
+    ENTER(instance, "fmi3SetBinary", SETTABLE);
     (void)vr; (void)valueSizes; (void)values; (void)nValues;
     CHECK(nvr == 0, inst, "fmi3SetBinary: " MODEL_IDENTIFIER_STRING " has no variables of this type");
     return fmi3OK;
@@ -262,7 +265,7 @@ fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference vr[], si
 }
 
 fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const fmi3Clock values[]) {
-    ENTER(instance, "fmi3SetClock", ANY_STATE);
+    ENTER(instance, "fmi3SetClock", SETTABLE);
     (void)vr; (void)values;
     CHECK(nvr == 0, inst, "fmi3SetClock: " MODEL_IDENTIFIER_STRING " has no clocks");
     return fmi3OK;

@@ -7,7 +7,11 @@
  * wrappers together (tests/fmu/test_fmu_sanitizers.py) rely on.
  *
  * Functions returning int give 0, or -1 after reporting the reason through hooks->log_error.
- * `f` is the calling FMI function's name, the prefix of every message. */
+ * `f` is the calling FMI function's name, the prefix of every message.
+ *
+ * Every error puts the instance in the state Error (FMI 2: "error"; FMI 3: Terminated, entered by an
+ * fmi3Error): from there only the calls the standard allows after an error succeed (the wrappers' tables);
+ * fmi*Reset, fmi*SetFMUState with a state saved before, or fmi*FreeInstance leave it. */
 #ifndef TWOLINKARM_INSTANCE_H
 #define TWOLINKARM_INSTANCE_H
 
@@ -56,12 +60,13 @@ typedef struct {
 #if defined(__GNUC__)
 __attribute__((format(printf, 2, 3)))
 #endif
-static int instance_fail(const Instance *inst, const char *fmt, ...) {
+static int instance_fail(Instance *inst, const char *fmt, ...) {
     char message[1024];
     va_list args;
     va_start(args, fmt);
     vsnprintf(message, sizeof(message), fmt, args);
     va_end(args);
+    inst->state = Error;
     inst->hooks->log_error(inst, message);
     return -1;
 }
@@ -74,7 +79,7 @@ static void instance_reset(Instance *inst) {
 }
 
 /* Every FMI function first checks that the instance may be called in its current state. */
-static int instance_enter(const Instance *inst, const char *f, int allowed) {
+static int instance_enter(Instance *inst, const char *f, int allowed) {
     if (!(inst->state & allowed)) return instance_fail(inst, "%s must not be called in the current state", f);
     return 0;
 }
@@ -87,17 +92,15 @@ static int instance_set_start_time(Instance *inst, const char *f, double start_t
 
 static int instance_exit_initialization(Instance *inst) {
     char msg[256];
-    if (model_check_parameters(&inst->model, msg, sizeof(msg)) != 0) {
-        inst->state = Error;
-        return instance_fail(inst, "%s", msg);
-    }
+    if (model_check_parameters(&inst->model, msg, sizeof(msg)) != 0) return instance_fail(inst, "%s", msg);
     model_initialize(&inst->model, inst->start_time);
     inst->state = StepMode;
     return 0;
 }
 
 static int instance_get(Instance *inst, const char *f, unsigned int vr, double *value) {
-    if (model_get(&inst->model, vr, value) != 0) return instance_fail(inst, "%s: unknown value reference %u", f, vr);
+    char msg[256];
+    if (model_get(&inst->model, vr, value, msg, sizeof(msg)) != 0) return instance_fail(inst, "%s: %s", f, msg);
     return 0;
 }
 
@@ -112,9 +115,9 @@ static int instance_may_set(Instance *inst, const char *f, unsigned int vr) {
 }
 
 static int instance_set(Instance *inst, const char *f, unsigned int vr, double value) {
+    char msg[256];
     if (instance_may_set(inst, f, vr) != 0) return -1;
-    if (model_set(&inst->model, vr, value) != 0)
-        return instance_fail(inst, "%s: %s is not a real variable", f, model_variable_name(vr));
+    if (model_set(&inst->model, vr, value, msg, sizeof(msg)) != 0) return instance_fail(inst, "%s: %s", f, msg);
     return 0;
 }
 
@@ -126,10 +129,9 @@ static int instance_get_string(Instance *inst, const char *f, unsigned int vr, c
 }
 
 static int instance_set_string(Instance *inst, const char *f, unsigned int vr, const char *value) {
+    char msg[512];
     if (instance_may_set(inst, f, vr) != 0) return -1;
-    if (model_set_string(&inst->model, vr, value) != 0)
-        return instance_fail(inst, "%s: %s is not a string variable, or the value is NULL or longer than %d characters",
-                             f, model_variable_name(vr), STRING_VALUE_SIZE - 1);
+    if (model_set_string(&inst->model, vr, value, msg, sizeof(msg)) != 0) return instance_fail(inst, "%s: %s", f, msg);
     return 0;
 }
 #endif
@@ -166,29 +168,50 @@ static void instance_free_fmu_state(const Instance *inst, void **fmu_state) {
     }
 }
 
-static int instance_serialized_size(const Instance *inst, const char *f, size_t *size) {
+/* Serialised, a snapshot is followed by a checksum of its bytes (FNV-1a, seeded with the instantiation token), so
+ * that bytes that are not a state this model serialised are refused instead of loaded as a model. */
+#define SERIALIZED_SIZE (sizeof(Snapshot) + sizeof(unsigned long long))
+
+static unsigned long long snapshot_checksum(const void *bytes) {
+    const unsigned char *b = (const unsigned char *)bytes;
+    const char *token = INSTANTIATION_TOKEN;
+    unsigned long long h = 14695981039346656037ULL;
+    size_t i;
+    for (i = 0; token[i]; i++) h = (h ^ (unsigned char)token[i]) * 1099511628211ULL;
+    for (i = 0; i < sizeof(Snapshot); i++) h = (h ^ b[i]) * 1099511628211ULL;
+    return h;
+}
+
+static int instance_serialized_size(Instance *inst, const char *f, size_t *size) {
     if (!size) return instance_fail(inst, "%s: size is NULL", f);
-    *size = sizeof(Snapshot);
+    *size = SERIALIZED_SIZE;
     return 0;
 }
 
-static int instance_check_serialized_size(const Instance *inst, const char *f, size_t size) {
-    if (size != sizeof(Snapshot))
-        return instance_fail(inst, "%s: size %lu, expected %lu", f, (unsigned long)size, (unsigned long)sizeof(Snapshot));
+static int instance_check_serialized_size(Instance *inst, const char *f, size_t size) {
+    if (size != SERIALIZED_SIZE)
+        return instance_fail(inst, "%s: size %lu, expected %lu", f, (unsigned long)size, (unsigned long)SERIALIZED_SIZE);
     return 0;
 }
 
-static int instance_serialize(const Instance *inst, const char *f, const void *fmu_state, void *bytes, size_t size) {
+static int instance_serialize(Instance *inst, const char *f, const void *fmu_state, void *bytes, size_t size) {
+    unsigned long long sum;
     if (!fmu_state || !bytes) return instance_fail(inst, "%s: NULL argument", f);
     if (instance_check_serialized_size(inst, f, size) != 0) return -1;
     memcpy(bytes, fmu_state, sizeof(Snapshot));
+    sum = snapshot_checksum(bytes);
+    memcpy((char *)bytes + sizeof(Snapshot), &sum, sizeof(sum));
     return 0;
 }
 
-static int instance_deserialize(const Instance *inst, const char *f, const void *bytes, size_t size, void **fmu_state) {
+static int instance_deserialize(Instance *inst, const char *f, const void *bytes, size_t size, void **fmu_state) {
     Snapshot *s;
+    unsigned long long sum;
     if (!bytes || !fmu_state) return instance_fail(inst, "%s: NULL argument", f);
     if (instance_check_serialized_size(inst, f, size) != 0) return -1;
+    memcpy(&sum, (const char *)bytes + sizeof(Snapshot), sizeof(sum));
+    if (sum != snapshot_checksum(bytes))
+        return instance_fail(inst, "%s: the bytes are not a state serialised by this model (checksum differs)", f);
     s = (Snapshot *)inst->hooks->allocate(inst, sizeof(Snapshot));
     if (!s) return instance_fail(inst, "%s: out of memory", f);
     memcpy(s, bytes, sizeof(Snapshot));
@@ -198,8 +221,8 @@ static int instance_deserialize(const Instance *inst, const char *f, const void 
 
 typedef enum {
     STEP_DONE,      /* the step was taken (or h = 0) */
-    STEP_REFUSED,   /* bad arguments: nothing changed */
-    STEP_FAILED     /* the state diverged: it is left at the last finite sub-step, the instance in Error */
+    STEP_REFUSED,   /* bad arguments: nothing changed, the instance in Error */
+    STEP_FAILED     /* the model could not take the step; its state is left at the last finite one, the instance in Error */
 } StepResult;
 
 static StepResult instance_do_step(Instance *inst, const char *f, double t, double h) {
@@ -215,7 +238,6 @@ static StepResult instance_do_step(Instance *inst, const char *f, double t, doub
     }
     if (h == 0) return STEP_DONE;
     if (model_do_step(&inst->model, t, h, msg, sizeof(msg)) != 0) {
-        inst->state = Error;
         instance_fail(inst, "%s", msg);
         return STEP_FAILED;
     }

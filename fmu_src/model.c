@@ -37,17 +37,23 @@ static double *field(Model *m, const Variable *v) {
     return (double *)((char *)m + v->offset);
 }
 
-int model_get(Model *m, unsigned int vr, double *value) {
+int model_get(Model *m, unsigned int vr, double *value, char *msg, size_t msg_size) {
     const Variable *v = lookup(vr);
-    if (!v) return -1;
+    if (!v) {
+        snprintf(msg, msg_size, "unknown value reference %u", vr);
+        return -1;
+    }
     if (!m->outputs_valid && v->kind == VAR_OUTPUT && m->initialized) model_update_outputs(m);
     *value = *field(m, v);
     return 0;
 }
 
-int model_set(Model *m, unsigned int vr, double value) {
+int model_set(Model *m, unsigned int vr, double value, char *msg, size_t msg_size) {
     const Variable *v = lookup(vr);
-    if (!v || v->kind == VAR_OUTPUT || v->kind == VAR_INDEPENDENT) return -1;
+    if (!v || v->kind == VAR_OUTPUT || v->kind == VAR_INDEPENDENT) {
+        snprintf(msg, msg_size, "value reference %u is not an input or a parameter", vr);
+        return -1;
+    }
     *field(m, v) = value;
     m->outputs_valid = 0;
     return 0;

@@ -43,10 +43,11 @@ void model_set_defaults(Model *m);
 const char *model_variable_name(unsigned int vr);
 int model_variable_kind(unsigned int vr);
 
-/* Read or write one variable; return 0, or -1 for an unknown value reference or a
- * write to an output or the time. Writes do not check the value (see model_check_parameters). */
-int model_get(Model *m, unsigned int vr, double *value);
-int model_set(Model *m, unsigned int vr, double value);
+/* Read or write one variable; return 0, or -1 with the reason in msg for an unknown value reference or a
+ * write to an output or the time. Writes do not check the value (see model_check_parameters): a non-finite
+ * input ends the next step with an error (model_do_step). */
+int model_get(Model *m, unsigned int vr, double *value, char *msg, size_t msg_size);
+int model_set(Model *m, unsigned int vr, double value, char *msg, size_t msg_size);
 
 /* Check every parameter; on the first bad one write "name = value: reason" into msg and return -1. */
 int model_check_parameters(const Model *m, char *msg, size_t msg_size);

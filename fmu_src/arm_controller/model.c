@@ -92,17 +92,23 @@ static void evaluate(Model *m) {
     m->outputs_step = m->law_state.step_index;
 }
 
-int model_get(Model *m, unsigned int vr, double *value) {
+int model_get(Model *m, unsigned int vr, double *value, char *msg, size_t msg_size) {
     const Variable *v = lookup(vr);
-    if (!v || v->type != TYPE_REAL) return -1;
+    if (!v || v->type != TYPE_REAL) {
+        snprintf(msg, msg_size, "unknown value reference %u (or not a real variable)", vr);
+        return -1;
+    }
     if (v->kind == VAR_OUTPUT && m->initialized && !m->outputs_valid) evaluate(m);
     *value = *real_field(m, v);
     return 0;
 }
 
-int model_set(Model *m, unsigned int vr, double value) {
+int model_set(Model *m, unsigned int vr, double value, char *msg, size_t msg_size) {
     const Variable *v = lookup(vr);
-    if (!v || v->type != TYPE_REAL || v->kind == VAR_OUTPUT || v->kind == VAR_INDEPENDENT) return -1;
+    if (!v || v->type != TYPE_REAL || v->kind == VAR_OUTPUT || v->kind == VAR_INDEPENDENT) {
+        snprintf(msg, msg_size, "value reference %u is not a real input or parameter", vr);
+        return -1;
+    }
     *real_field(m, v) = value;
     m->outputs_valid = 0;
     return 0;
@@ -115,9 +121,13 @@ int model_get_string(Model *m, unsigned int vr, const char **value) {
     return 0;
 }
 
-int model_set_string(Model *m, unsigned int vr, const char *value) {
+int model_set_string(Model *m, unsigned int vr, const char *value, char *msg, size_t msg_size) {
     const Variable *v = lookup(vr);
-    if (!v || v->type != TYPE_STRING || !value || strlen(value) >= STRING_VALUE_SIZE) return -1;
+    if (!v || v->type != TYPE_STRING || !value || strlen(value) >= STRING_VALUE_SIZE) {
+        snprintf(msg, msg_size, "%s is not a string variable, or the value is NULL or longer than %d characters",
+                 v ? v->name : "?", STRING_VALUE_SIZE - 1);
+        return -1;
+    }
     strcpy(string_field(m, v), value);
     return 0;
 }

@@ -39,13 +39,13 @@ const char *model_variable_name(unsigned int vr);
 int model_variable_kind(unsigned int vr);
 int model_variable_type(unsigned int vr);
 
-/* Read or write one variable of its type; return 0, or -1 for an unknown value reference, a
+/* Read or write one variable of its type; return 0, or -1 (the reason in msg) for an unknown value reference, a
  * variable of another type, or a write to an output or the time (a string is also refused
  * when it does not fit). Writes do not check the value (see model_check_parameters). */
-int model_get(Model *m, unsigned int vr, double *value);
-int model_set(Model *m, unsigned int vr, double value);
+int model_get(Model *m, unsigned int vr, double *value, char *msg, size_t msg_size);
+int model_set(Model *m, unsigned int vr, double value, char *msg, size_t msg_size);
 int model_get_string(Model *m, unsigned int vr, const char **value);
-int model_set_string(Model *m, unsigned int vr, const char *value);
+int model_set_string(Model *m, unsigned int vr, const char *value, char *msg, size_t msg_size);
 
 /* Check every parameter; on the first bad one write "name = value: reason" into msg and return -1. */
 int model_check_parameters(const Model *m, char *msg, size_t msg_size);

@@ -1,6 +1,7 @@
 /* Calls the TwoLinkArm FMI 2 and FMI 3 functions directly, the way an importer written in C would,
  * through every path the FMU has: instantiate, initialise, step, get/set/serialise the state,
- * reset, bad parameters, a diverging state, misuse, terminate and free.
+ * reset, bad parameters, a diverging state, misuse, terminate and free. After any Error status
+ * only the calls the standard allows in its error state may succeed.
  * Built and run under AddressSanitizer and UndefinedBehaviorSanitizer by test_fmu_sanitizers.py.
  * Exit status 0 and "driver: all N checks passed" when every check holds.
  * "driver --leak" leaks on purpose, so the test can see that leak detection is active. */
@@ -97,16 +98,27 @@ static void test_fmi2(void) {
     c = new2();
     EXPECT(c != NULL);
     EXPECT(fmi2DoStep(c, 0.0, 1e-3, fmi2True) == fmi2Error); /* not initialised yet */
+    EXPECT(fmi2SetReal(c, params, 3, values) == fmi2Error);   /* the error state */
+    EXPECT(fmi2Reset(c) == fmi2OK);
     EXPECT(fmi2SetReal(c, params, 3, values) == fmi2OK);
     EXPECT(init2(c) == fmi2OK);
+    run2(c, 0, 100, 1e-3, first);
+    EXPECT(fmi2GetFMUstate(c, &state) == fmi2OK);
+    /* misuse: an error, then only the error state's calls until a saved state is restored */
     EXPECT(fmi2SetReal(c, &vr_m1, 1, values) == fmi2Error); /* parameters are fixed now */
+    EXPECT(fmi2SetReal(c, &vr_tau1, 1, values) == fmi2Error);
+    EXPECT(fmi2DoStep(c, 0.1, 1e-3, fmi2True) == fmi2Error);
+    EXPECT(fmi2Terminate(c) == fmi2Error);
+    EXPECT(fmi2SetInteger(c, NULL, 0, NULL) == fmi2Error);
+    EXPECT(fmi2GetReal(c, &vr_q1, 1, &q1) == fmi2OK && isfinite(q1));
+    EXPECT(fmi2SetFMUstate(c, state) == fmi2OK);
     {
         const fmi2ValueReference unknown = 9999;
         double v;
         EXPECT(fmi2GetReal(c, &unknown, 1, &v) == fmi2Error);
+        EXPECT(fmi2DoStep(c, 0.1, 1e-3, fmi2True) == fmi2Error);
     }
-    run2(c, 0, 100, 1e-3, first);
-    EXPECT(fmi2GetFMUstate(c, &state) == fmi2OK);
+    EXPECT(fmi2SetFMUstate(c, state) == fmi2OK);
     run2(c, 100, 200, 1e-3, first);
     EXPECT(fmi2SetFMUstate(c, state) == fmi2OK);
     run2(c, 100, 200, 1e-3, again);
@@ -117,6 +129,11 @@ static void test_fmi2(void) {
     EXPECT(fmi2SerializeFMUstate(c, state, bytes, size) == fmi2OK);
     EXPECT(fmi2DeSerializeFMUstate(c, bytes, size, &copy) == fmi2OK);
     EXPECT(fmi2SerializeFMUstate(c, state, bytes, size - 1) == fmi2Error);
+    {
+        fmi2FMUstate corrupted = NULL;
+        bytes[size / 2] ^= 0x10; /* not a state this model serialised: refused, never loaded */
+        EXPECT(fmi2DeSerializeFMUstate(c, bytes, size, &corrupted) == fmi2Error && corrupted == NULL);
+    }
     free(bytes);
     EXPECT(fmi2SetFMUstate(c, copy) == fmi2OK);
     run2(c, 100, 200, 1e-3, again);
@@ -130,7 +147,7 @@ static void test_fmi2(void) {
     EXPECT(fmi2DoStep(c, 0.3, 1e-3, fmi2True) == fmi2Error);
     EXPECT(strstr(last_message, "non-finite") != NULL);
     EXPECT(fmi2GetReal(c, &vr_q1, 1, &q1) == fmi2OK && isfinite(q1));
-    EXPECT(fmi2Terminate(c) == fmi2OK);
+    EXPECT(fmi2Terminate(c) == fmi2Error); /* not in the error state (FMI 2.0, 4.2.4) */
     EXPECT(fmi2Reset(c) == fmi2OK);
     EXPECT(init2(c) == fmi2OK);
     EXPECT(fmi2DoStep(c, 0.0, 1e-3, fmi2True) == fmi2OK);
@@ -214,11 +231,20 @@ static void test_fmi3(void) {
     c = new3();
     EXPECT(c != NULL);
     EXPECT(fmi3SetFloat64(c, params, 3, values, 2) == fmi3Error); /* nValues must match */
+    EXPECT(fmi3SetFloat64(c, params, 3, values, 3) == fmi3Error); /* an error ends the run: Terminated */
+    EXPECT(fmi3EnterInitializationMode(c, fmi3False, 0.0, 0.0, fmi3False, 0.0) == fmi3Error);
+    EXPECT(fmi3Reset(c) == fmi3OK);
     EXPECT(fmi3SetFloat64(c, params, 3, values, 3) == fmi3OK);
     EXPECT(init3(c) == fmi3OK);
-    EXPECT(fmi3EnterEventMode(c) == fmi3Error);
     run3(c, 0, 100, 5e-4, first);
     EXPECT(fmi3GetFMUState(c, &state) == fmi3OK);
+    EXPECT(fmi3EnterEventMode(c) == fmi3Error);
+    EXPECT(fmi3DoStep(c, 0.05, 5e-4, fmi3True, &event, &terminate, &early, &last) == fmi3Error);
+    EXPECT(fmi3SetFloat64(c, &vr_tau2, 1, &values[0], 1) == fmi3Error);
+    EXPECT(fmi3SetBoolean(c, NULL, 0, NULL, 0) == fmi3Error);
+    EXPECT(fmi3Terminate(c) == fmi3Error);
+    EXPECT(fmi3GetFloat64(c, &vr_tau2, 1, &last, 1) == fmi3OK);
+    EXPECT(fmi3SetFMUState(c, state) == fmi3OK); /* a state saved before the error continues the run */
     run3(c, 100, 200, 5e-4, first);
     EXPECT(fmi3SetFMUState(c, state) == fmi3OK);
     run3(c, 100, 200, 5e-4, again);
@@ -238,7 +264,7 @@ static void test_fmi3(void) {
     EXPECT(fmi3SetFloat64(c, &vr_tau2, 1, &nan_value, 1) == fmi3OK);
     EXPECT(fmi3DoStep(c, 0.15, 5e-4, fmi3True, &event, &terminate, &early, &last) == fmi3Error);
     EXPECT(strstr(last_message, "non-finite") != NULL);
-    EXPECT(fmi3Terminate(c) == fmi3OK);
+    EXPECT(fmi3Terminate(c) == fmi3Error); /* the error entered Terminated already */
     EXPECT(fmi3Reset(c) == fmi3OK);
     EXPECT(init3(c) == fmi3OK);
     EXPECT(fmi3Terminate(c) == fmi3OK);

@@ -86,21 +86,33 @@ BAD_STEPS = [
     (1e-3, -1e-3, "communicationStepSize = -0.001 must be >= 0"),
     (1e-3, math.nan, "must be >= 0"),
     (1e-3, math.inf, "must be >= 0"),
+    (1e-3, 1e300, "needs more than 1000000000 sub-steps"),  # would loop for ever
+    (1e-3, 1e6, "needs more than 1000000000 sub-steps"),    # 1e10 sub-steps: hours
 ]
 
 
 @pytest.mark.parametrize("version", [2, 3])
 @pytest.mark.parametrize("t,h,message", BAD_STEPS, ids=[f"t={t},h={h}" for t, h, _ in BAD_STEPS])
-def test_a_bad_step_is_refused_and_leaves_the_instance_as_it_was(fmu2_path, fmu3_path, version, t, h, message):
+def test_a_bad_step_is_refused_leaving_the_state_as_it_was_and_ends_the_run_until_restored(
+        fmu2_path, fmu3_path, version, t, h, message):
+    """FMI 2 (2.1.3) and FMI 3 (2.2.3): after an Error status only the calls of the error state are
+    allowed (getters, reset, free, the FMU state functions); a state saved before continues the run."""
     path = fmu2_path if version == 2 else fmu3_path
     with Arm(path, version, q1_start=0.2) as arm, Arm(path, version, q1_start=0.2) as untouched:
         for a in (arm, untouched):
             a.set(tau1=3.0)
             a.step(1e-3)
+        saved = arm.save()
         with pytest.raises(FMICallException) as raised:
             arm.fmu.doStep(t, h)
         assert raised.value.status == ERROR
         assert message in arm.messages[-1][1]
+        assert arm.get("q1", "q2", "dq1", "dq2") == untouched.get("q1", "q2", "dq1", "dq2")
+        for refused in (lambda: arm.step(1e-3), lambda: arm.set(tau1=1.0), arm.fmu.terminate):
+            with pytest.raises(FMICallException):
+                refused()
+        arm.restore(saved, 1e-3)
+        arm.free_state(saved)
         arm.step(1e-3)
         untouched.step(1e-3)
         assert arm.get("q1", "q2", "dq1", "dq2") == untouched.get("q1", "q2", "dq1", "dq2")
@@ -129,7 +141,10 @@ def test_a_write_to_what_may_not_be_written_is_refused_naming_it(fmu2_path, fmu3
         assert message in arm.messages[-1][1]
         if isinstance(target, str) and target in ("m1", "h_max"):
             assert arm.get(target) == [{"m1": 10.0, "h_max": 1e-4}[target]]
-        arm.set(tau1=1.0)  # inputs still may change
+        with pytest.raises(FMICallException):  # the error ends the run: not even an input may change now
+            arm.set(tau1=1.0)
+        arm.fmu.reset()                        # until the instance is reset
+        arm.set(tau1=1.0)
 
 
 @pytest.mark.parametrize("version", [2, 3])
