@@ -220,15 +220,15 @@ static int instance_deserialize(Instance *inst, const char *f, const void *bytes
 }
 
 typedef enum {
-    STEP_DONE,      /* the step was taken (or h = 0) */
+    STEP_DONE,      /* the step was taken */
     STEP_REFUSED,   /* bad arguments: nothing changed, the instance in Error */
     STEP_FAILED     /* the model could not take the step; its state is left at the last finite one, the instance in Error */
 } StepResult;
 
 static StepResult instance_do_step(Instance *inst, const char *f, double t, double h) {
     char msg[512];
-    if (!(isfinite(h) && h >= 0)) {
-        instance_fail(inst, "%s: communicationStepSize = %g must be >= 0", f, h);
+    if (!(isfinite(h) && h > 0)) { /* FMI 2.0 4.2.2, FMI 3.0 4.2.1: "must be > 0.0" */
+        instance_fail(inst, "%s: communicationStepSize = %g must be > 0", f, h);
         return STEP_REFUSED;
     }
     if (!(isfinite(t) && fabs(t - inst->model.time) <= 1e-9 * (1.0 + fabs(t)))) {
@@ -236,7 +236,6 @@ static StepResult instance_do_step(Instance *inst, const char *f, double t, doub
                       f, t, inst->model.time);
         return STEP_REFUSED;
     }
-    if (h == 0) return STEP_DONE;
     if (model_do_step(&inst->model, t, h, msg, sizeof(msg)) != 0) {
         instance_fail(inst, "%s", msg);
         return STEP_FAILED;

@@ -76,8 +76,26 @@ int model_do_step(Model *m, double t_start, double h, char *msg, size_t msg_size
         for (i = 0; i < 4; i++) x[i] = xs[i];
         d0[0] = d1[0]; d0[1] = d1[1];
     }
-    m->q[0] = x[0]; m->q[1] = x[1]; m->dq[0] = x[2]; m->dq[1] = x[3];
-    m->time = t_start + h;
-    model_update_outputs(m);
+    {
+        const double q0[2] = { m->q[0], m->q[1] }, dq0[2] = { m->dq[0], m->dq[1] }, time0 = m->time;
+        double out[6];
+        m->q[0] = x[0]; m->q[1] = x[1]; m->dq[0] = x[2]; m->dq[1] = x[3];
+        m->time = t_start + h;
+        model_update_outputs(m);
+        out[0] = m->ddq[0]; out[1] = m->ddq[1];
+        out[2] = m->tau_f[0]; out[3] = m->tau_f[1];
+        out[4] = m->tau_d[0]; out[5] = m->tau_d[1];
+        for (i = 0; i < 6; i++) {
+            if (!isfinite(out[i])) {
+                static const char *const names[6] = { "ddq1", "ddq2", "tau_f1", "tau_f2", "tau_d1", "tau_d2" };
+                snprintf(msg, msg_size, "output %s = %g at t = %.17g is not finite (the state is); the step is "
+                         "refused, the state left at t = %.17g", names[i], out[i], m->time, time0);
+                m->q[0] = q0[0]; m->q[1] = q0[1]; m->dq[0] = dq0[0]; m->dq[1] = dq0[1];
+                m->time = time0;
+                m->outputs_valid = 0;
+                return -1;
+            }
+        }
+    }
     return 0;
 }

@@ -83,9 +83,10 @@ def test_non_finite_state_ends_the_step_with_an_error_and_a_message(fmu2_path, f
 BAD_STEPS = [
     (0.5, 1e-3, "differs from the FMU's time"),
     (math.nan, 1e-3, "differs from the FMU's time"),
-    (1e-3, -1e-3, "communicationStepSize = -0.001 must be >= 0"),
-    (1e-3, math.nan, "must be >= 0"),
-    (1e-3, math.inf, "must be >= 0"),
+    (1e-3, -1e-3, "communicationStepSize = -0.001 must be > 0"),
+    (1e-3, 0.0, "communicationStepSize = 0 must be > 0"),  # FMI 2 and 3: "must be > 0.0"
+    (1e-3, math.nan, "must be > 0"),
+    (1e-3, math.inf, "must be > 0"),
     (1e-3, 1e300, "needs more than 1000000000 sub-steps"),  # would loop for ever
     (1e-3, 1e6, "needs more than 1000000000 sub-steps"),    # 1e10 sub-steps: hours
 ]
