@@ -44,6 +44,22 @@ NOT_IN_FMU = {"controller.scheduler"}
 FMU_RULES = {"controller.schedule_period": "non_negative"}
 # In the FMU eps_p is always six numbers; one number (the norm form) is all six.
 VECTOR_SIZE = {"controller.eps_p": 6}
+# The range every real parameter must lie in at initialisation (inclusive, on top of its rule), one
+# row per key, vectors element by element. Physically generous: orders of magnitude beyond this arm
+# or any like it. Numerically sufficient: with every factor of the law at most 1e6 and every divisor
+# (eps_p, eps_d, a quintic's duration) at least 1e-9, no product of the law's few factors comes near
+# the 1.8e308 of a double for measurements of physical size; what an absurd measurement makes
+# non-finite, the FMU refuses when it evaluates (docs/controller-fmu.md).
+FMU_BOUNDS = {
+    "run.period": (1e-9, 1.0), "plant.g": (-1e3, 1e3),
+    "controller.Lambda": (0.0, 1e6), "controller.K": (0.0, 1e6),
+    "controller.eps_p": (1e-9, 1e6), "controller.pi0": (-1e6, 1e6), "controller.rho": (0.0, 1e6),
+    "controller.eps_d": (1e-9, 1e6),
+    "controller.alpha": (0.0, 1e6), "controller.beta": (-1e6, 1e6), "controller.lambda": (-1e6, 1e6),
+    "controller.b1": (0.0, 1e6), "controller.schedule_period": (0.0, 1e5),
+    "trajectory.amplitude": (-1e3, 1e3), "trajectory.frequency": (-1e3, 1e3), "trajectory.offset": (-1e3, 1e3),
+    "trajectory.start": (-1e3, 1e3), "trajectory.end": (-1e3, 1e3), "trajectory.duration": (1e-9, 1e6),
+}
 UNITS = {"Lambda": "1/s", "K": "N.m.s/rad", "eps_d": "rad/s", "schedule_period": "s",
          "amplitude": "rad", "frequency": "rad/s", "offset": "rad", "start": "rad", "end": "rad",
          "duration": "s"}
@@ -60,6 +76,7 @@ class FmuVariable:
     rule: str | None = None         # finite, positive, non_negative (real parameters)
     choices: tuple[str, ...] = ()   # string parameters
     depends_on: tuple[str, ...] = ()  # outputs
+    bounds: tuple[float, float] | None = None  # real parameters: FMU_BOUNDS
 
     @property
     def type(self) -> str:
@@ -129,9 +146,11 @@ def scenario_keys() -> tuple[Key, ...]:
 
 def _parameters() -> list[FmuVariable]:
     rows = [FmuVariable("run.period", "parameter", "parameters.run_period",
-                        "control period = the communication step", "s", 1e-4, "positive"),
+                        "control period = the communication step", "s", 1e-4, "positive",
+                        bounds=FMU_BOUNDS["run.period"]),
             FmuVariable("plant.g", "parameter", "parameters.plant_g",
-                        "gravity of the law's model of the arm", "m/s2", 9.81, "finite")]
+                        "gravity of the law's model of the arm", "m/s2", 9.81, "finite",
+                        bounds=FMU_BOUNDS["plant.g"])]
     for key in scenario_keys():
         unit = UNITS.get(key.name.split(".")[1])
         what = f"scenario key {key.name}"
@@ -141,11 +160,12 @@ def _parameters() -> list[FmuVariable]:
                                     choices=key.choices))
         elif key.size:
             rows += [FmuVariable(f"{key.name}[{i + 1}]", "parameter", f"parameters.{key.member}[{i}]",
-                                 f"{what}, element {i + 1}", unit, key.start[i], key.rule)
+                                 f"{what}, element {i + 1}", unit, key.start[i], key.rule,
+                                 bounds=FMU_BOUNDS[key.name])
                      for i in range(key.size)]
         else:
             rows.append(FmuVariable(key.name, "parameter", f"parameters.{key.member}", what, unit,
-                                    key.start, key.rule))
+                                    key.start, key.rule, bounds=FMU_BOUNDS[key.name]))
     return rows
 
 

@@ -58,13 +58,14 @@ def variables_h() -> str:
     out += ["} Parameters;", "", "typedef enum {"]
     out += [f"    {_c_name(v.name)} = {vr}," for vr, v in enumerate(rows)]
     out += ["    VR_COUNT", "} ValueReference;", ""]
-    out.append("/* X(vr, name, kind, Model field, start, rule) */")
+    out.append("/* X(vr, name, kind, Model field, start, rule, min, max): a parameter must lie in [min, max] */")
     out.append("#define REAL_VARIABLES(X) \\")
     for v in rows:
         if v.type == "Real":
             start = "0.0" if v.start is None else _c_double(v.start)
+            lo, hi = ("-INFINITY", "INFINITY") if v.bounds is None else map(_c_double, v.bounds)
             out.append(f"    X({_c_name(v.name)}, \"{v.name}\", {_KINDS[v.causality]}, {v.field}, "
-                       f"{start}, {_RULES[v.rule]}) \\")
+                       f"{start}, {_RULES[v.rule]}, {lo}, {hi}) \\")
     out += ["", "/* X(vr, name, Model field, start, choices) */", "#define STRING_VARIABLES(X) \\"]
     for v in rows:
         if v.type == "String":
@@ -102,6 +103,10 @@ def _attributes(v, vr: int, version: int) -> str:
     else:
         attrs.append(("variability", "continuous"))
     return " ".join(f"{k}={quoteattr(val)}" for k, val in attrs)
+
+
+def _bounds(v) -> str:
+    return "" if v.bounds is None else f' min="{float(v.bounds[0])!r}" max="{float(v.bounds[1])!r}"'
 
 
 def _start(v) -> str | None:
@@ -152,10 +157,10 @@ def model_description(version: int, package_version: str, token: str) -> str:
         start_attr = "" if start is None else f" start={quoteattr(start)}"
         if version == 2:
             lines.append(f"    <ScalarVariable {a}>")
-            lines.append(f"      <{v.type}{unit if v.type == 'Real' else ''}{start_attr}/>")
+            lines.append(f"      <{v.type}{unit if v.type == 'Real' else ''}{start_attr}{_bounds(v)}/>")
             lines.append("    </ScalarVariable>")
         elif v.type == "Real":
-            lines.append(f"    <Float64 {a}{unit}{start_attr}/>")
+            lines.append(f"    <Float64 {a}{unit}{start_attr}{_bounds(v)}/>")
         else:
             lines.append(f"    <String {a}><Start value={quoteattr(start)}/></String>")
     lines.append("  </ModelVariables>")

@@ -23,8 +23,9 @@ typedef struct {
     double yth[2], s[2], e[2];
 } RobustPart;
 
-static void robust_part(const LawParameters *p, const double q[2], const double dq[2],
-                        const Desired *d, RobustPart *out)
+/* 0, or -1 for a form of the robust term without C code */
+static int robust_part(const LawParameters *p, const double q[2], const double dq[2],
+                       const Desired *d, RobustPart *out)
 {
     const double e1 = q[0] - d->q[0], e2 = q[1] - d->q[1];
     const double de1 = dq[0] - d->dq[0], de2 = dq[1] - d->dq[1];
@@ -52,13 +53,19 @@ static void robust_part(const LawParameters *p, const double q[2], const double 
     w[3] = y14 * s1;
     w[4] = w[3];
     w[5] = y16 * s1 + y16 * s2;
-    if (p->elementwise) {
+    switch (p->form) {
+    case FORM_ELEMENTWISE:
         for (i = 0; i < 6; i++) u[i] = saturate(w[i], p->rho[i], p->eps_p[i]);
-    } else {
+        break;
+    case FORM_NORM: {
         const double nw = sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2] + w[3] * w[3]
                                + w[4] * w[4] + w[5] * w[5]);
         const double r = -p->rho_norm / py_max(nw, p->eps_p[0]);
         for (i = 0; i < 6; i++) u[i] = r * w[i];
+        break;
+    }
+    default:
+        return -1;
     }
     for (i = 0; i < 6; i++) th[i] = p->pi0[i] + u[i];
     out->yth[0] = y11 * th[0] + y12 * th[1] + y13 * th[2] + y14 * th[3] + y14 * th[4] + y16 * th[5];
@@ -67,6 +74,7 @@ static void robust_part(const LawParameters *p, const double q[2], const double 
     out->s[1] = s2;
     out->e[0] = e1;
     out->e[1] = e2;
+    return 0;
 }
 
 /* --- the fuzzy scheduler (Table 1; Mamdani min/max, centroid; docs/paper.md §7) --------- */
@@ -197,39 +205,54 @@ void law_reset(const LawParameters *p, LawState *s)
     s->step_index = 0;
 }
 
-void law_evaluate(const LawParameters *p, const LawState *s, const double q[2], const double dq[2],
-                  const Desired *d, LawOutputs *out)
+int law_evaluate(const LawParameters *p, const LawState *s, const double q[2], const double dq[2],
+                 const Desired *d, LawOutputs *out)
 {
-    double *sig = out->signals, gains[4];
+    double *sig = out->signals, gains[4], gain_f;
     RobustPart r;
     int i;
-    robust_part(p, q, dq, d, &r);
+    /* each law and form by its own case; any other is an error, never one run as another */
+    if (robust_part(p, q, dq, d, &r) != 0) return -1;
     for (i = 0; i < SIG_COUNT; i++) sig[i] = NAN;  /* NaN where the law has no such signal */
     sig[SIG_qd1] = d->q[0];
     sig[SIG_qd2] = d->q[1];
     sig[SIG_e1] = r.e[0];
     sig[SIG_e2] = r.e[1];
     out->dx[0] = out->dx[1] = out->dx[2] = 0.0;
-    if (p->law == LAW_ROBUST) { /* tau = Y (pi0 + u) - K sigma (eq. 36) */
+    switch (p->law) {
+    case LAW_ROBUST: /* tau = Y (pi0 + u) - K sigma (eq. 36) */
         out->tau[0] = r.yth[0] - p->K[0] * r.s[0];
         out->tau[1] = r.yth[1] - p->K[1] * r.s[1];
-        return;
-    }
-    if (p->law == LAW_ADAPTIVE) {
+        return 0;
+    case LAW_ADAPTIVE:
         gains[0] = p->alpha;
         gains[1] = p->beta;
         gains[2] = p->lambda;
         gains[3] = p->b1;
-    } else if (s->step_index % p->steps_per_schedule == 0) {
-        fuzzy_gains(p, q[0] - d->q[0], q[1] - d->q[1], gains);
-    } else {
-        for (i = 0; i < 4; i++) gains[i] = s->held_gains[i];
+        break;
+    case LAW_FUZZY:
+        if (s->step_index % p->steps_per_schedule == 0) {
+            fuzzy_gains(p, q[0] - d->q[0], q[1] - d->q[1], gains);
+        } else {
+            for (i = 0; i < 4; i++) gains[i] = s->held_gains[i];
+        }
+        break;
+    default:
+        return -1;
+    }
+    switch (p->friction_gain) {
+    case FRICTION_EQ13:
+        gain_f = gains[1] * gains[1] * gains[0];              /* beta^2 alpha (eq. 13) */
+        break;
+    case FRICTION_EQ21:
+        gain_f = gains[1] * gains[1] * gains[0] * gains[0];   /* beta^2 alpha^2 (eq. 21, §A3) */
+        break;
+    default:
+        return -1;
     }
     {
         /* the proposed law (eq. 8, 13, 14; docs/paper.md §5) from the state x_k */
         const double alpha = gains[0], beta = gains[1], lam = gains[2], b1 = gains[3];
-        const double gain_f = p->gain_squared ? beta * beta * alpha * alpha  /* eq. 21 (§A3) */
-                                              : beta * beta * alpha;         /* eq. 13 */
         const double z1 = alpha * s->x[0], z2 = alpha * s->x[1];
         const double den1 = z1 * z1 + 1.0, den2 = z2 * z2 + 1.0;
         const double fh1 = gain_f * atan(z1) / den1, fh2 = gain_f * atan(z2) / den2;
@@ -253,19 +276,23 @@ void law_evaluate(const LawParameters *p, const LawState *s, const double q[2], 
         out->dx[1] = r.s[1];
         out->dx[2] = b1 * ns;
     }
+    return 0;
 }
 
-void law_commit(const LawParameters *p, LawState *s, const LawOutputs *out)
+int law_commit(const LawParameters *p, LawState *s, const LawOutputs *out)
 {
     const double h = p->period;
     if (p->law != LAW_ROBUST) {
-        s->x[0] += h * out->dx[0];
-        s->x[1] += h * out->dx[1];
-        s->x[2] += h * out->dx[2];
+        const double x[3] = { s->x[0] + h * out->dx[0], s->x[1] + h * out->dx[1], s->x[2] + h * out->dx[2] };
+        int i;
+        for (i = 0; i < 3; i++)
+            if (!isfinite(x[i])) return i + 1;
+        for (i = 0; i < 3; i++) s->x[i] = x[i];
         s->held_gains[0] = out->signals[SIG_alpha];
         s->held_gains[1] = out->signals[SIG_beta];
         s->held_gains[2] = out->signals[SIG_lambda];
         s->held_gains[3] = out->signals[SIG_b1];
     }
     s->step_index++;
+    return 0;
 }

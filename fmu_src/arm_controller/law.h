@@ -7,9 +7,14 @@
 #ifndef ARM_CONTROLLER_LAW_H
 #define ARM_CONTROLLER_LAW_H
 
+/* The laws, robust terms and friction gains the C code computes (model.c maps the registry's names to these). */
 #define LAW_ROBUST 0
 #define LAW_ADAPTIVE 1
 #define LAW_FUZZY 2
+#define FORM_NORM 0
+#define FORM_ELEMENTWISE 1
+#define FRICTION_EQ13 0
+#define FRICTION_EQ21 1
 
 #include "variables.h"  /* SIG_*: the logged signals */
 
@@ -25,8 +30,8 @@ typedef struct {
     double eps_d;
     double g;
     double period;         /* control period T = communication step */
-    int elementwise;       /* 1: element-wise robust term, 0: norm form */
-    int gain_squared;      /* 1: friction gain beta^2 alpha^2 (eq. 21), 0: beta^2 alpha (eq. 13) */
+    int form;              /* FORM_NORM or FORM_ELEMENTWISE: the robust term (eq. 37) */
+    int friction_gain;     /* FRICTION_EQ13: beta^2 alpha (eq. 13), FRICTION_EQ21: beta^2 alpha^2 (eq. 21) */
     /* fixed gains of the adaptive law */
     double alpha, beta, lambda, b1;
     /* the fuzzy scheduler: output set per (e1 set, e2 set, output), 0-based; input lo and
@@ -63,12 +68,14 @@ typedef struct {
 void law_reset(const LawParameters *p, LawState *s);
 
 /* Step k from measured (q, dq) and the desired sample at t_k: the torque to hold over
- * [t_k, t_k + T) and the signals, from the state x_k. */
-void law_evaluate(const LawParameters *p, const LawState *s, const double q[2], const double dq[2],
-                  const Desired *d, LawOutputs *out);
+ * [t_k, t_k + T) and the signals, from the state x_k. 0, or -1 for a law or form without C code
+ * (out is then undefined). Outputs are not checked for finiteness here (model.c does). */
+int law_evaluate(const LawParameters *p, const LawState *s, const double q[2], const double dq[2],
+                 const Desired *d, LawOutputs *out);
 
-/* End of step k: x_{k+1} = x_k + T dx/dt (forward Euler), the gains used are held, k + 1. */
-void law_commit(const LawParameters *p, LawState *s, const LawOutputs *out);
+/* End of step k: x_{k+1} = x_k + T dx/dt (forward Euler), the gains used are held, k + 1.
+ * 0; or, when a component of x_{k+1} would not be finite, its index + 1 and s is left unchanged. */
+int law_commit(const LawParameters *p, LawState *s, const LawOutputs *out);
 
 /* (alpha, beta, lambda, b1) of the fuzzy scheduler for errors (e1, e2). */
 void fuzzy_gains(const LawParameters *p, double e1, double e2, double out[4]);

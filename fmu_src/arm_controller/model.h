@@ -39,9 +39,11 @@ const char *model_variable_name(unsigned int vr);
 int model_variable_kind(unsigned int vr);
 int model_variable_type(unsigned int vr);
 
-/* Read or write one variable of its type; return 0, or -1 (the reason in msg) for an unknown value reference, a
- * variable of another type, or a write to an output or the time (a string is also refused
- * when it does not fit). Writes do not check the value (see model_check_parameters). */
+/* Read or write one variable of its type; return 0, or -1 with the reason in msg for an unknown value
+ * reference, a variable of another type, or a write to an output or the time. Refused as well, with
+ * nothing changed: a non-finite input, a string that does not fit or that is not a value with C code
+ * (a law, form, friction gain or trajectory kind), and reading outputs the law cannot compute finitely
+ * for the measurement set. Real parameters are checked at initialisation (model_check_parameters). */
 int model_get(Model *m, unsigned int vr, double *value, char *msg, size_t msg_size);
 int model_set(Model *m, unsigned int vr, double value, char *msg, size_t msg_size);
 int model_get_string(Model *m, unsigned int vr, const char **value);
@@ -55,7 +57,8 @@ void model_initialize(Model *m, double t0);
 
 double model_time(const Model *m);
 
-/* End the control step [t, t + h]: h must be the control period. 0, or -1 with a message. */
+/* End the control step [t, t + h]: h must be the control period, the outputs and the next state of the
+ * law finite. 0, or -1 with a message and nothing changed. */
 int model_do_step(Model *m, double t, double h, char *msg, size_t msg_size);
 
 #endif

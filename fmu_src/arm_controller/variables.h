@@ -118,70 +118,70 @@ typedef enum {
     VR_COUNT
 } ValueReference;
 
-/* X(vr, name, kind, Model field, start, rule) */
+/* X(vr, name, kind, Model field, start, rule, min, max): a parameter must lie in [min, max] */
 #define REAL_VARIABLES(X) \
-    X(VR_time, "time", VAR_INDEPENDENT, time, 0.0, RULE_NONE) \
-    X(VR_q1, "q1", VAR_INPUT, q[0], 0.0, RULE_FINITE) \
-    X(VR_q2, "q2", VAR_INPUT, q[1], 0.0, RULE_FINITE) \
-    X(VR_dq1, "dq1", VAR_INPUT, dq[0], 0.0, RULE_FINITE) \
-    X(VR_dq2, "dq2", VAR_INPUT, dq[1], 0.0, RULE_FINITE) \
-    X(VR_tau1, "tau1", VAR_OUTPUT, out.tau[0], 0.0, RULE_NONE) \
-    X(VR_tau2, "tau2", VAR_OUTPUT, out.tau[1], 0.0, RULE_NONE) \
-    X(VR_qd1, "qd1", VAR_OUTPUT, out.signals[SIG_qd1], 0.0, RULE_NONE) \
-    X(VR_qd2, "qd2", VAR_OUTPUT, out.signals[SIG_qd2], 0.0, RULE_NONE) \
-    X(VR_e1, "e1", VAR_OUTPUT, out.signals[SIG_e1], 0.0, RULE_NONE) \
-    X(VR_e2, "e2", VAR_OUTPUT, out.signals[SIG_e2], 0.0, RULE_NONE) \
-    X(VR_alpha, "alpha", VAR_OUTPUT, out.signals[SIG_alpha], 0.0, RULE_NONE) \
-    X(VR_beta, "beta", VAR_OUTPUT, out.signals[SIG_beta], 0.0, RULE_NONE) \
-    X(VR_lambda, "lambda", VAR_OUTPUT, out.signals[SIG_lambda], 0.0, RULE_NONE) \
-    X(VR_b1, "b1", VAR_OUTPUT, out.signals[SIG_b1], 0.0, RULE_NONE) \
-    X(VR_omega_hat, "omega_hat", VAR_OUTPUT, out.signals[SIG_omega_hat], 0.0, RULE_NONE) \
-    X(VR_f_hat1, "f_hat1", VAR_OUTPUT, out.signals[SIG_f_hat1], 0.0, RULE_NONE) \
-    X(VR_f_hat2, "f_hat2", VAR_OUTPUT, out.signals[SIG_f_hat2], 0.0, RULE_NONE) \
-    X(VR_d_hat1, "d_hat1", VAR_OUTPUT, out.signals[SIG_d_hat1], 0.0, RULE_NONE) \
-    X(VR_d_hat2, "d_hat2", VAR_OUTPUT, out.signals[SIG_d_hat2], 0.0, RULE_NONE) \
-    X(VR_run_period, "run.period", VAR_PARAMETER, parameters.run_period, 0.0001, RULE_POSITIVE) \
-    X(VR_plant_g, "plant.g", VAR_PARAMETER, parameters.plant_g, 9.81, RULE_FINITE) \
-    X(VR_controller_Lambda_1, "controller.Lambda[1]", VAR_PARAMETER, parameters.controller_Lambda[0], 30.0, RULE_POSITIVE) \
-    X(VR_controller_Lambda_2, "controller.Lambda[2]", VAR_PARAMETER, parameters.controller_Lambda[1], 30.0, RULE_POSITIVE) \
-    X(VR_controller_K_1, "controller.K[1]", VAR_PARAMETER, parameters.controller_K[0], 60.0, RULE_POSITIVE) \
-    X(VR_controller_K_2, "controller.K[2]", VAR_PARAMETER, parameters.controller_K[1], 60.0, RULE_POSITIVE) \
-    X(VR_controller_eps_p_1, "controller.eps_p[1]", VAR_PARAMETER, parameters.controller_eps_p[0], 0.01, RULE_POSITIVE) \
-    X(VR_controller_eps_p_2, "controller.eps_p[2]", VAR_PARAMETER, parameters.controller_eps_p[1], 0.01, RULE_POSITIVE) \
-    X(VR_controller_eps_p_3, "controller.eps_p[3]", VAR_PARAMETER, parameters.controller_eps_p[2], 0.01, RULE_POSITIVE) \
-    X(VR_controller_eps_p_4, "controller.eps_p[4]", VAR_PARAMETER, parameters.controller_eps_p[3], 0.01, RULE_POSITIVE) \
-    X(VR_controller_eps_p_5, "controller.eps_p[5]", VAR_PARAMETER, parameters.controller_eps_p[4], 0.01, RULE_POSITIVE) \
-    X(VR_controller_eps_p_6, "controller.eps_p[6]", VAR_PARAMETER, parameters.controller_eps_p[5], 0.01, RULE_POSITIVE) \
-    X(VR_controller_pi0_1, "controller.pi0[1]", VAR_PARAMETER, parameters.controller_pi0[0], 13.333333333333334, RULE_FINITE) \
-    X(VR_controller_pi0_2, "controller.pi0[2]", VAR_PARAMETER, parameters.controller_pi0[1], 8.956666666666667, RULE_FINITE) \
-    X(VR_controller_pi0_3, "controller.pi0[3]", VAR_PARAMETER, parameters.controller_pi0[2], 8.75, RULE_FINITE) \
-    X(VR_controller_pi0_4, "controller.pi0[4]", VAR_PARAMETER, parameters.controller_pi0[3], 5.0, RULE_FINITE) \
-    X(VR_controller_pi0_5, "controller.pi0[5]", VAR_PARAMETER, parameters.controller_pi0[4], 10.0, RULE_FINITE) \
-    X(VR_controller_pi0_6, "controller.pi0[6]", VAR_PARAMETER, parameters.controller_pi0[5], 8.75, RULE_FINITE) \
-    X(VR_controller_rho_1, "controller.rho[1]", VAR_PARAMETER, parameters.controller_rho[0], 5.0, RULE_NON_NEGATIVE) \
-    X(VR_controller_rho_2, "controller.rho[2]", VAR_PARAMETER, parameters.controller_rho[1], 7.29, RULE_NON_NEGATIVE) \
-    X(VR_controller_rho_3, "controller.rho[3]", VAR_PARAMETER, parameters.controller_rho[2], 6.25, RULE_NON_NEGATIVE) \
-    X(VR_controller_rho_4, "controller.rho[4]", VAR_PARAMETER, parameters.controller_rho[3], 0.0, RULE_NON_NEGATIVE) \
-    X(VR_controller_rho_5, "controller.rho[5]", VAR_PARAMETER, parameters.controller_rho[4], 5.0, RULE_NON_NEGATIVE) \
-    X(VR_controller_rho_6, "controller.rho[6]", VAR_PARAMETER, parameters.controller_rho[5], 6.25, RULE_NON_NEGATIVE) \
-    X(VR_controller_eps_d, "controller.eps_d", VAR_PARAMETER, parameters.controller_eps_d, 0.01, RULE_POSITIVE) \
-    X(VR_controller_alpha, "controller.alpha", VAR_PARAMETER, parameters.controller_alpha, 100.0, RULE_NON_NEGATIVE) \
-    X(VR_controller_beta, "controller.beta", VAR_PARAMETER, parameters.controller_beta, 10.0, RULE_FINITE) \
-    X(VR_controller_lambda, "controller.lambda", VAR_PARAMETER, parameters.controller_lambda, -40.0, RULE_FINITE) \
-    X(VR_controller_b1, "controller.b1", VAR_PARAMETER, parameters.controller_b1, 120.0, RULE_NON_NEGATIVE) \
-    X(VR_controller_schedule_period, "controller.schedule_period", VAR_PARAMETER, parameters.controller_schedule_period, 0.0, RULE_NON_NEGATIVE) \
-    X(VR_trajectory_amplitude_1, "trajectory.amplitude[1]", VAR_PARAMETER, parameters.trajectory_amplitude[0], 1.5, RULE_FINITE) \
-    X(VR_trajectory_amplitude_2, "trajectory.amplitude[2]", VAR_PARAMETER, parameters.trajectory_amplitude[1], 1.5, RULE_FINITE) \
-    X(VR_trajectory_frequency_1, "trajectory.frequency[1]", VAR_PARAMETER, parameters.trajectory_frequency[0], 1.0, RULE_FINITE) \
-    X(VR_trajectory_frequency_2, "trajectory.frequency[2]", VAR_PARAMETER, parameters.trajectory_frequency[1], 1.0, RULE_FINITE) \
-    X(VR_trajectory_offset_1, "trajectory.offset[1]", VAR_PARAMETER, parameters.trajectory_offset[0], -1.5, RULE_FINITE) \
-    X(VR_trajectory_offset_2, "trajectory.offset[2]", VAR_PARAMETER, parameters.trajectory_offset[1], -1.5, RULE_FINITE) \
-    X(VR_trajectory_start_1, "trajectory.start[1]", VAR_PARAMETER, parameters.trajectory_start[0], 0.0, RULE_FINITE) \
-    X(VR_trajectory_start_2, "trajectory.start[2]", VAR_PARAMETER, parameters.trajectory_start[1], 0.0, RULE_FINITE) \
-    X(VR_trajectory_end_1, "trajectory.end[1]", VAR_PARAMETER, parameters.trajectory_end[0], -3.0, RULE_FINITE) \
-    X(VR_trajectory_end_2, "trajectory.end[2]", VAR_PARAMETER, parameters.trajectory_end[1], -3.0, RULE_FINITE) \
-    X(VR_trajectory_duration_1, "trajectory.duration[1]", VAR_PARAMETER, parameters.trajectory_duration[0], 1.0, RULE_POSITIVE) \
-    X(VR_trajectory_duration_2, "trajectory.duration[2]", VAR_PARAMETER, parameters.trajectory_duration[1], 1.0, RULE_POSITIVE) \
+    X(VR_time, "time", VAR_INDEPENDENT, time, 0.0, RULE_NONE, -INFINITY, INFINITY) \
+    X(VR_q1, "q1", VAR_INPUT, q[0], 0.0, RULE_FINITE, -INFINITY, INFINITY) \
+    X(VR_q2, "q2", VAR_INPUT, q[1], 0.0, RULE_FINITE, -INFINITY, INFINITY) \
+    X(VR_dq1, "dq1", VAR_INPUT, dq[0], 0.0, RULE_FINITE, -INFINITY, INFINITY) \
+    X(VR_dq2, "dq2", VAR_INPUT, dq[1], 0.0, RULE_FINITE, -INFINITY, INFINITY) \
+    X(VR_tau1, "tau1", VAR_OUTPUT, out.tau[0], 0.0, RULE_NONE, -INFINITY, INFINITY) \
+    X(VR_tau2, "tau2", VAR_OUTPUT, out.tau[1], 0.0, RULE_NONE, -INFINITY, INFINITY) \
+    X(VR_qd1, "qd1", VAR_OUTPUT, out.signals[SIG_qd1], 0.0, RULE_NONE, -INFINITY, INFINITY) \
+    X(VR_qd2, "qd2", VAR_OUTPUT, out.signals[SIG_qd2], 0.0, RULE_NONE, -INFINITY, INFINITY) \
+    X(VR_e1, "e1", VAR_OUTPUT, out.signals[SIG_e1], 0.0, RULE_NONE, -INFINITY, INFINITY) \
+    X(VR_e2, "e2", VAR_OUTPUT, out.signals[SIG_e2], 0.0, RULE_NONE, -INFINITY, INFINITY) \
+    X(VR_alpha, "alpha", VAR_OUTPUT, out.signals[SIG_alpha], 0.0, RULE_NONE, -INFINITY, INFINITY) \
+    X(VR_beta, "beta", VAR_OUTPUT, out.signals[SIG_beta], 0.0, RULE_NONE, -INFINITY, INFINITY) \
+    X(VR_lambda, "lambda", VAR_OUTPUT, out.signals[SIG_lambda], 0.0, RULE_NONE, -INFINITY, INFINITY) \
+    X(VR_b1, "b1", VAR_OUTPUT, out.signals[SIG_b1], 0.0, RULE_NONE, -INFINITY, INFINITY) \
+    X(VR_omega_hat, "omega_hat", VAR_OUTPUT, out.signals[SIG_omega_hat], 0.0, RULE_NONE, -INFINITY, INFINITY) \
+    X(VR_f_hat1, "f_hat1", VAR_OUTPUT, out.signals[SIG_f_hat1], 0.0, RULE_NONE, -INFINITY, INFINITY) \
+    X(VR_f_hat2, "f_hat2", VAR_OUTPUT, out.signals[SIG_f_hat2], 0.0, RULE_NONE, -INFINITY, INFINITY) \
+    X(VR_d_hat1, "d_hat1", VAR_OUTPUT, out.signals[SIG_d_hat1], 0.0, RULE_NONE, -INFINITY, INFINITY) \
+    X(VR_d_hat2, "d_hat2", VAR_OUTPUT, out.signals[SIG_d_hat2], 0.0, RULE_NONE, -INFINITY, INFINITY) \
+    X(VR_run_period, "run.period", VAR_PARAMETER, parameters.run_period, 0.0001, RULE_POSITIVE, 1e-09, 1.0) \
+    X(VR_plant_g, "plant.g", VAR_PARAMETER, parameters.plant_g, 9.81, RULE_FINITE, -1000.0, 1000.0) \
+    X(VR_controller_Lambda_1, "controller.Lambda[1]", VAR_PARAMETER, parameters.controller_Lambda[0], 30.0, RULE_POSITIVE, 0.0, 1000000.0) \
+    X(VR_controller_Lambda_2, "controller.Lambda[2]", VAR_PARAMETER, parameters.controller_Lambda[1], 30.0, RULE_POSITIVE, 0.0, 1000000.0) \
+    X(VR_controller_K_1, "controller.K[1]", VAR_PARAMETER, parameters.controller_K[0], 60.0, RULE_POSITIVE, 0.0, 1000000.0) \
+    X(VR_controller_K_2, "controller.K[2]", VAR_PARAMETER, parameters.controller_K[1], 60.0, RULE_POSITIVE, 0.0, 1000000.0) \
+    X(VR_controller_eps_p_1, "controller.eps_p[1]", VAR_PARAMETER, parameters.controller_eps_p[0], 0.01, RULE_POSITIVE, 1e-09, 1000000.0) \
+    X(VR_controller_eps_p_2, "controller.eps_p[2]", VAR_PARAMETER, parameters.controller_eps_p[1], 0.01, RULE_POSITIVE, 1e-09, 1000000.0) \
+    X(VR_controller_eps_p_3, "controller.eps_p[3]", VAR_PARAMETER, parameters.controller_eps_p[2], 0.01, RULE_POSITIVE, 1e-09, 1000000.0) \
+    X(VR_controller_eps_p_4, "controller.eps_p[4]", VAR_PARAMETER, parameters.controller_eps_p[3], 0.01, RULE_POSITIVE, 1e-09, 1000000.0) \
+    X(VR_controller_eps_p_5, "controller.eps_p[5]", VAR_PARAMETER, parameters.controller_eps_p[4], 0.01, RULE_POSITIVE, 1e-09, 1000000.0) \
+    X(VR_controller_eps_p_6, "controller.eps_p[6]", VAR_PARAMETER, parameters.controller_eps_p[5], 0.01, RULE_POSITIVE, 1e-09, 1000000.0) \
+    X(VR_controller_pi0_1, "controller.pi0[1]", VAR_PARAMETER, parameters.controller_pi0[0], 13.333333333333334, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_pi0_2, "controller.pi0[2]", VAR_PARAMETER, parameters.controller_pi0[1], 8.956666666666667, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_pi0_3, "controller.pi0[3]", VAR_PARAMETER, parameters.controller_pi0[2], 8.75, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_pi0_4, "controller.pi0[4]", VAR_PARAMETER, parameters.controller_pi0[3], 5.0, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_pi0_5, "controller.pi0[5]", VAR_PARAMETER, parameters.controller_pi0[4], 10.0, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_pi0_6, "controller.pi0[6]", VAR_PARAMETER, parameters.controller_pi0[5], 8.75, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_rho_1, "controller.rho[1]", VAR_PARAMETER, parameters.controller_rho[0], 5.0, RULE_NON_NEGATIVE, 0.0, 1000000.0) \
+    X(VR_controller_rho_2, "controller.rho[2]", VAR_PARAMETER, parameters.controller_rho[1], 7.29, RULE_NON_NEGATIVE, 0.0, 1000000.0) \
+    X(VR_controller_rho_3, "controller.rho[3]", VAR_PARAMETER, parameters.controller_rho[2], 6.25, RULE_NON_NEGATIVE, 0.0, 1000000.0) \
+    X(VR_controller_rho_4, "controller.rho[4]", VAR_PARAMETER, parameters.controller_rho[3], 0.0, RULE_NON_NEGATIVE, 0.0, 1000000.0) \
+    X(VR_controller_rho_5, "controller.rho[5]", VAR_PARAMETER, parameters.controller_rho[4], 5.0, RULE_NON_NEGATIVE, 0.0, 1000000.0) \
+    X(VR_controller_rho_6, "controller.rho[6]", VAR_PARAMETER, parameters.controller_rho[5], 6.25, RULE_NON_NEGATIVE, 0.0, 1000000.0) \
+    X(VR_controller_eps_d, "controller.eps_d", VAR_PARAMETER, parameters.controller_eps_d, 0.01, RULE_POSITIVE, 1e-09, 1000000.0) \
+    X(VR_controller_alpha, "controller.alpha", VAR_PARAMETER, parameters.controller_alpha, 100.0, RULE_NON_NEGATIVE, 0.0, 1000000.0) \
+    X(VR_controller_beta, "controller.beta", VAR_PARAMETER, parameters.controller_beta, 10.0, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_lambda, "controller.lambda", VAR_PARAMETER, parameters.controller_lambda, -40.0, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_b1, "controller.b1", VAR_PARAMETER, parameters.controller_b1, 120.0, RULE_NON_NEGATIVE, 0.0, 1000000.0) \
+    X(VR_controller_schedule_period, "controller.schedule_period", VAR_PARAMETER, parameters.controller_schedule_period, 0.0, RULE_NON_NEGATIVE, 0.0, 100000.0) \
+    X(VR_trajectory_amplitude_1, "trajectory.amplitude[1]", VAR_PARAMETER, parameters.trajectory_amplitude[0], 1.5, RULE_FINITE, -1000.0, 1000.0) \
+    X(VR_trajectory_amplitude_2, "trajectory.amplitude[2]", VAR_PARAMETER, parameters.trajectory_amplitude[1], 1.5, RULE_FINITE, -1000.0, 1000.0) \
+    X(VR_trajectory_frequency_1, "trajectory.frequency[1]", VAR_PARAMETER, parameters.trajectory_frequency[0], 1.0, RULE_FINITE, -1000.0, 1000.0) \
+    X(VR_trajectory_frequency_2, "trajectory.frequency[2]", VAR_PARAMETER, parameters.trajectory_frequency[1], 1.0, RULE_FINITE, -1000.0, 1000.0) \
+    X(VR_trajectory_offset_1, "trajectory.offset[1]", VAR_PARAMETER, parameters.trajectory_offset[0], -1.5, RULE_FINITE, -1000.0, 1000.0) \
+    X(VR_trajectory_offset_2, "trajectory.offset[2]", VAR_PARAMETER, parameters.trajectory_offset[1], -1.5, RULE_FINITE, -1000.0, 1000.0) \
+    X(VR_trajectory_start_1, "trajectory.start[1]", VAR_PARAMETER, parameters.trajectory_start[0], 0.0, RULE_FINITE, -1000.0, 1000.0) \
+    X(VR_trajectory_start_2, "trajectory.start[2]", VAR_PARAMETER, parameters.trajectory_start[1], 0.0, RULE_FINITE, -1000.0, 1000.0) \
+    X(VR_trajectory_end_1, "trajectory.end[1]", VAR_PARAMETER, parameters.trajectory_end[0], -3.0, RULE_FINITE, -1000.0, 1000.0) \
+    X(VR_trajectory_end_2, "trajectory.end[2]", VAR_PARAMETER, parameters.trajectory_end[1], -3.0, RULE_FINITE, -1000.0, 1000.0) \
+    X(VR_trajectory_duration_1, "trajectory.duration[1]", VAR_PARAMETER, parameters.trajectory_duration[0], 1.0, RULE_POSITIVE, 1e-09, 1000000.0) \
+    X(VR_trajectory_duration_2, "trajectory.duration[2]", VAR_PARAMETER, parameters.trajectory_duration[1], 1.0, RULE_POSITIVE, 1e-09, 1000000.0) \
 
 /* X(vr, name, Model field, start, choices) */
 #define STRING_VARIABLES(X) \
