@@ -216,6 +216,12 @@ def simulate(step: CompiledStep, plant, y, run, recorder, stop) -> Outcome:
     block_stats = np.empty((STAT_BLOCK, 4))
     keep_rows = recorder.keeps_rows
     k, next_log, index = 0, 0, step.index
+    # An empty block first (no step made): Numba compiles run_block, or loads it from its cache, at
+    # its first call in a process, which us_per_step does not count.
+    run_block(_KINDS[step.kernel], fmi, functions, instance, vr_in, vr_out, y, 0, 0, h, bound, log_every,
+              next_log, step.p, x, gains, step.sig, table, scale, cells, step.every, index, block_rows,
+              block_stats)
+    recorder.loop_started(0)
     status, reason = "ok", None
     try:
         while k < steps:

@@ -123,6 +123,8 @@ def simulate(law, step_plant, y, run: RunSection, recorder: RunRecorder, stop: _
                     rows_append((t, *y, *signals(), tau1, tau2))
                 break
             k += 1
+            if k == 1:  # the law's first step compiled or loaded its kernels: us_per_step starts here
+                recorder.loop_started(1)
             if stop.signum is not None:
                 status = "interrupted"
                 reason = f"signal: {signal.Signals(stop.signum).name} at t = {k * h:.6g} s"

@@ -27,6 +27,7 @@ class RunRecorder:
     def __init__(self, scenario, folder: ResultFolder | None, head: dict, *, logs: bool,
                  log_process: bool, progress_bar: bool):
         self.started = time.perf_counter()
+        self._loop_start: tuple[float, int] | None = None
         self.folder, self.head, self.period = folder, head, scenario.run.period
         self.stats = RunStatistics(scenario.run.period, scenario.run.settling_time)
         self.logged = 0
@@ -74,6 +75,11 @@ class RunRecorder:
         if isinstance(block, list):
             block.clear()
 
+    def loop_started(self, step: int) -> None:
+        """The loop's clock starts now, at `step`: us_per_step counts the steps from there to the
+        end of the loop, not what came before (start-up, Numba compiling or loading the loop)."""
+        self._loop_start = (time.perf_counter(), step)
+
     def progress(self, steps: int) -> None:
         if self._bar is not None:
             self._bar.update(steps - self._bar.n)
@@ -87,11 +93,19 @@ class RunRecorder:
         if row_logs is not None:
             row_logs.close()
 
+    def _us_per_step(self, ended: float, steps: int) -> float | None:
+        """The loop's own time per step (docs/formats.md), None when no step was timed."""
+        if self._loop_start is None or steps <= self._loop_start[1]:
+            return None
+        started, first = self._loop_start
+        return (ended - started) / (steps - first) * 1e6
+
     def finish(self, outcome) -> dict:
         """The summary of a run that ended with `outcome` (status, reason, steps), written into
         the folder, which is then put in place (or moved to ``<out>.interrupted/``). A writer
         that failed (e.g. a full disk) makes the run "interrupted" and is raised afterwards."""
         status, reason, log_error = outcome.status, outcome.reason, None
+        ended = time.perf_counter()
         try:
             self.close()  # part of the run's wall time
         except Exception as exc:
@@ -99,7 +113,7 @@ class RunRecorder:
         summary = dict(self.head, status=status, reason=reason, steps=outcome.steps,
                        t_end=outcome.steps * self.period, logged_rows=self.logged,
                        wall_time_s=time.perf_counter() - self.started, **self.stats.as_dict())
-        summary["us_per_step"] = summary["wall_time_s"] / max(outcome.steps, 1) * 1e6
+        summary["us_per_step"] = self._us_per_step(ended, outcome.steps)
         summary = finite_or_none(summary)  # as in summary.json: JSON has no NaN
         if self.folder is not None:
             self.folder.write_summary(summary)
