@@ -1,5 +1,6 @@
 """`run-notebooks`: execute every notebook in `notebooks/` headless (nbclient, a real
-Jupyter kernel) and write each as HTML with its figures into `results/reports/`.
+Jupyter kernel) and write each as HTML with its figures into `results/reports/`; with
+`--quick` (shortened runs) everything goes under `results/quick/` instead.
 
 The notebooks themselves stay as committed (without outputs); only the HTML is written.
 A failing or timed-out cell is one line on stderr naming the notebook and the cell.
@@ -17,6 +18,7 @@ from pathlib import Path
 from controller.analysis.paths import QUICK_ENV, RESULTS_ENV, project_root, reports_dir
 from controller.cli_common import command_parser
 
+QUICK_FOLDER = "quick"  # <results>/quick/: every run, index and report of `run-notebooks --quick`
 EXIT_CODES = {0: "every notebook ran", 1: "a cell of some notebook raised or timed out",
               2: "bad input (one line on stderr)"}
 
@@ -119,13 +121,15 @@ def _parser():
         EXIT_CODES,
     )
     parser.add_argument("--quick", action="store_true",
-                        help=f"shortened runs (sets {QUICK_ENV}=1 for the kernels)")
+                        help=f"shortened runs (sets {QUICK_ENV}=1 for the kernels), all written under "
+                             f"<results>/{QUICK_FOLDER}/")
     parser.add_argument("--only", action="append", metavar="NAME", default=[],
                         help="run only this notebook (file stem, e.g. paper_figures); repeatable")
     parser.add_argument("--notebooks", type=Path, default=None, metavar="DIR",
                         help="folder of the notebooks (default: <project>/notebooks)")
     parser.add_argument("--out", type=Path, default=None, metavar="DIR",
-                        help="folder of the HTML reports (default: <results>/reports)")
+                        help=f"folder of the HTML reports (default: <results>/reports, with --quick "
+                             f"<results>/{QUICK_FOLDER}/reports)")
     parser.add_argument("--timeout", type=int, default=3600, metavar="S",
                         help="seconds a single cell may take (default 3600)")
     return parser
@@ -147,10 +151,13 @@ def main(argv: list[str] | None = None) -> int:
         print("run-notebooks: --timeout: must be a positive number of seconds", file=sys.stderr)
         return 2
     chosen = [available[Path(n).stem] for n in args.only] if args.only else list(available.values())
-    if args.quick:
+    # The kernels run in the project root; their results go where run-scenario's would, and those of
+    # shortened runs into a folder of their own, QUICK_FOLDER, beside them (docs/results.md).
+    results = Path(os.environ.get(RESULTS_ENV) or Path.cwd().resolve() / "results")
+    if args.quick or os.environ.get(QUICK_ENV) == "1":
         os.environ[QUICK_ENV] = "1"  # inherited by the kernels nbclient starts
-    # The kernels run in the project root; their results go where run-scenario's would.
-    os.environ.setdefault(RESULTS_ENV, str(Path.cwd().resolve() / "results"))
+        results = results / QUICK_FOLDER
+    os.environ[RESULTS_ENV] = str(results)
     out = args.out or reports_dir()
 
     failed = []

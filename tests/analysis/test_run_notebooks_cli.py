@@ -1,7 +1,9 @@
 """run-notebooks: bad input is one line and exit 2, writing nothing; a failing or timed-out
 cell is one plain line naming the notebook and the cell; output through a pipe carries no
-ANSI escapes and no kernel warnings; --version and the exit codes in --help."""
+ANSI escapes and no kernel warnings; --version and the exit codes in --help; --quick writes
+under results/quick/ only."""
 
+import os
 import re
 import subprocess
 import sys
@@ -77,3 +79,22 @@ def test_a_cell_timeout_is_one_line_naming_the_notebook_and_cell_and_the_kernel_
         "run-notebooks: slow.ipynb: cell 2 (`import time`): timed out after 2 s"]
     assert not ANSI.search(done.stdout)
     assert (tmp_path / "out" / "slow.html").is_file()
+
+
+def test_quick_runs_their_index_and_reports_all_go_into_results_quick(tmp_path):
+    """What a notebook writes under results_dir() and its report land in results/quick/, and
+    nothing else is written into results/ (docs/results.md)."""
+    _notebook(tmp_path / "nb", "writes",
+              "from controller.analysis.paths import is_quick, results_dir\n"
+              "assert is_quick()\n"
+              "(results_dir() / 'fig9-0e5c81f2').mkdir(parents=True)")
+    env = {k: v for k, v in os.environ.items() if k not in ("ARM_RESULTS_DIR", "ARM_QUICK")}
+    done = subprocess.run([sys.executable, "-m", "controller.analysis.notebooks", "--quick",
+                           "--notebooks", str(tmp_path / "nb")], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    results = tmp_path / "results"
+    assert [p.name for p in results.iterdir()] == ["quick"]
+    assert sorted(p.name for p in (results / "quick").iterdir()) == ["fig9-0e5c81f2", "reports"]
+    assert (results / "quick" / "reports" / "writes.html").is_file()
+    assert str(results / "quick" / "reports" / "writes.html") in done.stdout
