@@ -13,11 +13,12 @@ from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
 from controller.controller_fmu import NOT_IN_FMU
-from fmu_src.controller_sources import CONTROLLER_DIR, variables_h
+from fmu_src.controller_sources import CONTROLLER_DIR, variables_h, variables_markdown
 
 from fmu_loop import CONTROLLER_OUT
 
 MEASUREMENTS = ("q1", "q2", "dq1", "dq2")
+REPO = CONTROLLER_DIR.parents[1]
 
 
 class Controller:
@@ -70,6 +71,18 @@ def controller(request, controller_fmus):
 
 def test_the_committed_variable_table_is_the_one_generated_from_the_python_tables():
     assert (CONTROLLER_DIR / "variables.h").read_text() == variables_h()
+
+
+def test_the_committed_page_of_variables_is_the_one_generated_and_lists_the_model_description(controller_fmus):
+    page = REPO / "docs" / "controller-fmu-variables.md"
+    assert page.read_text() == variables_markdown(), "run python -m fmu_src.controller_sources"
+    rows = [line.split(" | ") for line in page.read_text().splitlines() if line.startswith("| `")]
+    listed = [(name.strip("| `"), int(vr), causality, kind) for name, vr, causality, kind, *_ in rows]
+    for version in (2, 3):
+        md = read_model_description(str(controller_fmus[version]))
+        declared = [(v.name, v.valueReference, v.causality, "String" if v.type == "String" else "Real")
+                    for v in md.modelVariables]
+        assert listed == declared, version
 
 
 @pytest.mark.parametrize("version", [2, 3])
