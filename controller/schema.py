@@ -8,10 +8,14 @@ array) as well as what TOML gives (a list), and always store a list of floats.
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+import types
+import typing
+from typing import Annotated, Any, Literal, Union
 
 import numpy as np
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError
+
+from controller.errors import closest, unknown_key
 
 
 def _real(**bounds) -> Any:
@@ -59,11 +63,81 @@ def dotted(loc: tuple) -> str:
     return key or "(top level)"
 
 
-def problem(error: dict) -> str:
-    """The problem of one pydantic error, in a few words."""
+_UNIONS = (Union, types.UnionType)
+
+
+def _tagged_member(members: tuple, tag: Any) -> Any:
+    """The model of a tagged union (a law's Config, a trajectory kind) whose tag is ``tag``."""
+    for member in members:
+        if isinstance(member, type) and issubclass(member, BaseModel):
+            for field in member.model_fields.values():
+                if typing.get_origin(field.annotation) is Literal and tag in typing.get_args(field.annotation):
+                    return member
+    return None
+
+
+def table_keys(model: Any, loc: tuple) -> set[str] | None:
+    """The keys of the table at pydantic location ``loc`` inside ``model`` (a field's alias
+    where it has one), or None when ``loc`` is not a table of models."""
+    kind = model
+    for part in loc:
+        origin, args = typing.get_origin(kind), typing.get_args(kind)
+        if origin is Annotated:
+            kind, origin, args = args[0], typing.get_origin(args[0]), typing.get_args(args[0])
+        if origin in _UNIONS:
+            models = [a for a in args if a is not type(None)]
+            kind = models[0] if len(models) == 1 else _tagged_member(args, part)
+            if len(models) != 1:
+                continue  # the part was the union's tag
+            origin, args = typing.get_origin(kind), typing.get_args(kind)
+        if isinstance(kind, type) and issubclass(kind, BaseModel):
+            fields = {f.alias or name: f for name, f in kind.model_fields.items()}
+            field = fields.get(part) or kind.model_fields.get(part)
+            if field is None:
+                return None
+            kind = field.annotation
+        elif origin is list and isinstance(part, int):
+            kind = args[0]
+        elif origin is dict:
+            kind = args[1]
+        else:
+            return None
+    if typing.get_origin(kind) in _UNIONS:
+        models = [a for a in typing.get_args(kind) if a is not type(None)]
+        kind = models[0] if len(models) == 1 else None
+    if isinstance(kind, type) and issubclass(kind, BaseModel):
+        return {f.alias or name for name, f in kind.model_fields.items()}
+    return None
+
+
+def first_error(errors: list[dict], keys_at=lambda loc: None) -> tuple[dict, str | None]:
+    """The error to report of a pydantic ValidationError's ``errors`` and, for an unknown key,
+    the closest valid key of its table (``keys_at(loc)``: the keys of the table at ``loc``).
+
+    A required key that is missing while an unknown key of the same table is close to it
+    (``alpha`` missing, ``alpah`` given) is the unknown key's fault: that error comes first.
+    """
+    missing: dict[tuple, list[str]] = {}
+    for e in errors:
+        if e["type"] == "missing" and e["loc"]:
+            missing.setdefault(e["loc"][:-1], []).append(e["loc"][-1])
+    for e in errors:
+        if e["type"] == "extra_forbidden" and e["loc"]:
+            match = closest(e["loc"][-1], missing.get(e["loc"][:-1]))
+            if match is not None:
+                return e, match
+    error = errors[0]
+    if error["type"] != "extra_forbidden" or not error["loc"]:
+        return error, None
+    return error, closest(error["loc"][-1], keys_at(error["loc"][:-1]))
+
+
+def problem(error: dict, match: str | None = None) -> str:
+    """The problem of one pydantic error, in a few words (``match``: the valid key an unknown
+    key most likely means, from :func:`first_error`)."""
     kind = error["type"]
     if kind == "extra_forbidden":
-        return "unknown key"
+        return unknown_key(dotted(error["loc"]), match)
     if kind == "missing":
         return "required key is missing"
     msg = error["msg"].removeprefix("Value error, ")
@@ -77,5 +151,5 @@ def validated(model: type[BaseModel], params: dict, what: str) -> BaseModel:
     try:
         return model.model_validate(params)
     except ValidationError as exc:
-        error = exc.errors()[0]
-        raise ValueError(f"{what}: {dotted(error['loc'])}: {problem(error)}") from None
+        error, match = first_error(exc.errors(), lambda loc: table_keys(model, loc))
+        raise ValueError(f"{what}: {dotted(error['loc'])}: {problem(error, match)}") from None

@@ -52,7 +52,8 @@ from pydantic import Field, ValidationError, create_model, field_validator
 
 from controller.errors import InputError
 from controller.laws.registry import controller_config, laws
-from controller.schema import NonNegative, Positive, Real, Section, dotted, problem
+from controller.schema import (NonNegative, Positive, Real, Section, dotted, first_error, problem, table_keys,
+                               unknown_key)
 from controller.trajectories import KINDS, CosineTrajectory, TrajectoryConfig
 from fmu_src import variables as plant_variables
 
@@ -182,12 +183,19 @@ class Scenario(_Section):
 
 # --- validation --------------------------------------------------------------------------
 
-def _error(source: str, error: dict) -> ScenarioError:
+def _table_keys(loc: tuple) -> set[str] | None:
+    """The keys a scenario's table at pydantic location ``loc`` may have."""
+    keys = table_keys(Scenario, loc)
+    return keys - {"source"} if keys is not None and not loc else keys  # a field, not a key
+
+
+def _error(source: str, error: dict, match: str | None = None) -> ScenarioError:
     """One pydantic error as one line; in a section chosen by a key (law, kind) it names the
-    key as the file spells it and says which law or kind refuses it."""
+    key as the file spells it and says which law or kind refuses it. ``match``: the valid key
+    an unknown key most likely means (:func:`controller.schema.first_error`)."""
     loc, kind = error["loc"], error["type"]
     if not loc or loc[0] not in _CHOSEN_BY:
-        return ScenarioError(source, dotted(loc), problem(error))
+        return ScenarioError(source, dotted(loc), problem(error, match))
     section = loc[0]
     by, models = _CHOSEN_BY[section]
     if kind == "union_tag_not_found":
@@ -203,6 +211,8 @@ def _error(source: str, error: dict) -> ScenarioError:
     field = loc[2] if len(loc) > 2 else None
     if kind == "extra_forbidden" and any(field in _keys(m) for m in models.values()):
         return ScenarioError(source, key, f"not used by {by} {chosen!r}")
+    if kind == "extra_forbidden":
+        return ScenarioError(source, key, unknown_key(key, match))
     if kind == "missing":
         return ScenarioError(source, key, f"required for {by} {chosen!r}")
     return ScenarioError(source, key, problem(error))
@@ -220,7 +230,7 @@ def scenario_from_dict(raw: dict, source: str | Path = "<scenario>") -> Scenario
     try:
         scenario = Scenario.model_validate({**raw, "source": source})
     except ValidationError as exc:
-        raise _error(source, exc.errors()[0]) from None
+        raise _error(source, *first_error(exc.errors(), _table_keys)) from None
     _check_consistency(scenario)
     return scenario
 

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import tomli_w
 
-from controller.errors import InputError
+from controller.errors import InputError, unknown_among
 
 from .rules import INPUTS, N_SETS, OUTPUT_POINTS, OUTPUTS
 
@@ -142,7 +142,7 @@ def scheduler_from_dict(d: dict, source: str | Path = "<scheduler>") -> Schedule
     """A SchedulerSpec from a parsed scheduler file; InputError("source: key: problem")."""
     for key in d:
         if key not in _KEYS:
-            raise InputError(source, key, f"unknown key (expected {', '.join(_KEYS)})")
+            raise InputError(source, key, unknown_among(str(key), _KEYS))
     for key in _KEYS:
         if key not in d:
             raise InputError(source, key, "missing")
@@ -155,7 +155,7 @@ def scheduler_from_dict(d: dict, source: str | Path = "<scheduler>") -> Schedule
             raise InputError(source, section, f"must be a table with keys {', '.join(names)}")
         for key in t:
             if key not in names:
-                raise InputError(source, f"{section}.{key}", f"unknown key (expected {', '.join(names)})")
+                raise InputError(source, f"{section}.{key}", unknown_among(f"{section}.{key}", names))
         for key in names:
             if key not in t:
                 raise InputError(source, f"{section}.{key}", "missing")

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from controller.errors import closest
 from controller.sweep.spec import Range, SweepError, SweepSpec, flatten
 
 
@@ -122,7 +123,12 @@ def resolve_points(spec: SweepSpec) -> list[Point]:
 
     def check_key(key: str, where: str) -> None:
         if key not in base_flat:
-            raise SweepError(spec.source, where, f"the base scenario {spec.base.name} has no key {key}")
+            parent, dot, leaf = key.rpartition(".")
+            siblings = [k.rpartition(".")[2] for k in base_flat if k.rpartition(".")[0] == parent]
+            sibling = closest(leaf, siblings)  # a key of the same table, else any key
+            match = f"{parent}{dot}{sibling}" if sibling else closest(key, base_flat)
+            raise SweepError(spec.source, where, f"the base scenario {spec.base.name} has no key {key}"
+                             + (f" (did you mean {match}?)" if match else ""))
 
     def typed(key: str, value: Any, where: str) -> Any:
         def fail(problem: str):

@@ -40,11 +40,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from controller.errors import InputError
+from controller.errors import InputError, unknown_among
 
 TOP_LEVEL_KEYS = ("description", "base", "fixed", "grid", "points", "random", "logs")
 MODES = ("grid", "points", "random")
-RANGE_KEYS = {"start", "stop", "num", "step"}
+RANGE_KEYS = ("start", "stop", "num", "step")
 
 
 # Bad sweep file; ``str()`` is the one line ``"<file>: <key>: <problem>"``.
@@ -132,7 +132,7 @@ def parse_sweep(raw: dict, source: str | Path) -> SweepSpec:
 
     for key in raw:
         if key not in TOP_LEVEL_KEYS:
-            fail(key, f"unknown key (expected one of: {', '.join(TOP_LEVEL_KEYS)})")
+            fail(key, unknown_among(key, TOP_LEVEL_KEYS))
     if "base" not in raw:
         fail("base", "missing: the path of the base scenario file")
     if not isinstance(raw["base"], str) or not raw["base"]:
@@ -217,9 +217,9 @@ def _parse_grid(table: Any, fail) -> dict[str, list | Range]:
 
 
 def _parse_range(table: dict, where: str, fail) -> Range:
-    unknown = sorted(set(table) - RANGE_KEYS)
+    unknown = sorted(set(table) - set(RANGE_KEYS))
     if unknown:
-        fail(f"{where}.{unknown[0]}", "unknown key in a range (start, stop, num or step)")
+        fail(f"{where}.{unknown[0]}", unknown_among(f"{where}.{unknown[0]}", RANGE_KEYS))
     for key in ("start", "stop"):
         if key not in table:
             fail(where, f"a range needs {key}")
@@ -257,7 +257,7 @@ def _parse_random(table: Any, fail) -> dict[str, Any]:
         fail("random", "must be a table")
     for key in table:
         if key not in ("n", "seed", "ranges"):
-            fail(f"random.{key}", "unknown key (expected n, seed, ranges)")
+            fail(f"random.{key}", unknown_among(f"random.{key}", ("n", "seed", "ranges")))
     n = table.get("n")
     if not isinstance(n, int) or isinstance(n, bool) or n < 1:
         fail("random.n", "must be a positive integer (the number of points)")
@@ -284,7 +284,7 @@ def _parse_logs(table: Any, fail) -> tuple[int, ...] | str:
         fail("logs", "must be a table with points = [indexes] or points = \"all\"")
     for key in table:
         if key != "points":
-            fail(f"logs.{key}", "unknown key (expected points)")
+            fail(f"logs.{key}", unknown_among(f"logs.{key}", ("points",)))
     points = table.get("points", [])
     if points == "all":
         return "all"

@@ -17,7 +17,7 @@ from pydantic import Field, ValidationError, field_validator, model_validator
 
 from controller.errors import InputError
 from controller.fuzzy.rules import INPUTS, OUTPUTS
-from controller.schema import Positive, Real, Section, dotted, problem
+from controller.schema import Positive, Real, Section, dotted, first_error, problem, table_keys
 
 METRICS = ("max_abs_e", "ss_max_abs_e", "ise")
 COMBINES = ("geometric_mean", "worst")
@@ -150,9 +150,10 @@ def load_tuning_file(path: str | Path) -> TuningSpec:
     try:
         file = TuningFile.model_validate(raw)
     except ValidationError as exc:
-        error = exc.errors()[0]
-        loc = tuple(p for p in error["loc"] if p not in ("function-after", "[key]"))
-        raise InputError(path, dotted(loc), problem(error)) from None
+        errors = [{**e, "loc": tuple(p for p in e["loc"] if p not in ("function-after", "[key]"))}
+                  for e in exc.errors()]
+        error, match = first_error(errors, lambda loc: table_keys(TuningFile, loc))
+        raise InputError(path, dotted(error["loc"]), problem(error, match)) from None
     scenarios = tuple(_resolve(path, i, entry, file.objective.metric)
                       for i, entry in enumerate(file.scenarios))
     names = [s.name for s in scenarios]

@@ -69,6 +69,8 @@ def test_a_law_s_constructor_defaults_are_its_scenario_defaults(cls, required):
     (RobustLaw, {"form": "elementwise", "eps_p": [0.1, 0.1, 0.0, 0.1, 0.1, 0.1]},
      "RobustLaw: eps_p: item [2]: Input should be greater than 0"),
     (RobustLaw, {"alpha": 1.0}, "RobustLaw: alpha: unknown key"),
+    (AdaptiveLaw, {"alpah": 1.0, "beta": 1.0, "lam": 1.0, "b1": 1.0},
+     "AdaptiveLaw: alpah: unknown key (did you mean alpha?)"),
     (AdaptiveLaw, {"alpha": 1.0, "beta": 1.0, "b1": 1.0}, "AdaptiveLaw: lambda: required key is missing"),
     (AdaptiveLaw, {"alpha": 1.0, "beta": 1.0, "lam": 1.0, "b1": -1.0}, "AdaptiveLaw: b1: Input should be greater than or equal to 0"),
     (FuzzyAdaptiveLaw, {"friction_gain": "eq22"}, "FuzzyAdaptiveLaw: friction_gain: Input should be 'eq13' or 'eq21'"),

@@ -147,6 +147,10 @@ BAD = [
     ("rules.lambda", lambda d: d["rules"].update({"lambda": [[1] * 8] * 7}), "8 rows"),
     ("rules", lambda d: d.pop("rules"), "missing"),
     ("gain", lambda d: d.update(gain=1), "unknown key"),
+    # a required key missing because it is mistyped: the mistyped key is named
+    ("centers", lambda d: d.update(centers=d.pop("centres")), "unknown key (did you mean centres?)"),
+    ("rules.lamda", lambda d: d["rules"].update(lamda=d["rules"].pop("lambda")),
+     "unknown key (did you mean rules.lambda?)"),
 ]
 
 

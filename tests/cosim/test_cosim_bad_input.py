@@ -26,8 +26,9 @@ BAD_FILES = {
     "empty": ("", "(file)", "empty"),
     "blank_lines_only": ("\n\n   \n", "(file)", "empty"),
     "invalid_toml": ("[run\nduration = 1.0\n", "(TOML syntax)", "line 1"),
-    "unknown_section": (GOOD + "[runn]\nduration = 1.0\n", "runn", "unknown key"),
-    "unknown_key": (GOOD.replace("duration = 1.0", "duration = 1.0\ndurration = 2.0"), "run.durration", "unknown key"),
+    "unknown_section": (GOOD + "[runn]\nduration = 1.0\n", "runn", "unknown key (did you mean run?)"),
+    "unknown_key": (GOOD.replace("duration = 1.0", "duration = 1.0\ndurration = 2.0"), "run.durration",
+                    "unknown key (did you mean run.duration?)"),
     "wrong_type_string": (GOOD.replace("period = 1e-3", 'period = "fast"'), "run.period", "number"),
     "wrong_type_bool": (GOOD.replace("duration = 1.0", "duration = true"), "run.duration", "number"),
     "negative_period": (GOOD.replace("period = 1e-3", "period = -1e-3"), "run.period", "greater than 0"),
@@ -40,6 +41,15 @@ BAD_FILES = {
     "unknown_law": (GOOD.replace('"robust"', '"pid"'), "controller.law", "'robust', 'adaptive' or 'fuzzy'"),
     "adaptive_without_alpha": (GOOD.replace('"robust"', '"adaptive"\nbeta = 10.0\nlambda = -40.0\nb1 = 120.0'),
                                "controller.alpha", "required"),
+    # a required key missing because it is mistyped: the mistyped key is named
+    "adaptive_with_alpha_mistyped": (
+        GOOD.replace('"robust"', '"adaptive"\nalpah = 100.0\nbeta = 10.0\nlambda = -40.0\nb1 = 120.0'),
+        "controller.alpah", "unknown key (did you mean controller.alpha?)"),
+    "mistyped_gain_of_a_law_that_has_it": (
+        GOOD.replace('"robust"', '"adaptive"\nalpha = 100.0\nbeta = 10.0\nlambda = -40.0\nb1 = 120.0\nbeat = 1.0'),
+        "controller.beat", "unknown key (did you mean controller.beta?)"),
+    "mistyped_section_of_a_required_key": (GOOD.replace("[controller]", "[contoller]"), "contoller",
+                                           "unknown key (did you mean controller?)"),
     "gain_of_another_law": (GOOD + "alpha = 100.0\n", "controller.alpha", "not used by law 'robust'"),
     "three_amplitudes": (GOOD + "[trajectory]\namplitude = [1.5, 1.5, 1.5]\n", "trajectory.amplitude", "at most 2"),
     "string_in_list": (GOOD + "[trajectory]\nfrequency = [1.0, \"one\"]\n", "trajectory.frequency[1]", "number"),
@@ -96,7 +106,12 @@ BAD_RUNS = {
     "fmi_version_that_is_not_the_fmus": (GOOD, ["--fmi", "3"], "fmi", "not FMI 3"),
     "bad_override": (GOOD, ["--set", "run.period=-1"], "run.period", "greater than 0"),
     "override_without_a_value": (GOOD, ["--set", "run.period"], "--set", "is not KEY=VALUE"),
-    "override_of_an_unknown_key": (GOOD, ["--set", "run.durration=1.0"], "run.durration", "unknown key"),
+    "override_of_an_unknown_key": (GOOD, ["--set", "run.durration=1.0"], "run.durration",
+                                   "unknown key (did you mean run.duration?)"),
+    "override_that_mistypes_a_required_key": (
+        GOOD, ["--set", "controller.law=adaptive", "--set", "controller.alpah=100", "--set", "controller.beta=10",
+               "--set", "controller.lambda=-40", "--set", "controller.b1=120"],
+        "controller.alpah", "unknown key (did you mean controller.alpha?)"),
 }
 
 

@@ -129,12 +129,20 @@ def test_hash_is_of_the_resolved_scenario(write_sweep):
 
 BAD = [
     # (test id, sweep body (None: no file), how the line goes on after "<sweep file>: ")
-    ("unknown_top_level_key", 'base = "base.toml"\n[grdi]\n"controller.alpha" = [1.0]\n', "grdi"),
+    ("unknown_top_level_key", 'base = "base.toml"\n[grdi]\n"controller.alpha" = [1.0]\n',
+     "grdi: unknown key (did you mean grid?)"),
+    ("mistyped_base", 'bsae = "base.toml"\n[grid]\n"controller.alpha" = [1.0]\n',
+     "bsae: unknown key (did you mean base?)"),
     ("unknown_range_key", 'base = "base.toml"\n[grid]\n"controller.alpha" = {start = 0.0, stop = 1.0, nmu = 3}\n',
-     "grid.controller.alpha.nmu"),
+     "grid.controller.alpha.nmu: unknown key (did you mean grid.controller.alpha.num?)"),
     ("empty_grid", 'base = "base.toml"\n[grid]\n', "grid"),
     ("empty_value_list", 'base = "base.toml"\n[grid]\n"controller.alpha" = []\n', "grid.controller.alpha"),
-    ("key_not_in_base", 'base = "base.toml"\n[grid]\n"controller.alfa" = [1.0]\n', "grid.controller.alfa"),
+    ("key_not_in_base", 'base = "base.toml"\n[grid]\n"controller.alfa" = [1.0]\n',
+     "grid.controller.alfa: the base scenario base.toml has no key controller.alfa (did you mean controller.alpha?)"),
+    ("mistyped_key_of_the_logs", 'base = "base.toml"\n[grid]\n"controller.alpha" = [1.0]\n[logs]\npoint = [0]\n',
+     "logs.point: unknown key (did you mean logs.points?)"),
+    ("mistyped_key_of_random", 'base = "base.toml"\n[random]\nn = 2\nsed = 1\n'
+     'ranges = {"controller.alpha" = [0.0, 1.0]}\n', "random.sed: unknown key (did you mean random.seed?)"),
     ("key_of_another_law", 'base = "base.toml"\n[grid]\n"controller.schedule_period" = [1e-3]\n',
      "grid.controller.schedule_period"),
     ("string_for_a_number", 'base = "base.toml"\n[grid]\n"controller.alpha" = ["ten"]\n', "grid.controller.alpha"),
@@ -239,7 +247,7 @@ def test_logs_may_be_repeated_and_the_points_add_up():
 COMMAND_LINES = [
     # (test id, the sweep's grid, --fmu (None: none given), the one line after "<sweep file>: ")
     ("key_not_in_base", '"controller.alfa" = [1.0]', None,
-     "grid.controller.alfa: the base scenario base.toml has no key controller.alfa"),
+     "grid.controller.alfa: the base scenario base.toml has no key controller.alfa (did you mean controller.alpha?)"),
     ("fmu_not_an_fmu", '"controller.alpha" = [1.0, 2.0]', "text.fmu",
      "--fmu: {tmp}/text.fmu is not a readable FMU (File is not a zip file)"),
 ]
