@@ -1,6 +1,14 @@
-"""Session fixtures shared by every test folder: the plant and controller FMUs, built from fmu_src/
+"""Fixtures shared by every test folder: the plant and controller FMUs, built from fmu_src/
 once per pytest(-xdist) worker into that worker's own temporary folder (never into the
-repository's build/)."""
+repository's build/), and a terminal to run a command on."""
+
+import fcntl
+import os
+import signal
+import subprocess
+import termios
+import threading
+import time
 
 import pytest
 
@@ -60,3 +68,95 @@ def scratch_in_the_session_folder(tmp_path_factory):
         else:
             os.environ[key] = value
     tempfile.tempdir = None
+
+
+class Terminal:
+    """A command run as a terminal runs it: the foreground process group of a new session whose
+    controlling terminal is a pty (stdin, stdout and stderr), so that ^C typed on it (written to
+    the pty's master) sends SIGINT to the whole group, the command and every process it started."""
+
+    def __init__(self, argv, **popen):
+        self._master, slave = os.openpty()
+
+        def take_the_terminal():  # in the child: a session of its own, the pty as its terminal
+            os.setsid()
+            fcntl.ioctl(0, termios.TIOCSCTTY, 0)
+
+        self.proc = subprocess.Popen(argv, stdin=slave, stdout=slave, stderr=slave,
+                                     preexec_fn=take_the_terminal, **popen)
+        os.close(slave)
+        self._shown = bytearray()
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self):
+        while True:
+            try:
+                data = os.read(self._master, 65536)
+            except OSError:  # EIO: every process holding the terminal has gone
+                return
+            if not data:
+                return
+            self._shown += data
+
+    def shown(self) -> str:
+        """What the terminal has shown so far, its \\r\\n as \\n."""
+        return self._shown.decode(errors="replace").replace("\r\n", "\n")
+
+    def lines(self, since: int = 0) -> list[str]:
+        """The lines shown from offset ``since`` of :meth:`shown` on, each as the terminal leaves
+        it (what follows its last \\r, a progress bar's redraws gone), blank ones left out."""
+        kept = (line.rpartition("\r")[2].strip() for line in self.shown()[since:].split("\n"))
+        return [line for line in kept if line]
+
+    def type_ctrl_c(self) -> int:
+        """Type ^C and return how much the terminal had shown before it."""
+        before = len(self.shown())
+        os.write(self._master, b"\x03")
+        return before
+
+    def wait(self, timeout: float) -> int:
+        """The command's exit status, once it and every process of its group have gone."""
+        try:
+            status = self.proc.wait(timeout=timeout)
+            deadline = time.monotonic() + timeout
+            while time.monotonic() < deadline:
+                try:
+                    os.killpg(self.proc.pid, 0)
+                except ProcessLookupError:
+                    break
+                time.sleep(0.05)
+            else:
+                raise AssertionError("processes of the command's group outlived it")
+        finally:
+            try:
+                os.killpg(self.proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        self.close()
+        return status
+
+    def close(self) -> None:
+        if self._master is not None:
+            self._reader.join(5)
+            os.close(self._master)
+            self._master = None
+
+
+@pytest.fixture()
+def terminal():
+    """``terminal(argv, **popen)``: a :class:`Terminal` running ``argv``; killed (its whole
+    process group) at the end of the test if still running."""
+    started = []
+
+    def start(argv, **popen) -> Terminal:
+        started.append(Terminal(argv, **popen))
+        return started[-1]
+
+    yield start
+    for t in started:
+        try:
+            os.killpg(t.proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        t.close()

@@ -4,15 +4,20 @@ from __future__ import annotations
 
 import logging
 import os
+import signal
 import tempfile
+import threading
 from contextlib import contextmanager
+from multiprocessing import resource_tracker
 from typing import Iterator
 
 import dask
-from distributed import Client, LocalCluster
+from distributed import Client, LocalCluster, WorkerPlugin
+from distributed.core import Status
 
 from controller.sweep.cores import kept_off_the_workers, usable_cores
 from controller.sweep.executor import LoopWaitsForShortRuns
+from controller.sweep.stopping import STOP_SIGNALS, signalled
 
 # Dask's housekeeping, tuned for a cluster whose only job is long CPU-bound tasks. The
 # nannies and the scheduler live in this process and every worker in its own; at the
@@ -61,19 +66,105 @@ def sweep_client(scheduler: str | None = None, workers: int | None = None,
     """
     address = scheduler_address(scheduler)
     if address:
-        with Client(address, timeout=connect_timeout) as client:
+        with _QuietAfterAStop() as quiet, Client(address, timeout=connect_timeout) as client:
             if workers:
                 client.wait_for_workers(workers, timeout=wait_timeout)
-            yield client
+            with quiet.stopped_by_errors():
+                yield client
         return
     n = workers or os.cpu_count() or 1
     cores = usable_cores()
     # the workers' scratch space (their lock files) goes with the cluster, not into /tmp for good
     with tempfile.TemporaryDirectory(prefix="run-sweep-dask-") as scratch, \
+            _QuietAfterAStop() as quiet, \
             dask.config.set(LOCAL_CLUSTER_CONFIG), \
-            LocalCluster(n_workers=n, threads_per_worker=1, processes=True, local_directory=scratch,
-                         dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
+            _local_cluster(n_workers=n, threads_per_worker=1, processes=True, local_directory=scratch,
+                           dashboard_address=":0", silence_logs=logging.ERROR,
+                           plugins=(QuietWhileClosing(),)) as cluster, \
             Client(cluster) as client:
         client.register_plugin(LoopWaitsForShortRuns(cores=cores))
-        with kept_off_the_workers(cores, n):
+        with kept_off_the_workers(cores, n), quiet.stopped_by_errors():
             yield client
+
+
+@contextmanager
+def _local_cluster(**options) -> Iterator[LocalCluster]:
+    """A LocalCluster whose worker processes never see SIGINT, and which a stop signal cannot
+    leave half started.
+
+    Ctrl-C on a terminal sends SIGINT to the whole foreground process group: each worker would
+    die of it printing its traceback while this process stops the sweep and the cluster in
+    order. So the cluster starts with SIGINT blocked in this thread, hence in the thread it
+    starts (where the scheduler and the nannies run), in the threads that one starts and in
+    the worker processes they spawn, now or to replace a lost one: a child keeps its parent
+    thread's signal mask through fork and exec, and a worker never unblocks it. The
+    multiprocessing resource tracker is started first, because starting it unblocks SIGINT in
+    the thread that does.
+
+    A stop signal while the cluster starts (which other threads of this process may take)
+    is held until it has, then raised again inside ``with cluster``, which closes it; a
+    cluster stopped halfway would fail to close again at exit, with a traceback."""
+    resource_tracker.ensure_running()
+    came: list[int] = []
+    held = ({s: signal.signal(s, lambda signum, frame: came.append(signum)) for s in STOP_SIGNALS}
+            if threading.current_thread() is threading.main_thread() else {})
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        cluster = LocalCluster(**options)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+        for s, handler in held.items():
+            signal.signal(s, handler)
+    with cluster:
+        for signum in came[:1]:
+            signal.raise_signal(signum)
+        yield cluster
+
+
+class _QuietAfterAStop(logging.Filter):
+    """While inside, Dask's log handlers in this process drop every record from the moment the
+    command is stopped: by a signal (:data:`controller.sweep.stopping.signalled`; a record may
+    come from the cluster's thread before the stop has unwound to here), or by an exception
+    leaving :meth:`stopped_by_errors`. What the client and the cluster log then, while the
+    tasks are dropped and the workers closed, is the stop's doing, not news: for instance
+    Dask's own ``NameError`` in a ``sync`` cancelled by Ctrl-C (distributed 2026.11)."""
+
+    LOGGERS = ("distributed", "distributed.client", "tornado", "tornado.application")
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return not (self.stopped or signalled.is_set())
+
+    def __enter__(self) -> "_QuietAfterAStop":
+        self.stopped = False
+        self._handlers = {h for name in self.LOGGERS for h in logging.getLogger(name).handlers}
+        for handler in self._handlers:
+            handler.addFilter(self)
+        return self
+
+    @contextmanager
+    def stopped_by_errors(self) -> Iterator[None]:
+        try:
+            yield
+        except BaseException:
+            self.stopped = True
+            raise
+
+    def __exit__(self, *exc) -> None:
+        for handler in self._handlers:
+            handler.removeFilter(self)
+
+
+class QuietWhileClosing(WorkerPlugin):
+    """A worker of the local cluster logs nothing once it is closing: stopped in the middle of
+    a run, it may find its connection to the scheduler closed under a heartbeat still on its
+    way, and print that error and its traceback onto the terminal of the command (seen in
+    one Ctrl-C in five on tune-fuzzy); what is left to do then is the stop's doing, not news."""
+
+    name = "twolink-quiet-while-closing"
+
+    def setup(self, worker) -> None:
+        def still_open(record) -> bool:
+            return worker.status not in (Status.closing, Status.closing_gracefully, Status.closed)
+
+        for handler in logging.getLogger("distributed").handlers:
+            handler.addFilter(still_open)

@@ -9,6 +9,10 @@ from contextlib import contextmanager
 from typing import Iterator
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+# Set from the moment a stop signal comes until the StopOnSignals that took it is left, for what
+# must quiet down at once, before the stop has unwound to it (the Dask loggers of a cluster
+# being stopped: controller.sweep.cluster).
+signalled = threading.Event()
 
 
 class SweepStopped(KeyboardInterrupt):
@@ -33,6 +37,7 @@ class StopOnSignals:
         self._pending: int | None = None
 
     def _handler(self, signum, frame):
+        signalled.set()
         if self._deferring:
             self._pending = self._pending or signum
             return
@@ -58,3 +63,4 @@ class StopOnSignals:
     def __exit__(self, *exc) -> None:
         for s, disposition in self._old.items():
             signal.signal(s, disposition)
+        signalled.clear()

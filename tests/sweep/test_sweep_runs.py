@@ -416,3 +416,29 @@ def test_a_signal_stops_the_sweep_with_its_tables_written_and_the_cluster_stoppe
     assert stdout.rstrip().endswith("interrupted: run again to finish")
     for table in (pd.read_parquet(out / "sweep.parquet"), pd.read_csv(out / "sweep.csv")):
         assert set(table["hash"]) == done and set(table["status"]) == {"ok"}
+
+
+def test_ctrl_c_on_a_terminal_gives_the_summary_alone_and_the_sweep_resumes(tmp_path, fmu2_path, alpha_sweep,
+                                                                           terminal):
+    # A terminal sends the SIGINT of ^C to the whole foreground group: the local cluster's
+    # worker processes get it too, and must not die of it printing tracebacks.
+    n = 8
+    sweep, out = alpha_sweep(n, 1.0), tmp_path / "out"
+    cmd = [str(BIN / "run-sweep"), str(sweep), "--out", str(out), "--workers", "2", "--fmu", str(fmu2_path)]
+    term = terminal(cmd)
+    deadline = time.monotonic() + TIMEOUT
+    while not _journal_lines(out / "journal.jsonl") and time.monotonic() < deadline and term.proc.poll() is None:
+        time.sleep(0.02)
+    shown_before = term.type_ctrl_c()
+    assert term.wait(TIMEOUT) == 130, term.shown()
+    done = {r["hash"] for r in _journal_lines(out / "journal.jsonl")}
+    assert 1 <= len(done) < n, "the signal came too late to test a stop"
+    after = term.shown()[shown_before:]
+    assert after.startswith("^C"), after  # the terminal's echo, then the summary alone
+    assert term.lines(shown_before + 2) == [f"{out}: {n} points, 0 done before, {len(done)} run now ({len(done)} ok, "
+                                            "0 diverged, 0 failed), interrupted: run again to finish"], after
+    again = _run_sweep(sweep, "--out", out, "--workers", "1", "--fmu", fmu2_path)
+    assert again.returncode == 0, again.stderr
+    assert f"{n} points, {len(done)} done before, {n - len(done)} run now" in again.stdout
+    lines = _journal_lines(out / "journal.jsonl")
+    assert len(lines) == len({r["hash"] for r in lines}) == n

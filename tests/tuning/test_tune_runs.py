@@ -186,3 +186,24 @@ def test_a_larger_budget_goes_on_where_a_finished_run_stopped_and_another_proble
     (longer / "tiny.tune.toml").write_text(other)
     with pytest.raises(InputError, match="another tuning problem"):
         tune(longer / "tiny.tune.toml", out, workers=1, fmu_path=fmu2_path, progress=False)
+
+
+def test_ctrl_c_on_a_terminal_gives_the_summary_alone(tmp_path, fmu2_path, terminal):
+    # A terminal sends the SIGINT of ^C to the whole foreground group, the local cluster's
+    # worker processes included: none may die of it printing its traceback.
+    tuning = tuning_file(tmp_path, batches=20)
+    out = tmp_path / "out"
+    code = ("import sys; from controller.tuning.cli import main; "
+            f"sys.exit(main(sys.argv[1:], fmu_path={str(fmu2_path)!r}))")
+    term = terminal([sys.executable, "-c", code, str(tuning), "--out", str(out), "--workers", "2"])
+    _wait_for(out, term.proc, 2)
+    shown_before = term.type_ctrl_c()
+    assert term.wait(120) == 130, term.shown()
+    done = _journal_evaluations(out)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and summary["evaluations"] == len(done)
+    after = term.shown()[shown_before:]
+    assert after.startswith("^C"), after  # the terminal's echo, then the summary alone
+    (summary,) = term.lines(shown_before + 2)
+    assert summary.startswith(f"{out}: {len(done)}/81 evaluations ({len(done)} run now); start "), after
+    assert summary.endswith(", interrupted: run again to go on"), after
