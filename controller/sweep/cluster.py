@@ -53,11 +53,13 @@ def scheduler_address(explicit: str | None = None) -> str | None:
 
 @contextmanager
 def sweep_client(scheduler: str | None = None, workers: int | None = None,
-                 connect_timeout: float = 20.0, wait_timeout: float = 600.0) -> Iterator[Client]:
+                 connect_timeout: float | None = None, wait_timeout: float = 600.0) -> Iterator[Client]:
     """A client for the sweep.
 
     With a scheduler address: connect to that cluster and start nothing (``workers`` = wait
-    until that many workers have joined). Without: a LocalCluster of ``workers`` (default: one
+    until that many workers have joined); the connection is given up after ``connect_timeout``
+    seconds, by default Dask's ``distributed.comm.timeouts.connect`` (30 s unless configured,
+    e.g. by DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT=5s), with an OSError. Without: a LocalCluster of ``workers`` (default: one
     per core) single-threaded worker processes, stopped on exit. One thread per process
     because a run is pure-Python CPU work that the GIL would serialise; the worker's event
     loop waits while a short run goes on (:mod:`controller.sweep.executor`); each worker has
@@ -66,7 +68,8 @@ def sweep_client(scheduler: str | None = None, workers: int | None = None,
     """
     address = scheduler_address(scheduler)
     if address:
-        with _QuietAfterAStop() as quiet, Client(address, timeout=connect_timeout) as client:
+        timeout = {} if connect_timeout is None else {"timeout": connect_timeout}
+        with _QuietAfterAStop() as quiet, Client(address, **timeout) as client:
             if workers:
                 client.wait_for_workers(workers, timeout=wait_timeout)
             with quiet.stopped_by_errors():

@@ -15,6 +15,7 @@ import queue
 import time
 import uuid
 from collections import Counter
+from contextlib import ExitStack
 from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
@@ -24,7 +25,7 @@ import tomli_w
 from distributed import Client
 from distributed.client import FutureCancelledError
 
-from controller.sweep.cluster import sweep_client
+from controller.sweep.cluster import scheduler_address, sweep_client
 from controller.sweep.fmus import fmus_for
 from controller.sweep.grouping import Groups, planned_steps
 from controller.sweep.points import Point, resolve_points
@@ -70,18 +71,22 @@ def run_sweep(sweep: SweepSpec | str | Path, out_dir: str | Path | None = None, 
 
     ``client``: an existing Dask client (kept open; one sweep at a time on it, other clients
     may run theirs on the same cluster); otherwise one from
-    :func:`controller.sweep.cluster.sweep_client` (``scheduler``, ``workers``).
+    :func:`controller.sweep.cluster.sweep_client` (``scheduler``, ``workers``): connected to
+    a scheduler before ``out_dir`` is made, a local cluster started only when points are left.
     ``progress``: a progress bar on stderr (default: when stderr is a terminal).
     Raises SweepError for a bad sweep file or an FMU that does not start
     (:func:`controller.sweep.fmus.fmus_for`), before anything is written. SIGINT, SIGTERM or
     a KeyboardInterrupt while the points run drop the points running, write the tables and
     return with ``interrupted`` (:mod:`controller.sweep.stopping`).
     """
-    with StopOnSignals() as stop:
+    with StopOnSignals() as stop, ExitStack() as connection:
         spec = sweep if isinstance(sweep, SweepSpec) else load_sweep_file(sweep)
         points = resolve_points(spec)
         fmus = fmus_for(points, spec.source, fmu_path)
         out = Path(out_dir) if out_dir is not None else default_out_dir(spec)
+        if client is None and scheduler_address(scheduler):
+            # before the folder is made: a scheduler that does not answer leaves nothing behind
+            client = connection.enter_context(sweep_client(scheduler, workers))
         with ResultStore(out) as store:
             outcome = SweepOutcome(out, len(points), 0)
             try:

@@ -58,7 +58,7 @@ def tune(tuning: TuningSpec | str | Path, out_dir: str | Path | None = None, *,
     ``workers`` processes (:func:`controller.sweep.cluster.sweep_client`). ``fmu_path``: the
     plant FMU (default: built when stale, as run-sweep does). Raises InputError
     for a bad tuning file, FMU or folder before anything is written."""
-    from controller.sweep.cluster import sweep_client
+    from controller.sweep.cluster import scheduler_address, sweep_client
     from controller.tuning.evaluation import Evaluator, fmus_of
 
     began = time.monotonic()
@@ -74,7 +74,12 @@ def tune(tuning: TuningSpec | str | Path, out_dir: str | Path | None = None, *,
         outcome = TuneOutcome(out, 1 + batches * batch)
         weights = {s.name: s.weight for s in tuning.scenarios}
         objective = tuning.file.objective
-        with Journal(out, tuning.problem_sha256, par.dimension) as journal, ExitStack() as cluster:
+        with ExitStack() as held:
+            client = None
+            if scheduler_address(scheduler):
+                # before the folder is made: a scheduler that does not answer leaves nothing behind
+                client = held.enter_context(sweep_client(scheduler, workers))
+            journal = held.enter_context(Journal(out, tuning.problem_sha256, par.dimension))
             bar = TuneProgress(outcome.budget, len(journal.records), progress)
             bar.best(best_record(journal.records))
             evaluator = None
@@ -84,9 +89,9 @@ def tune(tuning: TuningSpec | str | Path, out_dir: str | Path | None = None, *,
 
             def run(candidates: list[tuple[int, int, list[float], object]]) -> None:
                 nonlocal evaluator
-                if evaluator is None:
-                    client = cluster.enter_context(sweep_client(scheduler, workers))
-                    evaluator = Evaluator(client, tuning.scenarios, fmus)
+                if evaluator is None:  # a local cluster is started when the first evaluation is due
+                    evaluator = Evaluator(client or held.enter_context(sweep_client(scheduler, workers)),
+                                          tuning.scenarios, fmus)
                 by_number = {n: (b, x) for n, b, x, _ in candidates}
 
                 def done(n: int, results: dict[str, dict]) -> None:

@@ -442,3 +442,38 @@ def test_ctrl_c_on_a_terminal_gives_the_summary_alone_and_the_sweep_resumes(tmp_
     assert f"{n} points, {len(done)} done before, {n - len(done)} run now" in again.stdout
     lines = _journal_lines(out / "journal.jsonl")
     assert len(lines) == len({r["hash"] for r in lines}) == n
+
+
+def _a_port_nobody_listens_on() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _tree(folder: Path) -> dict:
+    """Every file and folder below ``folder`` with its bytes and modification time."""
+    return {str(p.relative_to(folder)): (p.read_bytes() if p.is_file() else None, p.stat().st_mtime_ns)
+            for p in sorted(folder.rglob("*"))}
+
+
+@pytest.mark.parametrize("before", ["no folder", "a folder of an earlier run"])
+def test_a_scheduler_that_does_not_answer_is_one_line_exit_2_and_leaves_nothing_behind(tmp_path, fmu2_path,
+                                                                                      before):
+    out = tmp_path / "out"
+    if before != "no folder":  # what a run leaves (its lock, journal, tables), and a file of the user's
+        (out / "points").mkdir(parents=True)
+        for name, text in ((".lock", ""), ("journal.jsonl", '{"hash": "0", "status": "ok"}\n'),
+                           ("sweep.csv", "point,hash\n"), ("sweep.toml", "base = 'x.toml'\n"), ("notes.txt", "mine\n")):
+            (out / name).write_text(text)
+        kept = _tree(out)
+    address = f"tcp://127.0.0.1:{_a_port_nobody_listens_on()}"
+    proc = _run_sweep(SMOKE, "--out", out, "--scheduler", address, "--fmu", fmu2_path,
+                      env={**os.environ, "DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "1s"})
+    assert proc.returncode == 2
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"run-sweep: {SMOKE}: ") and address in lines[0], proc.stderr
+    assert proc.stdout == ""
+    if before == "no folder":
+        assert not out.exists()
+    else:
+        assert _tree(out) == kept

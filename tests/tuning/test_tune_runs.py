@@ -207,3 +207,21 @@ def test_ctrl_c_on_a_terminal_gives_the_summary_alone(tmp_path, fmu2_path, termi
     (summary,) = term.lines(shown_before + 2)
     assert summary.startswith(f"{out}: {len(done)}/81 evaluations ({len(done)} run now); start "), after
     assert summary.endswith(", interrupted: run again to go on"), after
+
+
+def test_a_scheduler_that_does_not_answer_is_one_line_exit_2_and_no_folder(tmp_path, fmu2_path):
+    import socket
+
+    with socket.socket() as s:  # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        address = f"tcp://127.0.0.1:{s.getsockname()[1]}"
+    tuning, out = tuning_file(tmp_path, batches=1), tmp_path / "out"
+    code = ("import sys; from controller.tuning.cli import main; "
+            f"sys.exit(main(sys.argv[1:], fmu_path={str(fmu2_path)!r}))")
+    proc = subprocess.run([sys.executable, "-c", code, str(tuning), "--out", str(out), "--scheduler", address],
+                          capture_output=True, text=True, timeout=120,
+                          env={**os.environ, "DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "1s"})
+    assert proc.returncode == 2
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"tune-fuzzy: {tuning}: ") and address in lines[0], proc.stderr
+    assert not out.exists()
