@@ -12,10 +12,9 @@ import argparse
 import dataclasses
 import signal
 import sys
-import traceback
 from concurrent.futures import CancelledError
 
-from controller.cli_common import Once, add_dask_options, command_parser, stopped_status
+from controller.cli_common import Once, add_dask_options, command_parser, internal_error, stopped_status
 from controller.sweep.spec import SweepError, load_sweep_file
 from controller.sweep.stopping import StopOnSignals
 from controller.sweep.store import StoreBusy
@@ -104,10 +103,8 @@ def main(argv: list[str] | None = None) -> int:
               "the points done are in the journal", file=sys.stderr)
         return status
     except Exception as err:  # a bug, not bad input: show where; exit 1 means failed points
-        traceback.print_exc()
-        print(f"run-sweep: {args.sweep}: internal error ({type(err).__name__}: {err}); "
-              "the points done are in the journal", file=sys.stderr)
-        return 3
+        return internal_error(f"run-sweep: {args.sweep}", err,
+                              "; the points done are in the journal: run the same command again to go on")
     counts = outcome.counts
     ran = sum(counts.values())
     print(f"{outcome.out_dir}: {outcome.points} points, {outcome.skipped} done before, {ran} run now "

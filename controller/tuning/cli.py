@@ -5,10 +5,9 @@ from __future__ import annotations
 
 import signal
 import sys
-import traceback
 from concurrent.futures import CancelledError
 
-from controller.cli_common import Once, add_dask_options, command_parser, stopped_status
+from controller.cli_common import Once, add_dask_options, command_parser, internal_error, stopped_status
 from controller.errors import InputError
 from controller.sweep.stopping import StopOnSignals
 
@@ -60,11 +59,9 @@ def main(argv: list[str] | None = None, *, fmu_path=None) -> int:
         status = stopped_status(getattr(stopped, "signum", None))
         print(f"tune-fuzzy: {args.tuning}: stopped by {signal.Signals(status - 128).name}", file=sys.stderr)
         return status
-    except Exception as err:
-        traceback.print_exc()
-        print(f"tune-fuzzy: {args.tuning}: internal error ({type(err).__name__}: {err}); the "
-              "evaluations done are in the journal", file=sys.stderr)
-        return 3
+    except Exception as err:  # a bug, not bad input: show where
+        return internal_error(f"tune-fuzzy: {args.tuning}", err,
+                              "; the evaluations done are in the journal: run the same command again to go on")
     summary = outcome.summary or {}
     best, start = summary.get("best") or {}, summary.get("start") or {}
     print(f"{outcome.out_dir}: {outcome.evaluations}/{outcome.budget} evaluations ({outcome.ran} run now); "

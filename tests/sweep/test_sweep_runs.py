@@ -477,3 +477,23 @@ def test_a_scheduler_that_does_not_answer_is_one_line_exit_2_and_leaves_nothing_
         assert not out.exists()
     else:
         assert _tree(out) == kept
+
+
+def test_an_internal_error_exits_3_with_its_traceback_and_a_line_asking_to_report_it(tmp_path, fmu2_path):
+    # a bug planted in the client's own code, in a real run-sweep process
+    code = ("import sys\n"
+            "from controller.sweep.store import ResultStore\n"
+            "def planted(self, digest):\n"
+            "    raise RuntimeError('a planted bug')\n"
+            "ResultStore.has = planted\n"
+            "from controller.sweep.cli import main\n"
+            "sys.exit(main(sys.argv[1:]))\n")
+    proc = subprocess.run([sys.executable, "-c", code, str(SMOKE), "--out", str(tmp_path / "out"), "--workers", "1",
+                           "--fmu", str(fmu2_path), "--no-progress"], capture_output=True, text=True, timeout=TIMEOUT)
+    assert proc.returncode == 3, proc.stderr
+    *trace, last = proc.stderr.splitlines()
+    assert trace[0] == "Traceback (most recent call last):" and trace[-1] == "RuntimeError: a planted bug"
+    assert last == (f"run-sweep: {SMOKE}: internal error (RuntimeError: a planted bug): a bug, not your input; "
+                    "please report it with the traceback above; the points done are in the journal: "
+                    "run the same command again to go on")
+    assert "diverged" not in proc.stdout + proc.stderr
