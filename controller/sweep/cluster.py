@@ -59,12 +59,12 @@ def sweep_client(scheduler: str | None = None, workers: int | None = None,
     With a scheduler address: connect to that cluster and start nothing (``workers`` = wait
     until that many workers have joined); the connection is given up after ``connect_timeout``
     seconds, by default Dask's ``distributed.comm.timeouts.connect`` (30 s unless configured,
-    e.g. by DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT=5s), with an OSError. Without: a LocalCluster of ``workers`` (default: one
-    per core) single-threaded worker processes, stopped on exit. One thread per process
-    because a run is pure-Python CPU work that the GIL would serialise; the worker's event
-    loop waits while a short run goes on (:mod:`controller.sweep.executor`); each worker has
-    a core of its own, and this process keeps to the others while there are any
-    (:mod:`controller.sweep.cores`).
+    e.g. by DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT=5s), with an OSError. Without: a
+    LocalCluster of ``workers`` (default: one per core) single-threaded worker processes,
+    stopped on exit. One thread per process because a run is pure-Python CPU work that the
+    GIL would serialise; the worker's event loop waits while a short run goes on
+    (:mod:`controller.sweep.executor`); each worker has a core of its own, and this process
+    keeps to the others while there are any (:mod:`controller.sweep.cores`).
     """
     address = scheduler_address(scheduler)
     if address:
