@@ -17,7 +17,6 @@ from concurrent.futures import CancelledError
 from controller.cli_common import Once, add_dask_options, command_parser, internal_error, stopped_status
 from controller.sweep.spec import SweepError, load_sweep_file
 from controller.sweep.stopping import StopOnSignals
-from controller.sweep.store import StoreBusy
 
 EXIT_CODES = {
     0: "every point has a result and none failed",
@@ -76,35 +75,24 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from controller.sweep.runner import run_sweep  # after argument errors, which need no Dask
-
     try:
-        with StopOnSignals():  # from the start (run_sweep sets its own as well)
+        # from the start, pandas' and Dask's imports included (run_sweep sets its own as well)
+        with StopOnSignals():
+            from controller.sweep.runner import run_sweep  # after argument errors, which need no Dask
+
             spec = load_sweep_file(args.sweep)
             if args.logs is not None:
                 spec = dataclasses.replace(spec, logs=args.logs)
             outcome = run_sweep(spec, args.out, scheduler=args.scheduler, workers=args.workers,
                                 fmu_path=args.fmu, retry_failed=args.retry_failed,
                                 progress=False if args.no_progress else None)
-    except (SweepError, StoreBusy) as err:
-        print(err, file=sys.stderr)
-        return 2
-    except (OSError, TimeoutError) as err:  # e.g. no scheduler at that address
-        print(f"run-sweep: {args.sweep}: cannot run: {type(err).__name__}: {err}".replace("\n", " "),
-              file=sys.stderr)
-        return 2
-    except CancelledError as err:  # the cluster went away mid-sweep; the journal has the rest
-        print(f"run-sweep: {args.sweep}: the Dask cluster dropped the sweep ({err}); "
-              "the points done are kept: run again to finish".replace("\n", " "), file=sys.stderr)
-        return 1
     except KeyboardInterrupt as stopped:  # before the points ran, or while the tables were written
         status = stopped_status(getattr(stopped, "signum", None))
         print(f"run-sweep: {args.sweep}: stopped by {signal.Signals(status - 128).name}; "
               "the points done are in the journal", file=sys.stderr)
         return status
-    except Exception as err:  # a bug, not bad input: show where; exit 1 means failed points
-        return internal_error(f"run-sweep: {args.sweep}", err,
-                              "; the points done are in the journal: run the same command again to go on")
+    except Exception as err:
+        return _failed(args.sweep, err)
     counts = outcome.counts
     ran = sum(counts.values())
     print(f"{outcome.out_dir}: {outcome.points} points, {outcome.skipped} done before, {ran} run now "
@@ -118,6 +106,25 @@ def main(argv: list[str] | None = None) -> int:
     if outcome.interrupted:
         return stopped_status(outcome.signum)
     return 1 if outcome.failed_rows else 0
+
+
+def _failed(sweep: str, err: Exception) -> int:
+    """The message and exit status of a sweep that raised ``err``."""
+    from controller.sweep.store import StoreBusy  # pandas: not before the signals are handled
+
+    if isinstance(err, (SweepError, StoreBusy)):
+        print(err, file=sys.stderr)
+        return 2
+    if isinstance(err, (OSError, TimeoutError)):  # e.g. no scheduler at that address
+        print(f"run-sweep: {sweep}: cannot run: {type(err).__name__}: {err}".replace("\n", " "), file=sys.stderr)
+        return 2
+    if isinstance(err, CancelledError):  # the cluster went away mid-sweep; the journal has the rest
+        print(f"run-sweep: {sweep}: the Dask cluster dropped the sweep ({err}); "
+              "the points done are kept: run again to finish".replace("\n", " "), file=sys.stderr)
+        return 1
+    # a bug, not bad input: show where; exit 1 means failed points
+    return internal_error(f"run-sweep: {sweep}", err,
+                          "; the points done are in the journal: run the same command again to go on")
 
 
 if __name__ == "__main__":

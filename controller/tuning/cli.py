@@ -38,10 +38,10 @@ def build_parser():
 def main(argv: list[str] | None = None, *, fmu_path=None) -> int:
     """The command; ``fmu_path`` (from Python only) replaces the FMU built when stale."""
     args = build_parser().parse_args(argv)
-    from controller.tuning.runner import tune  # after argument errors, which need no Dask
-
     try:
-        with StopOnSignals():
+        with StopOnSignals():  # from the start, Dask's imports included
+            from controller.tuning.runner import tune  # after argument errors, which need no Dask
+
             outcome = tune(args.tuning, args.out, scheduler=args.scheduler, workers=args.workers,
                                fmu_path=fmu_path)
     except InputError as err:

@@ -444,6 +444,22 @@ def test_ctrl_c_on_a_terminal_gives_the_summary_alone_and_the_sweep_resumes(tmp_
     assert len(lines) == len({r["hash"] for r in lines}) == n
 
 
+def test_ctrl_c_while_the_command_starts_is_one_line_and_nothing_written(tmp_path, fmu2_path, terminal):
+    out = tmp_path / "out"
+    term = terminal([str(BIN / "run-sweep"), str(SMOKE), "--out", str(out), "--fmu", str(fmu2_path)])
+    maps, deadline = Path(f"/proc/{term.proc.pid}/maps"), time.monotonic() + TIMEOUT
+    # typed while its libraries load (pandas' first): long before any point
+    while "pandas/_libs" not in maps.read_text() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    shown_before = term.type_ctrl_c()
+    assert term.wait(TIMEOUT) == 130, term.shown()
+    after = term.shown()[shown_before:]
+    assert after.startswith("^C"), after
+    assert term.lines(shown_before + 2) == [f"run-sweep: {SMOKE}: stopped by SIGINT; the points done are in "
+                                            "the journal"], after
+    assert not out.exists()
+
+
 def _a_port_nobody_listens_on() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
