@@ -2,11 +2,10 @@
 once per pytest(-xdist) worker into that worker's own temporary folder (never into the
 repository's build/), and a terminal to run a command on."""
 
-import fcntl
 import os
 import signal
 import subprocess
-import termios
+import sys
 import threading
 import time
 
@@ -77,13 +76,12 @@ class Terminal:
 
     def __init__(self, argv, **popen):
         self._master, slave = os.openpty()
-
-        def take_the_terminal():  # in the child: a session of its own, the pty as its terminal
-            os.setsid()
-            fcntl.ioctl(0, termios.TIOCSCTTY, 0)
-
-        self.proc = subprocess.Popen(argv, stdin=slave, stdout=slave, stderr=slave,
-                                     preexec_fn=take_the_terminal, **popen)
+        # A session of its own whose controlling terminal is the pty, then the command itself
+        # (same process: it leads the session and the foreground group)
+        take_the_terminal = ("import fcntl, os, sys, termios; fcntl.ioctl(0, termios.TIOCSCTTY, 0); "
+                             "os.execvp(sys.argv[1], sys.argv[1:])")
+        self.proc = subprocess.Popen([sys.executable, "-c", take_the_terminal, *map(str, argv)], stdin=slave,
+                                     stdout=slave, stderr=slave, start_new_session=True, **popen)
         os.close(slave)
         self._shown = bytearray()
         self._reader = threading.Thread(target=self._read, daemon=True)

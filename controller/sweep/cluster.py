@@ -160,8 +160,9 @@ class _QuietAfterAStop(logging.Filter):
 class QuietWhileClosing(WorkerPlugin):
     """A worker of the local cluster logs nothing once it is closing: stopped in the middle of
     a run, it may find its connection to the scheduler closed under a heartbeat still on its
-    way, and print that error and its traceback onto the terminal of the command (seen in
-    one Ctrl-C in five on tune-fuzzy); what is left to do then is the stop's doing, not news."""
+    way, and print that error and its traceback onto the command's terminal; what happens
+    while it closes is the stop's doing, not news. Given to the workers as they start, so
+    that it holds however early the stop comes."""
 
     name = "twolink-quiet-while-closing"
 
