@@ -416,3 +416,100 @@ def test_a_signal_stops_the_sweep_with_its_tables_written_and_the_cluster_stoppe
     assert stdout.rstrip().endswith("interrupted: run again to finish")
     for table in (pd.read_parquet(out / "sweep.parquet"), pd.read_csv(out / "sweep.csv")):
         assert set(table["hash"]) == done and set(table["status"]) == {"ok"}
+
+
+def test_ctrl_c_on_a_terminal_gives_the_summary_alone_and_the_sweep_resumes(tmp_path, fmu2_path, alpha_sweep,
+                                                                           terminal):
+    # A terminal sends the SIGINT of ^C to the whole foreground group: the local cluster's
+    # worker processes get it too, and must not die of it printing tracebacks.
+    n = 8
+    sweep, out = alpha_sweep(n, 1.0), tmp_path / "out"
+    cmd = [str(BIN / "run-sweep"), str(sweep), "--out", str(out), "--workers", "2", "--fmu", str(fmu2_path)]
+    term = terminal(cmd)
+    deadline = time.monotonic() + TIMEOUT
+    while not _journal_lines(out / "journal.jsonl") and time.monotonic() < deadline and term.proc.poll() is None:
+        time.sleep(0.02)
+    shown_before = term.type_ctrl_c()
+    assert term.wait(TIMEOUT) == 130, term.shown()
+    done = {r["hash"] for r in _journal_lines(out / "journal.jsonl")}
+    assert 1 <= len(done) < n, "the signal came too late to test a stop"
+    after = term.shown()[shown_before:]
+    assert after.startswith("^C"), after  # the terminal's echo, then the summary alone
+    assert term.lines(shown_before + 2) == [f"{out}: {n} points, 0 done before, {len(done)} run now ({len(done)} ok, "
+                                            "0 diverged, 0 failed), interrupted: run again to finish"], after
+    again = _run_sweep(sweep, "--out", out, "--workers", "1", "--fmu", fmu2_path)
+    assert again.returncode == 0, again.stderr
+    assert f"{n} points, {len(done)} done before, {n - len(done)} run now" in again.stdout
+    lines = _journal_lines(out / "journal.jsonl")
+    assert len(lines) == len({r["hash"] for r in lines}) == n
+
+
+def test_ctrl_c_while_the_command_starts_is_one_line_and_nothing_written(tmp_path, fmu2_path, terminal):
+    out = tmp_path / "out"
+    term = terminal([str(BIN / "run-sweep"), str(SMOKE), "--out", str(out), "--fmu", str(fmu2_path)])
+    maps, deadline = Path(f"/proc/{term.proc.pid}/maps"), time.monotonic() + TIMEOUT
+    # typed while its libraries load (pandas' first): long before any point
+    while "pandas/_libs" not in maps.read_text() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    shown_before = term.type_ctrl_c()
+    assert term.wait(TIMEOUT) == 130, term.shown()
+    after = term.shown()[shown_before:]
+    assert after.startswith("^C"), after
+    assert term.lines(shown_before + 2) == [f"run-sweep: {SMOKE}: stopped by SIGINT; the points done are in "
+                                            "the journal"], after
+    assert not out.exists()
+
+
+def _a_port_nobody_listens_on() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _tree(folder: Path) -> dict:
+    """Every file and folder below ``folder`` with its bytes and modification time."""
+    return {str(p.relative_to(folder)): (p.read_bytes() if p.is_file() else None, p.stat().st_mtime_ns)
+            for p in sorted(folder.rglob("*"))}
+
+
+@pytest.mark.parametrize("before", ["no folder", "a folder of an earlier run"])
+def test_a_scheduler_that_does_not_answer_is_one_line_exit_2_and_leaves_nothing_behind(tmp_path, fmu2_path,
+                                                                                      before):
+    out = tmp_path / "out"
+    if before != "no folder":  # what a run leaves (its lock, journal, tables), and a file of the user's
+        (out / "points").mkdir(parents=True)
+        for name, text in ((".lock", ""), ("journal.jsonl", '{"hash": "0", "status": "ok"}\n'),
+                           ("sweep.csv", "point,hash\n"), ("sweep.toml", "base = 'x.toml'\n"), ("notes.txt", "mine\n")):
+            (out / name).write_text(text)
+        kept = _tree(out)
+    address = f"tcp://127.0.0.1:{_a_port_nobody_listens_on()}"
+    proc = _run_sweep(SMOKE, "--out", out, "--scheduler", address, "--fmu", fmu2_path,
+                      env={**os.environ, "DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "1s"})
+    assert proc.returncode == 2
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"run-sweep: {SMOKE}: ") and address in lines[0], proc.stderr
+    assert proc.stdout == ""
+    if before == "no folder":
+        assert not out.exists()
+    else:
+        assert _tree(out) == kept
+
+
+def test_an_internal_error_exits_3_with_its_traceback_and_a_line_asking_to_report_it(tmp_path, fmu2_path):
+    # a bug planted in the client's own code, in a real run-sweep process
+    code = ("import sys\n"
+            "from controller.sweep.store import ResultStore\n"
+            "def planted(self, digest):\n"
+            "    raise RuntimeError('a planted bug')\n"
+            "ResultStore.has = planted\n"
+            "from controller.sweep.cli import main\n"
+            "sys.exit(main(sys.argv[1:]))\n")
+    proc = subprocess.run([sys.executable, "-c", code, str(SMOKE), "--out", str(tmp_path / "out"), "--workers", "1",
+                           "--fmu", str(fmu2_path), "--no-progress"], capture_output=True, text=True, timeout=TIMEOUT)
+    assert proc.returncode == 3, proc.stderr
+    *trace, last = proc.stderr.splitlines()
+    assert trace[0] == "Traceback (most recent call last):" and trace[-1] == "RuntimeError: a planted bug"
+    assert last == (f"run-sweep: {SMOKE}: internal error (RuntimeError: a planted bug): a bug, not your input; "
+                    "please report it with the traceback above; the points done are in the journal: "
+                    "run the same command again to go on")
+    assert "diverged" not in proc.stdout + proc.stderr
