@@ -42,5 +42,6 @@ def test_us_per_step_leaves_out_the_first_call_that_compiles_and_wall_time_keeps
     path = scenario_copy("fig11", {"run.duration": 0.2})   # 2,000 steps
     summary = run_scenario(path, tmp_path / "out", fmu_path=fmu2_path, logs=False, master=loop)
     assert summary["steps"] == 2000 and summary["wall_time_s"] > FIRST_CALL_S
-    # the sleep alone would be 500 us a step; the steps themselves are a few us at most
-    assert 0 < summary["us_per_step"] < 0.1 * FIRST_CALL_S / 2000 * 1e6
+    # counted, the sleep alone would make 500 us a step; the steps themselves take 1-10 us (60 us
+    # seen for the Python loop on a 2-core machine at load 10)
+    assert 0 < summary["us_per_step"] < 0.5 * FIRST_CALL_S / 2000 * 1e6
