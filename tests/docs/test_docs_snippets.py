@@ -245,7 +245,8 @@ REPLACED = {
          "the venv and the install are what .ci/run does before the suite, whose venv runs this test"),
     "run-notebooks --quick":
         ("run-notebooks --quick --only gain_sweep",
-         "one notebook (its quick form takes 15-35 s) instead of six; where its results go is the same"),
+         "one notebook (its quick form took 33 s on a shared machine) instead of six (6 min 52 s); where "
+         "the results go is the same"),
 }
 
 # Files made shorter in every copy (dotted TOML keys set; "grid: N" keeps N values per axis).
