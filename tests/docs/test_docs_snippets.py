@@ -304,7 +304,7 @@ def _first_run_builds_fmi2_only(copy: Path) -> None:
     assert (copy / "build" / "fmi2" / "TwoLinkArm.fmu").is_file()
     assert not (copy / "build" / "fmi3").exists()
     assert sorted(p.name for p in (copy / "results" / "fig19").iterdir()) == [
-        "run.mcap", "scenario.toml", "summary.json", "timeseries.csv"]
+        ".twolink-written.json", "run.mcap", "scenario.toml", "summary.json", "timeseries.csv"]
 
 
 def _quick_runs_stay_in_results_quick(copy: Path) -> None:
@@ -356,7 +356,16 @@ OUTPUTS = {
                "results/fig9-run.duration=2.0/scenario.toml"),
     "docs/sweeps-cli.md: scenarios/sweeps/smoke.toml: --fmu: broken.fmu is not a readable FMU (File is not a zip file)":
         Output("echo broken > broken.fmu; run-sweep scenarios/sweeps/smoke.toml --fmu broken.fmu; "
-               "cp build/fmi3/TwoLinkArm.fmu .; run-sweep scenarios/sweeps/smoke.toml --fmu TwoLinkArm.fmu"),
+               "cp build/fmi3/TwoLinkArm.fmu .; run-sweep scenarios/sweeps/smoke.toml --fmu TwoLinkArm.fmu; "
+               "sed 's/^\\[grid\\]/[grdi]/' scenarios/sweeps/smoke.toml > scenarios/sweeps/x.toml; "
+               "run-sweep scenarios/sweeps/x.toml; "
+               "sed 's/controller.alpha/controller.alfa/' scenarios/sweeps/smoke.toml > scenarios/sweeps/x.toml; "
+               "run-sweep scenarios/sweeps/x.toml; "
+               "DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT=2s run-sweep scenarios/sweeps/smoke.toml "
+               "--scheduler tcp://127.0.0.1:1"),
+    "docs/results.md: scenarios/fig19.toml: --out: mydata holds files that run-scenario did not write (thesis.tex); "
+    "give a new or empty folder, or an earlier result of run-scenario":
+        Output("mkdir mydata; echo 'my thesis' > mydata/thesis.tex; run-scenario scenarios/fig19.toml --out mydata"),
 }
 
 
