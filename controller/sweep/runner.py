@@ -31,7 +31,7 @@ from controller.sweep.grouping import Groups, planned_steps
 from controller.sweep.points import Point, resolve_points
 from controller.sweep.progress import progress_bar
 from controller.sweep.spec import SweepSpec, load_sweep_file
-from controller.sweep.stopping import StopOnSignals
+from controller.sweep.stopping import StopOnSignals, stop_if_signalled
 from controller.sweep.store import ResultStore, write_atomically
 from controller.sweep.task import REPORTS_TOPIC, run_group_and_report
 
@@ -84,6 +84,7 @@ def run_sweep(sweep: SweepSpec | str | Path, out_dir: str | Path | None = None, 
         points = resolve_points(spec)
         fmus = fmus_for(points, spec.source, fmu_path)
         out = Path(out_dir) if out_dir is not None else default_out_dir(spec)
+        stop_if_signalled()
         if client is None and scheduler_address(scheduler):
             # before the folder is made: a scheduler that does not answer leaves nothing behind
             client = connection.enter_context(sweep_client(scheduler, workers))

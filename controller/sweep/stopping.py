@@ -13,6 +13,7 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 # must quiet down at once, before the stop has unwound to it (the Dask loggers of a cluster
 # being stopped: controller.sweep.cluster).
 signalled = threading.Event()
+_last_signal = [signal.SIGINT]  # the signal that set it
 
 
 class SweepStopped(KeyboardInterrupt):
@@ -37,6 +38,7 @@ class StopOnSignals:
         self._pending: int | None = None
 
     def _handler(self, signum, frame):
+        _last_signal[0] = signum
         signalled.set()
         if self._deferring:
             self._pending = self._pending or signum
@@ -64,3 +66,11 @@ class StopOnSignals:
         for s, disposition in self._old.items():
             signal.signal(s, disposition)
         signalled.clear()
+
+
+def stop_if_signalled() -> None:
+    """Raise SweepStopped for a stop signal that came inside a StopOnSignals but did not stop
+    the command: the KeyboardInterrupt its handler raised was caught and dropped by the code it
+    interrupted (a library's import). Called before anything is written."""
+    if signalled.is_set():
+        raise SweepStopped(_last_signal[0])

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from controller.errors import InputError
-from controller.sweep.stopping import StopOnSignals
+from controller.sweep.stopping import StopOnSignals, stop_if_signalled
 from controller.tuning.journal import Journal
 from controller.tuning.objective import combine, scenario_score
 from controller.tuning.optimiser import make_optimiser
@@ -74,6 +74,7 @@ def tune(tuning: TuningSpec | str | Path, out_dir: str | Path | None = None, *,
         outcome = TuneOutcome(out, 1 + batches * batch)
         weights = {s.name: s.weight for s in tuning.scenarios}
         objective = tuning.file.objective
+        stop_if_signalled()
         with ExitStack() as held:
             client = None
             if scheduler_address(scheduler):
