@@ -11,8 +11,8 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
-from numba import njit
 
+from controller.compiling import compiled
 from fmu_src.variables import DEFAULTS as _FMU
 
 
@@ -61,11 +61,11 @@ RHO = np.array([5.0, 7.29, 6.25, 0.0, 5.0, 6.25])
 PI0 = PI + RHO
 
 
-@njit(cache=True, inline="always")
+@compiled
 def regressor_entries(q1, q2, dq1, dq2, v1, v2, a1, a2, g):
     """The distinct entries of Y (docs/paper.md §2): (y11, y12, y13, y14, y16, y22, y23).
 
-    y15 = y14, y26 = y16, y21 = y24 = y25 = 0. The control-law kernels use this directly.
+    y15 = y14, y26 = y16, y21 = y24 = y25 = 0. The laws' compiled steps use this directly.
     """
     c2 = math.cos(q2)
     s2 = math.sin(q2)

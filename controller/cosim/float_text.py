@@ -17,7 +17,8 @@ import math
 import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
-from numba import njit
+
+from controller.compiling import compiled
 
 # The longest repr of a double ("-2.2250738585072014e-308") and its separator.
 _MAX_CHARS = 25
@@ -25,7 +26,7 @@ _MAX_CHARS = 25
 _MINUS, _PLUS, _POINT, _ZERO, _E_LOW, _E_HIGH = 45, 43, 46, 48, 101, 69
 
 
-@njit(cache=True)
+@compiled
 def _exponent(out, o, e):
     """`e` >= 0 with at least two digits at out[o:]; returns the end."""
     n = 2 if e < 100 else 3
@@ -35,8 +36,8 @@ def _exponent(out, o, e):
     return o + n
 
 
-@njit(cache=True)
-def _lay_out(values, n_cols, text, offsets, out):
+@compiled(inline=False)
+def lay_out(values, n_cols, text, offsets, out):
     """The CSV text of `values` (row-major, `n_cols` a row) into `out`; returns its length.
     text[offsets[i]:offsets[i + 1]] is Arrow's shortest text of values[i]."""
     digits = np.empty(24, np.uint8)
@@ -149,4 +150,5 @@ def csv_rows(block: np.ndarray) -> bytes:
     _, offsets, text = strings.buffers()
     offsets = np.frombuffer(offsets, np.int32, count=len(flat) + 1, offset=strings.offset * 4)
     out = np.empty(_MAX_CHARS * flat.size, np.uint8)
-    return out[:_lay_out(flat, block.shape[1], np.frombuffer(text, np.uint8), offsets, out)].tobytes()
+    from controller.cosim.common_unit import load
+    return out[:load().lay_out(flat, block.shape[1], np.frombuffer(text, np.uint8), offsets, out)].tobytes()

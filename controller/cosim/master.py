@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 from fmpy.fmi1 import FMICallException
 
-from controller.cosim import results
+from controller.cosim import aot, common_unit, results
 from controller.cosim.plant import FmuPlant, PlantError, sha256
 from controller.cosim.recorder import RunRecorder
 from controller.cosim.scenario import RunSection, Scenario, ScenarioError, load_scenario, override
@@ -291,6 +291,7 @@ def _loop(law, plant: FmuPlant, run: RunSection, master: str):
 
         step = compiled.compiled_step(law)
         if step is not None:
+            aot.load(compiled.unit(step))  # compiled here, if it must be, before the run's clock starts
             return compiled.simulate, step, plant
     return simulate, law, _stepper(plant, run)
 
@@ -335,17 +336,18 @@ def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, 
     engine = _libcosim(scenario, fmu) if scenario.run.engine == "libcosim" else None
     with _open(scenario, fmu, unzipped) as plant:
         law = build_law(scenario) if engine is None else engine
+        law.reset()
+        if engine is None:
+            loop, stepped, step = _loop(law, plant, scenario.run, master)
+        else:
+            loop, stepped, step = simulate, law, engine.step_plant
+        common_unit.load()  # the statistics' and the CSV's compiled code
         with _bad_out(scenario, out_dir):
             folder = results.ResultFolder(Path(out_dir), index=bool(index)) if out_dir is not None else None
             recorder = RunRecorder(scenario, folder, head, logs=logs, log_process=log_process,
                                    progress_bar=not quiet)
         try:
             with stop:
-                law.reset()
-                if engine is None:
-                    loop, stepped, step = _loop(law, plant, scenario.run, master)
-                else:
-                    loop, stepped, step = simulate, law, engine.step_plant
                 outcome = loop(stepped, step, plant.read_outputs(), scenario.run, recorder, stop)
         except BaseException as exc:
             error, outcome = exc, getattr(exc, "outcome", Outcome("interrupted", _stopped_by(exc, 0.0), 0))

@@ -11,8 +11,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from controller.compiling import compiled
 from controller.signals import TABLE, SignalTable
 
 # What the master hands over for every control step, in this order.
@@ -45,7 +45,7 @@ class RunStatistics:
         if len(block) == 0:
             return
         a = np.ascontiguousarray(block, dtype=float)
-        max_abs, ss_max_abs, sum_sq, n_finite = _block_figures(a, self.n, self.h, self.settling - 1e-12)
+        max_abs, ss_max_abs, sum_sq, n_finite = _common().block_figures(a, self.n, self.h, self.settling - 1e-12)
         self.max_abs = np.fmax(self.max_abs, max_abs)
         self.ss_max_abs = np.fmax(self.ss_max_abs, ss_max_abs)
         self.sum_sq += sum_sq
@@ -60,8 +60,8 @@ class RunStatistics:
         return {key: float(value[stat][column[name]]) for key, stat, name in self._keys}
 
 
-@njit(cache=True)
-def _block_figures(a, n, h, settled):
+@compiled(inline=False)
+def block_figures(a, n, h, settled):
     """Per column of a block of steps n, n+1, ...: max |x| and max |x| over t >= `settled`
     (NaN skipped; NaN for none), the sum of the squares of the finite values (added row by row,
     in step order, as NumPy's sum over the first axis does) and their count. One pass in
@@ -86,3 +86,8 @@ def _block_figures(a, n, h, settled):
                 sum_sq[j] += v * v
                 n_finite[j] += 1
     return max_abs, ss_max_abs, sum_sq, n_finite
+
+
+def _common():
+    from controller.cosim.common_unit import load
+    return load()

@@ -30,21 +30,35 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from controller.compiling import compiled
 
 from .rules import INPUTS, N_SETS, OUTPUT_POINTS, OUTPUTS, check_points
 
 N_SEG = N_SETS - 1
 # The lowest set bit of each N_SEG-bit mask of segments (a constant array inside compiled code)
 LOWEST_BIT = np.array([(m & -m).bit_length() - 1 for m in range(1 << N_SEG)], dtype=np.int64)
-# Layout of the `scale` argument: per input (lo, segment width), then per output a block of
-# (lo, segment width, 1.0 if the centres are evenly spaced else 0.0, the 8 centres).
-OUT_BASE = 2 * len(INPUTS)
+
+# A scheduler's numbers `f`, from f[o] on (fuzzy_gains): per input (lo, segment width); per
+# output a block of (lo, segment width, 1.0 if the centres are evenly spaced else 0.0, the 8
+# centres); the output set of each rule (e1 set, e2 set, output), row-major; per output the
+# grid cells of a segment (0: the exact centroid). Integers are stored as floats.
 OUT_BLOCK = 3 + N_SETS
+LAYOUT: tuple[tuple[str, int], ...] = (
+    ("inputs", 2 * len(INPUTS)),
+    ("outputs", OUT_BLOCK * len(OUTPUTS)),
+    ("rules", N_SETS * N_SETS * len(OUTPUTS)),
+    ("cells", len(OUTPUTS)),
+)
+F_OUTPUTS = 2 * len(INPUTS)
+F_RULES = F_OUTPUTS + OUT_BLOCK * len(OUTPUTS)
+F_CELLS = F_RULES + N_SETS * N_SETS * len(OUTPUTS)
+F_SIZE = F_CELLS + len(OUTPUTS)
+N_OUT = len(OUTPUTS)
 
 
-def pack_scale(spec) -> np.ndarray:
-    """The `scale` array of fuzzy_gains for a SchedulerSpec (layout above)."""
+def pack(spec, output_points: int | None = OUTPUT_POINTS) -> np.ndarray:
+    """The numbers f of a SchedulerSpec for fuzzy_gains (layout above)."""
     from .scheduler_file import evenly_spaced
     values = []
     for n in INPUTS:
@@ -53,38 +67,46 @@ def pack_scale(spec) -> np.ndarray:
     for n in OUTPUTS:
         c = spec.centres[n]
         values += [c[0], (c[-1] - c[0]) / N_SEG, 1.0 if evenly_spaced(c) else 0.0, *c]
-    return np.array(values, dtype=np.float64)
+    values += np.asarray(spec.rules, dtype=np.int64).ravel().tolist()
+    cells = 0 if output_points is None else (output_points - 1) // N_SEG
+    values += [cells] * len(OUTPUTS)
+    f = np.array(values, dtype=np.float64)
+    assert len(f) == F_SIZE
+    return f
 
 
-def unpack_scale(scale: np.ndarray) -> dict:
-    """pack_scale's array by name: {"e1": (lo, width), ..., "alpha": (lo, width, even, centres)}."""
-    out = {n: (float(scale[2 * i]), float(scale[2 * i + 1])) for i, n in enumerate(INPUTS)}
+def unpack(f) -> dict:
+    """pack's numbers by name: {"e1": (lo, width), ..., "alpha": (lo, width, even, centres),
+    "rules": (8, 8, 4) int array, "cells": per output}."""
+    out = {n: (float(f[2 * i]), float(f[2 * i + 1])) for i, n in enumerate(INPUTS)}
     for o, n in enumerate(OUTPUTS):
-        b = OUT_BASE + o * OUT_BLOCK
-        out[n] = (float(scale[b]), float(scale[b + 1]), bool(scale[b + 2]),
-                  tuple(float(v) for v in scale[b + 3:b + 3 + N_SETS]))
+        b = F_OUTPUTS + o * OUT_BLOCK
+        out[n] = (float(f[b]), float(f[b + 1]), bool(f[b + 2]),
+                  tuple(float(v) for v in f[b + 3:b + 3 + N_SETS]))
+    out["rules"] = np.asarray(f[F_RULES:F_CELLS], dtype=np.int64).reshape(N_SETS, N_SETS, N_OUT)
+    out["cells"] = tuple(int(c) for c in f[F_CELLS:F_SIZE])
     return out
 
 
-@njit(cache=True, inline="always")
+@compiled
 def _f(t, a, b):
     return max(min(a, 1.0 - t), min(b, t))
 
 
-@njit(cache=True, inline="always")
+@compiled
 def _trapezoid(t1, f1, t2, f2):
     """(integral f dt, integral t f dt) of the line from (t1, f1) to (t2, f2)."""
     h = t2 - t1
     return 0.5 * h * (f1 + f2), h * (t1 * (2.0 * f1 + f2) + t2 * (f1 + 2.0 * f2)) / 6.0
 
 
-@njit(cache=True, inline="always")
+@compiled
 def _flat(x, a):
     """_trapezoid(0, a, x, a) for a > 0, x >= 0 without its zero terms (0 * y = +0, +0 + y = y)."""
     return 0.5 * x * (a + a), x * (x * (2.0 * a + a)) / 6.0
 
 
-@njit(cache=True, inline="always")
+@compiled
 def _rising(b):
     """(integral f dt, integral t f dt) over a segment where only the rising set is cut (at b > 0):
     _trapezoid(0, 0, b, b) + _trapezoid(b, b, 1, b) without the zero terms."""
@@ -93,7 +115,7 @@ def _rising(b):
     return 0.5 * b * b + 0.5 * h * (b + b), b * (b * (2.0 * b)) / 6.0 + h * (b * t + t) / 6.0
 
 
-@njit(cache=True, inline="always")
+@compiled
 def _falling(a):
     """The same where only the falling set is cut (at a > 0):
     _trapezoid(0, a, 1 - a, a) + _trapezoid(1 - a, a, 1, 0) without the zero terms."""
@@ -103,7 +125,7 @@ def _falling(a):
     return i0 + 0.5 * h * a, i1 + h * (u * (2.0 * a) + a) / 6.0
 
 
-@njit(cache=True, inline="always")
+@compiled
 def _crossing(a, b, m):
     """The same where both sets are cut (a, b > 0), as scikit-fuzzy samples it with m cells
     (m = 0: exactly). f is one of three polylines, by which clipped set is on top where the
@@ -142,7 +164,7 @@ def _crossing(a, b, m):
     # scikit-fuzzy's polyline takes the chord of the sample cell around the corner tc (here
     # strictly inside the segment); the cut points 1 - a and b are samples too and may narrow
     # that cell.
-    j = np.floor(tc * m)  # a float: j / m is then the quotient of the same two doubles as int / int
+    j = float(math.floor(tc * m))  # j / m: the quotient of the same two doubles as int / int
     tl = j / m
     tr = (j + 1.0) / m
     for cut in (1.0 - a, b):
@@ -161,7 +183,7 @@ def _crossing(a, b, m):
     return i0 + c0 - l0 - r0, i1 + c1 - l1 - r1
 
 
-@njit(cache=True, inline="always")
+@compiled
 def _memberships(e, lo, width):
     """(segment s, membership in set s, membership in set s + 1) of a clipped input."""
     u = (e - lo) / width
@@ -174,40 +196,27 @@ def _memberships(e, lo, width):
     return s, 1.0 - t, t
 
 
-@njit(cache=True, inline="always")
+@compiled
 def _cut(k, k0, k1, k2, k3, b0, b1, b2, b3):
-    """Cut of output set k, as the bits of a float64: the largest strength among the four rules
-    that name it (0: none), for rules given strongest first, so the first that names k. The
-    strengths are >= +0, whose bits order as their values, so the cuts are worked out on
-    integers, which leaves the floating-point units to the integrals."""
-    return b0 if k0 == k else b1 if k1 == k else b2 if k2 == k else b3 if k3 == k else 0
+    """Cut of output set k: the largest strength among the four rules that name it (0: none),
+    for rules given strongest first, so the first that names k."""
+    return b0 if k0 == k else b1 if k1 == k else b2 if k2 == k else b3 if k3 == k else 0.0
 
 
-@njit(cache=True, inline="always")
+@compiled
 def _ordered(x, y):
-    """Two rules (strength bits, e1 set, e2 set), the stronger first."""
+    """Two rules (strength, e1 set, e2 set), the stronger first."""
     return (x, y) if x[0] >= y[0] else (y, x)
-
-
-@njit(cache=True, inline="always")
-def _bits(x):
-    return np.float64(x).view(np.int64)
-
-
-@njit(cache=True, inline="always")
-def _float(bits):
-    return np.int64(bits).view(np.float64)
 
 
 # error_model="numpy": no division here is by zero (width > 0, area > 0, m > 0 where divided
 # by), and without Python's zero-division checks Numba also drops the reference counting of
-# the three arrays.
-@njit(cache=True, error_model="numpy")
-def fuzzy_gains(e1, e2, table, scale, out_cells):
-    """(alpha, beta, lambda, b1) for errors (e1, e2): Table 1, Mamdani min/max, centroid.
+# the array.
+@compiled(inline=False, error_model="numpy")
+def fuzzy_gains(e1, e2, f, o):
+    """(alpha, beta, lambda, b1) for errors (e1, e2): Table 1 (or a scheduler file's rules),
+    Mamdani min/max, centroid; the scheduler's numbers are f[o:o + F_SIZE] (LAYOUT above).
 
-    table: (8, 8, 4) output set per (e1 set, e2 set); scale: see pack_scale; out_cells: grid
-    cells per output segment (0: exact).
     It runs at every control step of the compiled loop, so it allocates nothing. Per output,
     only the segments next to a cut set are visited (a bit mask, lowest first), in increasing
     order, so the sums round as a sweep over all seven would; each cut is found once. The
@@ -216,14 +225,15 @@ def fuzzy_gains(e1, e2, table, scale, out_cells):
     """
     if math.isnan(e1) or math.isnan(e2):  # a diverged run: no gains rather than made-up ones
         return math.nan, math.nan, math.nan, math.nan
-    s1, mu1a, mu1b = _memberships(e1, scale[0], scale[1])
-    s2, mu2a, mu2b = _memberships(e2, scale[2], scale[3])
-    # The four rules around (s1, s2) as (strength bits (see _cut), e1 set, e2 set), sorted
+    s1, mu1a, mu1b = _memberships(e1, f[o], f[o + 1])
+    s2, mu2a, mu2b = _memberships(e2, f[o + 2], f[o + 3])
+    rules = o + F_RULES
+    # The four rules around (s1, s2) as (strength, e1 set, e2 set), sorted
     # strongest first by a sorting network, once for the four outputs.
-    ra = (_bits(min(mu1a, mu2a)), s1, s2)
-    rb = (_bits(min(mu1a, mu2b)), s1, s2 + 1)
-    rc = (_bits(min(mu1b, mu2a)), s1 + 1, s2)
-    rd = (_bits(min(mu1b, mu2b)), s1 + 1, s2 + 1)
+    ra = (min(mu1a, mu2a), s1, s2)
+    rb = (min(mu1a, mu2b), s1, s2 + 1)
+    rc = (min(mu1b, mu2a), s1 + 1, s2)
+    rd = (min(mu1b, mu2b), s1 + 1, s2 + 1)
     ra, rb = _ordered(ra, rb)
     rc, rd = _ordered(rc, rd)
     ra, rc = _ordered(ra, rc)
@@ -231,29 +241,29 @@ def fuzzy_gains(e1, e2, table, scale, out_cells):
     rb, rc = _ordered(rb, rc)
     (b0, p0, q0), (b1, p1, q1), (b2, p2, q2), (b3, p3, q3) = ra, rb, rc, rd
     r0 = r1 = r2 = r3 = 0.0
-    for o in range(4):
+    for j in range(N_OUT):
         # The output set of each rule; a rule of zero strength names none (N_SETS matches no k
         # in _cut). The strongest rule's strength is >= 1/2: one membership of each input is.
-        k0 = table[p0, q0, o]
-        k1 = table[p1, q1, o] if b1 > 0 else N_SETS
-        k2 = table[p2, q2, o] if b2 > 0 else N_SETS
-        k3 = table[p3, q3, o] if b3 > 0 else N_SETS
+        k0 = int(f[rules + (p0 * N_SETS + q0) * N_OUT + j])
+        k1 = int(f[rules + (p1 * N_SETS + q1) * N_OUT + j]) if b1 > 0 else N_SETS
+        k2 = int(f[rules + (p2 * N_SETS + q2) * N_OUT + j]) if b2 > 0 else N_SETS
+        k3 = int(f[rules + (p3 * N_SETS + q3) * N_OUT + j]) if b3 > 0 else N_SETS
         cut = (1 << k0) | (1 << k1) | (1 << k2) | (1 << k3)
         # Segment s lies between sets s (falling, cut a) and s + 1 (rising, cut b); those next
         # to a cut set, as bits.
         segments = (cut | (cut >> 1)) & ((1 << N_SEG) - 1)
-        m = out_cells[o]
-        base = OUT_BASE + o * OUT_BLOCK
-        even = scale[base + 2] != 0.0
+        m = int(f[o + F_CELLS + j])
+        base = o + F_OUTPUTS + j * OUT_BLOCK
+        even = f[base + 2] != 0.0
         area = 0.0
         moment = 0.0
-        b = _float(_cut(0, k0, k1, k2, k3, b0, b1, b2, b3)) if cut & 1 else 0.0
+        b = _cut(0, k0, k1, k2, k3, b0, b1, b2, b3) if cut & 1 else 0.0
         while segments:
-            s = LOWEST_BIT[segments]
+            s = int(LOWEST_BIT[segments])
             segments &= segments - 1
             a = b  # if set s is cut, s = 0 or segment s - 1 was the last one visited
             if cut & (2 << s):
-                b = _float(_cut(s + 1, k0, k1, k2, k3, b0, b1, b2, b3))
+                b = _cut(s + 1, k0, k1, k2, k3, b0, b1, b2, b3)
                 i0, i1 = _crossing(a, b, m) if cut & (1 << s) else _rising(b)
             else:
                 i0, i1 = _falling(a)
@@ -261,16 +271,16 @@ def fuzzy_gains(e1, e2, table, scale, out_cells):
                 area += i0
                 moment += s * i0 + i1
             else:  # x = c_s + w t on segment s of width w: dx = w dt
-                c = scale[base + 3 + s]
-                w = scale[base + 4 + s] - c
+                c = f[base + 3 + s]
+                w = f[base + 4 + s] - c
                 area += w * i0
                 moment += w * (c * i0 + w * i1)
-        r = scale[base] + scale[base + 1] * moment / area if even else moment / area
-        if o == 0:
+        r = f[base] + f[base + 1] * moment / area if even else moment / area
+        if j == 0:
             r0 = r
-        elif o == 1:
+        elif j == 1:
             r1 = r
-        elif o == 2:
+        elif j == 2:
             r2 = r
         else:
             r3 = r
@@ -293,18 +303,11 @@ class FuzzyScheduler:
                 raise ValueError(f"rules must be an (8, 8, 4) array, got {rules.shape}")
             spec = SchedulerSpec(spec.description, spec.inputs, spec.centres, rules)
         self.spec = spec
-        self.table = np.ascontiguousarray(spec.rules, np.int64)
-        self.scale = pack_scale(spec)
-        cells = 0 if output_points is None else (self.output_points - 1) // N_SEG
-        self.out_cells = np.full(len(OUTPUTS), cells, dtype=np.int64)
-
-    @property
-    def kernel_args(self) -> tuple:
-        """The arguments after (e1, e2) of fuzzy_gains, for use inside other compiled code."""
-        return self.table, self.scale, self.out_cells
+        self.numbers = pack(spec, self.output_points)  # f of fuzzy_gains
+        self._numbers = tuple(self.numbers.tolist())   # Python indexes floats faster
 
     def __call__(self, e1: float, e2: float) -> tuple[float, float, float, float]:
-        return fuzzy_gains(float(e1), float(e2), self.table, self.scale, self.out_cells)
+        return fuzzy_gains(float(e1), float(e2), self._numbers, 0)
 
 
 def paper_scheduler(output_points: int | None = OUTPUT_POINTS) -> FuzzyScheduler:

@@ -18,16 +18,23 @@ continuous-time law (torque and dx/dt) for integrating plant and law together wi
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import ClassVar, Literal
 
-import numpy as np
 from pydantic import Field
 
+from controller.compiling import compiled
 from controller.schema import NonNegative, Real
 
-from . import _kernels as k
-from ._common import AdaptiveTerms, AdaptiveTermsConfig
-from .base import CompiledStep
+from ._common import P_END, AdaptiveTerms, AdaptiveTermsConfig, adaptive_step
+
+P_ALPHA = P_END  # the fixed gains: alpha, beta, lambda, b1
+
+
+@compiled
+def kernel(k, t, q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2, p, state, sig):
+    """One control period with the fixed gains."""
+    return adaptive_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2, p[P_ALPHA],
+                         p[P_ALPHA + 1], p[P_ALPHA + 2], p[P_ALPHA + 3], p, state, sig)
 
 
 class AdaptiveConfig(AdaptiveTermsConfig):
@@ -42,36 +49,15 @@ class AdaptiveConfig(AdaptiveTermsConfig):
 
 class AdaptiveLaw(AdaptiveTerms):
     Config = AdaptiveConfig
+    kernel: ClassVar = staticmethod(kernel)
 
-    def __init__(self, trajectory, period, config=None, **kw):
-        super().__init__(trajectory, period, config, **kw)
+    @property
+    def gains(self) -> tuple[float, float, float, float]:
         c = self.config
-        self.gains = (c.alpha, c.beta, c.lam, c.b1)
+        return (c.alpha, c.beta, c.lam, c.b1)
 
-    def reset(self) -> None:
-        self._x = self.initial_state()
-        self._sig[:] = float("nan")
+    def numbers(self):
+        return list(self.gains)
 
     def continuous(self, t, q, dq, x):
-        return self._core(t, q, dq, x, self.gains)
-
-    def step(self, t, q1, q2, dq1, dq2):
-        if self._packed:
-            tau1, tau2, _, _ = self.step_errors(t, q1, q2, dq1, dq2)
-            return tau1, tau2
-        (qd1, qd2), (dqd1, dqd2), (ddqd1, ddqd2) = self.trajectory.at(t)
-        alpha, beta, lam, b1 = self.gains
-        return k.adaptive_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2,
-                               alpha, beta, lam, b1, self._p, self._x, self._sig)
-
-    def compiled_step(self):
-        if not self._packed:
-            return None
-        return CompiledStep("adaptive", self._p, self._sig, x=self._x, gains=np.array(self.gains, dtype=float))
-
-    def step_errors(self, t, q1, q2, dq1, dq2):
-        if self._packed:
-            alpha, beta, lam, b1 = self.gains
-            return k.adaptive_step_packed(t, q1, q2, dq1, dq2, alpha, beta, lam, b1,
-                                          self._p, self._x, self._sig)
-        return super().step_errors(t, q1, q2, dq1, dq2)
+        return self._continuous(t, q, dq, x, self.gains)

@@ -10,7 +10,7 @@ integrates the same function together with the plant.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import NamedTuple
+from typing import Callable, NamedTuple
 
 import numpy as np
 
@@ -21,19 +21,17 @@ SIGNAL_NAMES: tuple[str, ...] = TABLE.law
 
 
 class CompiledStep(NamedTuple):
-    """A law's step as the compiled master runs it (controller.cosim.compiled): the kernel by
-    name ("robust", "adaptive" or "fuzzy", controller.laws._kernels.*_step_packed) and the
-    law's own arrays, which the loop updates in place as `step` would. `gains`: the adaptive
-    law's fixed gains or the fuzzy law's held ones; `fuzzy`: the scheduler's kernel arguments;
-    `every`, `index`: steps between evaluations of the scheduler, and its count at the start."""
+    """A law's step as the compiled master runs it (controller.cosim.compiled): the law's
+    `@compiled` kernel and its trajectory's `desired` (controller.laws._common.KernelLaw), their
+    numbers p and pt, and the law's state and signals as arrays, which the loop updates in
+    place as `step` would; `index`: the law's step count at the start."""
 
-    kernel: str
+    kernel: Callable
+    desired: Callable
     p: np.ndarray
+    pt: np.ndarray
+    state: np.ndarray
     sig: np.ndarray
-    x: np.ndarray | None = None
-    gains: np.ndarray | None = None
-    fuzzy: tuple | None = None
-    every: int = 1
     index: int = 0
 
 

@@ -10,17 +10,32 @@ the gains in between. In `continuous()` the gains are functions of the current e
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Literal
+from typing import ClassVar, Literal
 
-import numpy as np
 from pydantic import PrivateAttr
 
-from controller.fuzzy.fast import FuzzyScheduler, paper_scheduler
+from controller.compiling import compiled
+from controller.fuzzy.fast import FuzzyScheduler, fuzzy_gains, paper_scheduler
 from controller.schema import Positive
 
-from . import _kernels as k
-from ._common import AdaptiveTerms, AdaptiveTermsConfig
-from .base import CompiledStep
+from ._common import GAINS, P_END, AdaptiveTerms, AdaptiveTermsConfig, adaptive_step
+
+P_EVERY = P_END           # control steps between evaluations of the scheduler
+P_SCHEDULER = P_END + 1   # the scheduler's numbers (controller.fuzzy.fast.LAYOUT)
+
+
+@compiled
+def kernel(k, t, q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2, p, state, sig):
+    """One control period with the gains of the scheduler at the errors e = q - qd of every
+    P_EVERY-th step (from step 0), held in state[GAINS:] in between."""
+    if k % int(p[P_EVERY]) == 0:
+        g0, g1, g2, g3 = fuzzy_gains(q1 - qd1, q2 - qd2, p, P_SCHEDULER)
+        state[GAINS] = g0
+        state[GAINS + 1] = g1
+        state[GAINS + 2] = g2
+        state[GAINS + 3] = g3
+    return adaptive_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2, state[GAINS],
+                         state[GAINS + 1], state[GAINS + 2], state[GAINS + 3], p, state, sig)
 
 
 def _whole_multiple(schedule_period: float, period: float) -> int | None:
@@ -69,23 +84,26 @@ class FuzzyConfig(AdaptiveTermsConfig):
 
 class FuzzyAdaptiveLaw(AdaptiveTerms):
     """`scheduler`: (e1, e2) -> (alpha, beta, lambda, b1), default the config's scheduler file or
-    Table 1 (controller.fuzzy.paper_scheduler); a FuzzyScheduler runs compiled, any other
-    callable in Python."""
+    Table 1 (controller.fuzzy.paper_scheduler). A FuzzyScheduler's numbers go into the law's
+    own (its kernel evaluates them); any other callable is called from Python, and the law then
+    runs in the master's Python loop."""
 
     Config = FuzzyConfig
+    kernel: ClassVar = staticmethod(kernel)
 
     def __init__(self, trajectory, period, config=None, *, scheduler=None, **kw):
+        self.scheduler = None  # numbers() before the scheduler is known: none
         super().__init__(trajectory, period, config, **kw)
-        schedule_period = self.config.schedule_period
         if scheduler is None:
             spec = self.config._spec
             if spec is None and self.config.scheduler is not None:  # a config built by hand
                 self.config.resolve_scheduler("<scenario>")
                 spec = self.config._spec
             scheduler = paper_scheduler() if spec is None else FuzzyScheduler(spec=spec)
-        self.scheduler = scheduler
-        if not callable(self.scheduler):
+        if not callable(scheduler):
             raise ValueError(f"scheduler must be callable (e1, e2) -> 4 gains, got {scheduler!r}")
+        self.scheduler = scheduler
+        schedule_period = self.config.schedule_period
         if schedule_period is None:
             self.steps_per_schedule = 1
         else:
@@ -95,47 +113,32 @@ class FuzzyAdaptiveLaw(AdaptiveTerms):
                                  f"period {self.period}, got {schedule_period}")
             self.steps_per_schedule = n
         self.schedule_period = schedule_period
-        self._compiled = isinstance(self.scheduler, FuzzyScheduler)
-        self._fuzzy_args = self.scheduler.kernel_args if self._compiled else ()
-        self.reset()
+        self._set_numbers()
 
-    def reset(self) -> None:
-        self._x = self.initial_state()
-        self._sig[:] = np.nan
-        self._gains = np.full(4, np.nan)
-        self._step_index = 0
+    @property
+    def _own_scheduler(self) -> bool:
+        return isinstance(self.scheduler, FuzzyScheduler)
+
+    def numbers(self):
+        every = getattr(self, "steps_per_schedule", 1)
+        return [float(every)] + (self.scheduler.numbers.tolist() if self._own_scheduler else [])
 
     def continuous(self, t, q, dq, x):
         qd = self.trajectory.at(t)[0]
         gains = self.scheduler(float(q[0]) - qd[0], float(q[1]) - qd[1])
-        return self._core(t, q, dq, x, tuple(float(g) for g in gains))
+        return self._continuous(t, q, dq, x, tuple(float(g) for g in gains))
 
     def step(self, t, q1, q2, dq1, dq2):
-        if self._compiled and self._packed:
-            tau1, tau2, _, _ = self.step_errors(t, q1, q2, dq1, dq2)
-            return tau1, tau2
+        if self._own_scheduler:
+            return super().step(t, q1, q2, dq1, dq2)
+        # another callable: its gains, then the same step with them held
         (qd1, qd2), (dqd1, dqd2), (ddqd1, ddqd2) = self.trajectory.at(t)
-        evaluate = self._step_index % self.steps_per_schedule == 0
-        self._step_index += 1
-        if self._compiled:
-            return k.fuzzy_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2, evaluate,
-                                self._gains, self._p, self._x, self._sig, *self._fuzzy_args)
-        if evaluate:
-            self._gains[:] = self.scheduler(q1 - qd1, q2 - qd2)
-        g = self._gains
-        return k.adaptive_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2,
-                               g[0], g[1], g[2], g[3], self._p, self._x, self._sig)
+        if self._k % self.steps_per_schedule == 0:
+            self._state[GAINS:GAINS + 4] = [float(g) for g in self.scheduler(q1 - qd1, q2 - qd2)]
+        self._k += 1
+        g = self._state[GAINS:GAINS + 4]
+        return adaptive_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2, g[0], g[1], g[2],
+                             g[3], self._pt, self._state, self._sig)
 
     def compiled_step(self):
-        if not (self._compiled and self._packed):
-            return None
-        return CompiledStep("fuzzy", self._p, self._sig, x=self._x, gains=self._gains, fuzzy=self._fuzzy_args,
-                            every=self.steps_per_schedule, index=self._step_index)
-
-    def step_errors(self, t, q1, q2, dq1, dq2):
-        if self._compiled and self._packed:
-            evaluate = self._step_index % self.steps_per_schedule == 0
-            self._step_index += 1
-            return k.fuzzy_step_packed(t, q1, q2, dq1, dq2, evaluate, self._gains, self._p,
-                                       self._x, self._sig, *self._fuzzy_args)
-        return super().step_errors(t, q1, q2, dq1, dq2)
+        return super().compiled_step() if self._own_scheduler else None

@@ -10,13 +10,25 @@ A static law: no states of its own, so the sampled and the continuous law are th
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import ClassVar, Literal
 
 import numpy as np
 
-from . import _kernels as k
-from ._common import KernelConfig, KernelLaw
-from .base import CompiledStep
+from controller.compiling import compiled
+
+from ._common import P_K, S_E1, S_E2, S_QD1, S_QD2, KernelConfig, KernelLaw, robust_part
+
+
+@compiled
+def kernel(k, t, q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2, p, state, sig):
+    """tau = Y (pi0 + u) - K sigma (eq. 36)."""
+    yth1, yth2, s1, s2, e1, e2 = robust_part(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2,
+                                             ddqd1, ddqd2, p)
+    sig[S_QD1] = qd1
+    sig[S_QD2] = qd2
+    sig[S_E1] = e1
+    sig[S_E2] = e2
+    return yth1 - p[P_K] * s1, yth2 - p[P_K + 1] * s2
 
 
 class RobustConfig(KernelConfig):
@@ -27,34 +39,9 @@ class RobustConfig(KernelConfig):
 
 class RobustLaw(KernelLaw):
     Config = RobustConfig
-
-    @property
-    def n_states(self) -> int:
-        return 0
-
-    def initial_state(self) -> np.ndarray:
-        return np.zeros(0)
-
-    def reset(self) -> None:
-        self._sig[:] = np.nan
+    kernel: ClassVar = staticmethod(kernel)
 
     def continuous(self, t, q, dq, x=None):
-        tau = k.robust_step(float(q[0]), float(q[1]), float(dq[0]), float(dq[1]),
-                            *self._desired(t), self._p, self._scratch)
+        tau = kernel(0, t, float(q[0]), float(q[1]), float(dq[0]), float(dq[1]),
+                     *self._desired(t), self._pt, [], self._scratch)
         return tau, np.zeros(0)
-
-    def step(self, t, q1, q2, dq1, dq2):
-        if self._packed:
-            tau1, tau2, _, _ = k.robust_step_packed(t, q1, q2, dq1, dq2, self._p, self._sig)
-            return tau1, tau2
-        (qd1, qd2), (dqd1, dqd2), (ddqd1, ddqd2) = self.trajectory.at(t)
-        return k.robust_step(q1, q2, dq1, dq2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2,
-                             self._p, self._sig)
-
-    def compiled_step(self):
-        return CompiledStep("robust", self._p, self._sig) if self._packed else None
-
-    def step_errors(self, t, q1, q2, dq1, dq2):
-        if self._packed:
-            return k.robust_step_packed(t, q1, q2, dq1, dq2, self._p, self._sig)
-        return super().step_errors(t, q1, q2, dq1, dq2)

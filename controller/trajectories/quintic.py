@@ -11,17 +11,19 @@ With s = t / T and d = end - start (a textbook minimum-jerk profile, not from th
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import ClassVar, Literal
 
 from pydantic import ConfigDict
 
+from controller.compiling import compiled
 from controller.schema import Pair, PositivePair, Section
 
 from .base import Trajectory
 
 
-def _joint(t: float, q0: float, q1: float, T: float) -> tuple[float, float, float]:
-    # The same expressions, in the same order, as controller.laws._kernels.quintic_joint.
+@compiled
+def joint(t, q0, q1, T):
+    """(qd, qd', qd'') of one joint moving from q0 to q1 over T seconds."""
     if t <= 0.0:
         return q0, 0.0, 0.0
     if t >= T:
@@ -31,6 +33,14 @@ def _joint(t: float, q0: float, q1: float, T: float) -> tuple[float, float, floa
     return (q0 + d * (s * s * s) * (10.0 + s * (-15.0 + s * 6.0)),
             d / T * (s * s) * (30.0 + s * (-60.0 + s * 30.0)),
             d / (T * T) * s * (60.0 + s * (-180.0 + s * 120.0)))
+
+
+@compiled
+def desired(t, p):
+    """(qd1, qd2, qd1', qd2', qd1'', qd2'') for p = (start, end, duration), per joint."""
+    qd1, dqd1, ddqd1 = joint(t, p[0], p[2], p[4])
+    qd2, dqd2, ddqd2 = joint(t, p[1], p[3], p[5])
+    return qd1, qd2, dqd1, dqd2, ddqd1, ddqd2
 
 
 class QuinticTrajectory(Section, Trajectory):
@@ -44,11 +54,5 @@ class QuinticTrajectory(Section, Trajectory):
     end: Pair
     duration: PositivePair
 
-    def at(self, t: float):
-        (a1, a2), (b1, b2), (T1, T2) = self.start, self.end, self.duration
-        qd1, dqd1, ddqd1 = _joint(t, a1, b1, T1)
-        qd2, dqd2, ddqd2 = _joint(t, a2, b2, T2)
-        return (qd1, qd2), (dqd1, dqd2), (ddqd1, ddqd2)
-
-    def packed(self):
-        return "quintic", {"start": self.start, "end": self.end, "duration": self.duration}
+    desired: ClassVar = staticmethod(desired)
+    NUMBERS: ClassVar[tuple[str, ...]] = ("start", "end", "duration")

@@ -10,7 +10,7 @@ import pytest
 
 from controller.cosim.scenario import load_scenario, scenario_from_dict
 from controller.laws import AdaptiveLaw, FuzzyAdaptiveLaw, RobustLaw, registry
-from controller.laws import _kernels as k
+from controller.laws import _common as k
 from controller.laws.registry import build_law, law_name, laws
 from controller.trajectories import CosineTrajectory
 

@@ -5,7 +5,7 @@ import pytest
 
 from controller.dynamics import RHO
 from controller.laws import RobustLaw
-from controller.laws import _kernels as k
+from controller.laws import _common as k
 from controller.laws.base import SIGNAL_NAMES
 from controller.trajectory import CosineTrajectory
 

@@ -55,10 +55,11 @@ def test_table1_file_gives_the_numbers_of_the_evaluator_with_table1_written_in_b
         lo, hi = OUTPUT_UNIVERSES[n]
         scale += [lo, (hi - lo) / 7, 1.0, *np.linspace(lo, hi, 8)]
     scale = np.array(scale)
-    cells = np.full(4, 1000, dtype=np.int64)
+    cells = [1000] * 4
+    numbers = tuple(scale.tolist() + table.ravel().tolist() + cells)
     fast = paper_scheduler()
     for e in np.random.default_rng(3).uniform(-0.08, 0.08, (2000, 2)):
-        assert fast(*e) == fuzzy_gains(float(e[0]), float(e[1]), table, scale, cells)
+        assert fast(*e) == fuzzy_gains(float(e[0]), float(e[1]), numbers, 0)
 
 
 @pytest.mark.parametrize("seed", [10, 11, 12])  # 3 x 700 = 2,100 inputs

@@ -1,5 +1,5 @@
 """The trajectory kinds (docs/paper.md §6 for the cosine; the quintic move is ours): their
-derivatives, their boundary conditions, and their compiled twins in controller.laws._kernels."""
+derivatives, their boundary conditions, and which of them the compiled master runs."""
 
 import math
 
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from controller.laws import AdaptiveLaw, FuzzyAdaptiveLaw, RobustLaw
-from controller.laws import _kernels as k
+from controller.cosim import compiled
 from controller.trajectories import KINDS, CosineTrajectory, QuinticTrajectory, Trajectory
 
 COSINES = [CosineTrajectory(), CosineTrajectory(amplitude=(2, 2), frequency=(2, 2), offset=(-2, -2)),
@@ -79,15 +79,6 @@ def test_quintic_is_the_minimum_jerk_profile(traj):
         assert ddq == pytest.approx(0.0, abs=1e-12)
 
 
-@pytest.mark.parametrize("kind", sorted(EXAMPLES))
-def test_compiled_evaluation_gives_the_same_doubles_as_at(kind):
-    traj = EXAMPLES[kind]
-    p = np.concatenate((np.zeros(k.P_SIZE), k.pack_trajectory(traj.packed())))
-    for t in np.concatenate(([-0.5, 0.0], np.linspace(1e-4, 8.0, 997), [0.4, 1.5])):
-        (qd1, qd2), (dqd1, dqd2), (ddqd1, ddqd2) = traj.at(float(t))
-        assert k.desired(float(t), p) == (qd1, qd2, dqd1, dqd2, ddqd1, ddqd2), t
-
-
 class PythonOnly(Trajectory):
     """A user's trajectory with no packed form: the laws call its at(t) from Python."""
 
@@ -104,19 +95,15 @@ def _laws(traj):
 
 
 @pytest.mark.parametrize("kind", sorted(EXAMPLES))
-def test_every_kind_runs_compiled_and_equals_the_python_path_bit_for_bit(kind):
+def test_every_kind_has_a_compiled_form_and_a_trajectory_without_one_runs_in_python(kind):
+    # tests/cosim/test_cosim_compiled.py runs every law on every kind through both loops
     traj = EXAMPLES[kind]
-    rng = np.random.default_rng(5)
-    for compiled, python in zip(_laws(traj), _laws(PythonOnly(traj))):
-        assert compiled._packed and not python._packed
-        for step in range(300):
-            t = step * 1e-4 * 37  # through the quintic's move and past its end
-            qd = traj.at(t)[0]
-            q = np.add(qd, rng.normal(0, 1e-3, 2))
-            dq = rng.normal(0, 1e-2, 2)
-            args = (t, float(q[0]), float(q[1]), float(dq[0]), float(dq[1]))
-            assert compiled.step_errors(*args) == python.step_errors(*args)
-            np.testing.assert_array_equal(compiled.signals(), python.signals())  # NaN where none
+    for law, python in zip(_laws(traj), _laws(PythonOnly(traj))):
+        step = compiled.compiled_step(law)
+        assert step is not None and step.desired is type(traj).desired
+        assert compiled.compiled_step(python) is None
+        for t in (0.0, 0.3, 7.0):
+            assert law.step(t, 0.1, 0.2, 0.0, 0.0) == python.step(t, 0.1, 0.2, 0.0, 0.0)
 
 
 def test_values_are_plain_float_pairs():

@@ -68,6 +68,33 @@ def test_law_options_no_scenario_file_uses_give_the_python_loops_results(name, c
     _same(*_both(monkeypatch, scenario, tmp_path, fmu2_path))
 
 
+def _every_law_and_kind():
+    """(law name, kind name) of the registries: a law or kind added there is run here."""
+    from controller.laws.registry import SHIPPED, law_name
+    from controller.trajectories import KINDS
+
+    return [(law_name(cls), kind) for cls in SHIPPED for kind in KINDS]
+
+
+# A scenario's keys that make each shipped law and kind run (besides the defaults)
+_LAW_KEYS = {"adaptive": {"controller.alpha": 100.0, "controller.beta": 10.0, "controller.lambda": -40.0,
+                          "controller.b1": 120.0},
+             "fuzzy": {"controller.schedule_period": 3e-4}}
+_KIND_KEYS = {"quintic": {"trajectory.end": [-1.0, 0.5], "trajectory.duration": [0.1, 0.15]}}
+
+
+@pytest.mark.parametrize("law, kind", _every_law_and_kind())
+def test_every_shipped_law_on_every_kind_gives_the_python_loops_results(law, kind, monkeypatch, fmu2_path,
+                                                                        tmp_path):
+    scenario = override(load_scenario(SCENARIOS / "fig4.toml"), {
+        "run.duration": 0.25, "controller.law": law, "trajectory.kind": kind,
+        **_LAW_KEYS.get(law, {}), **_KIND_KEYS.get(kind, {})})
+    assert compiled.compiled_step(build_law(scenario)) is not None, f"{law} on {kind} has no compiled form"
+    run_c, run_p = _both(monkeypatch, scenario, tmp_path, fmu2_path)
+    _same(run_c, run_p)
+    assert run_c[0]["status"] == "ok"
+
+
 @pytest.mark.parametrize("fmi", [2, 3])
 def test_a_run_beyond_the_error_bound_stops_at_the_same_step_for_the_same_reason(fmi, monkeypatch, fmu2_path,
                                                                                  fmu3_path, tmp_path):

@@ -163,7 +163,8 @@ from controller.laws import RobustLaw
 from controller.trajectory import CosineTrajectory
 law = RobustLaw(CosineTrajectory(), 1e-4)
 law.step(0.3, 0.1, 0.2, 0.5, -0.4)
-print(json.dumps(law.signals().as_dict()))
+from controller.cosim import aot, common_unit
+print(json.dumps({**law.signals().as_dict(), "fingerprint": aot.fingerprint(common_unit.UNIT)}))
 """
 
 
@@ -189,7 +190,7 @@ def _edit(path: Path, old: str, new: str) -> None:
     path.write_text(text.replace(old, new, 1))
 
 
-def test_reordering_the_tables_law_signals_recompiles_the_cached_kernels(tmp_path):
+def test_reordering_the_tables_law_signals_changes_the_compiled_codes_fingerprint(tmp_path):
     root = _copy_package(tmp_path)
     from controller.trajectory import CosineTrajectory
 
@@ -197,18 +198,16 @@ def test_reordering_the_tables_law_signals_recompiles_the_cached_kernels(tmp_pat
     expected = {"qd1": qd1, "qd2": qd2, "e1": 0.1 - qd1, "e2": 0.2 - qd2}
     first = json.loads(_run(root, _RUN_LAW))
     assert {n: first[n] for n in expected} == pytest.approx(expected, rel=1e-15)
-    # e1, e2 before qd1, qd2: only signals.py changes, so numba's cache of _kernels.py looks current.
-    kernels = root / "controller" / "laws" / "_kernels.py"
-    stamp = kernels.stat().st_mtime_ns
+    # e1, e2 before qd1, qd2: only signals.py changes, and with it the indices compiled in
     table = root / "controller" / "signals.py"
     text = table.read_text()
     qd = "".join(line for line in text.splitlines(keepends=True) if 'Signal("qd' in line)
     e = "".join(line for line in text.splitlines(keepends=True) if 'Signal("e' in line and ", _ERROR)" in line)
     table.write_text(text.replace(qd + e, e + qd))
-    assert kernels.stat().st_mtime_ns == stamp
     second = json.loads(_run(root, _RUN_LAW))
     assert list(second)[:4] == ["e1", "e2", "qd1", "qd2"]
     assert {n: second[n] for n in expected} == pytest.approx(expected, rel=1e-15)
+    assert second["fingerprint"] != first["fingerprint"]
 
 
 def test_a_signal_added_as_one_table_row_and_one_kernel_line_is_logged(tmp_path, fmu2_path):
@@ -218,10 +217,11 @@ def test_a_signal_added_as_one_table_row_and_one_kernel_line_is_logged(tmp_path,
           '    Signal("sigma1", "rad/s", "law", "/arm/desired", "sliding variable of joint 1",\n'
           '           "de1 + Lambda1 e1"),\n'
           '    Signal("tau1", "N.m", "torque"')
-    kernels = root / "controller" / "laws" / "_kernels.py"
-    _edit(kernels, 'S_OMEGA_HAT = _S["omega_hat"]\n',
+    _edit(root / "controller" / "laws" / "_common.py", 'S_OMEGA_HAT = _S["omega_hat"]\n',
           'S_OMEGA_HAT = _S["omega_hat"]\nS_SIGMA1 = _S["sigma1"]\n')
-    _edit(kernels, "    sig[S_E2] = e2\n    return yth1 - p[P_K] * s1",
+    robust = root / "controller" / "laws" / "robust.py"
+    _edit(robust, "P_K, S_E1,", "P_K, S_SIGMA1, S_E1,")
+    _edit(robust, "    sig[S_E2] = e2\n    return yth1 - p[P_K] * s1",
           "    sig[S_E2] = e2\n    sig[S_SIGMA1] = s1\n    return yth1 - p[P_K] * s1")
     out = tmp_path / "run"
     _run(root, "from pathlib import Path; from controller.cosim import load_scenario, override, "

@@ -1,0 +1,30 @@
+"""Which plain-Python functions the compiled master compiles, and how (docs/extending.md).
+
+A law's, a trajectory's or the master's arithmetic is written once, as a plain Python function
+of floats and arrays, and marked `@compiled`. Python runs it as written (`ControlLaw.step`,
+`--master python`, the tests); controller.cosim.aot compiles the marked functions with Numba,
+ahead of time and once per machine, into the loop that `run-scenario` runs. Marking imports
+nothing: a run loads the compiled loop without importing Numba.
+
+Marked functions keep to what Numba compiles: floats, ints, tuples, NumPy arrays indexed
+element by element, module-level constants (frozen into the compiled code), and calls of other
+marked functions.
+"""
+
+from __future__ import annotations
+
+# Module name -> the marked functions defined there, in definition order.
+MARKED: dict[str, list] = {}
+
+
+def compiled(fn=None, *, inline: bool = True, error_model: str = "python"):
+    """Mark `fn` for compilation (returned unchanged). `inline`: compiled into its callers (a
+    call between compiled functions passes each array as seven values, more than most of the
+    arithmetic costs); `error_model`: Numba's ("numpy": no zero-division checks)."""
+
+    def mark(f):
+        f.__compiled__ = {"inline": "always" if inline else "never", "error_model": error_model}
+        MARKED.setdefault(f.__module__, []).append(f)
+        return f
+
+    return mark(fn) if fn is not None else mark

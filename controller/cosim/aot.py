@@ -1,0 +1,223 @@
+"""Compiled code built ahead of time: Numba compiles the `@compiled` functions (controller.compiling)
+once per machine into an extension module, which a run then imports without importing Numba.
+
+Importing Numba and readying its compiler cost a process about 0.7 s, more than most runs'
+loops; a module compiled by Numba's `pycc` needs only NumPy. A unit (`Unit`: a module name and
+the functions it exports, with their signatures) is built on its first use, in a cache folder
+of our own (`cache_dir()`), under a name that carries the fingerprint of every source it is
+made from: an edited law is compiled again, an unchanged one never. A build says so first in
+one line, and holds a lock, so that parallel processes build a unit once.
+
+This is the one module that uses Numba below its decorators: pycc (pending deprecation since
+Numba 0.57, with no replacement yet) and two intrinsics, `c_call` and `unowned`. It is tested
+on the Numba versions NUMBA_TESTED names, which pyproject.toml pins (tests/cosim/test_aot.py).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import hashlib
+import json
+import importlib.machinery
+import importlib.util
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import warnings
+from dataclasses import dataclass
+from importlib.metadata import version
+from pathlib import Path
+from typing import Callable
+
+from controller import compiling
+
+# The Numba versions this module is tested with; pyproject.toml's pin says the same.
+NUMBA_TESTED = ">=0.60,<0.69"
+CACHE_ENV = "TWOLINK_COMPILED_DIR"
+
+
+def c_call(address, args):
+    """int32 f(*args) for the C function at `address`; compiled code only (the arguments:
+    integers, pointers given as integers, doubles)."""
+    raise TypeError("c_call runs in compiled code only")
+
+
+def unowned(array):
+    """The same array; in compiled code a view without its owner, which Numba then neither
+    increments nor decrements (atomic operations) at every call the array is passed to. The
+    caller keeps the array alive."""
+    return array
+
+
+@dataclass(frozen=True)
+class Unit:
+    """A module of compiled code: `factory` ("module:function") called with `args` gives
+    {name: (function, Numba signature)}, the functions as found in their modules (their
+    `@compiled` callees are compiled with them). `what`: for the line that says it is being
+    compiled; `sources`: files outside the package it is made from."""
+
+    name: str
+    factory: str
+    args: tuple[str, ...]
+    what: str
+    sources: tuple[str, ...] = ()
+
+
+def cache_dir() -> Path:
+    """Where built units are kept: $TWOLINK_COMPILED_DIR, else the user's cache folder."""
+    if os.environ.get(CACHE_ENV):
+        return Path(os.environ[CACHE_ENV])
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "twolink-robust-fuzzy" / "compiled"
+
+
+def fingerprint(unit: Unit) -> str:
+    """Of every source a unit can be made from: the package's files with `@compiled` functions,
+    the unit's own (a plug-in's), this file and the signal table; of Numba's version and of
+    the interpreter. The same in every process, whatever it has imported."""
+    package = Path(compiling.__file__).parent
+    files = {str(package / "signals.py"), __file__, *unit.sources}
+    for f in package.rglob("*.py"):
+        if b"@compiled" in f.read_bytes():
+            files.add(str(f))
+    h = hashlib.sha256()
+    for f in sorted(files):
+        h.update(f.encode() + b"\0" + Path(f).read_bytes())
+    h.update(f"{version('numba')} {sys.version} {platform.machine()}".encode())
+    return h.hexdigest()[:16]
+
+
+_loaded: dict[Unit, object] = {}
+
+
+def load(unit: Unit, say: Callable[[str], None] | None = None):
+    """The unit's extension module, built first if it is not in the cache (`say` gets the one
+    line that says so; default: standard error)."""
+    if unit in _loaded:  # the sources are fingerprinted once per process
+        return _loaded[unit]
+    name = f"{unit.name}_{fingerprint(unit)}"
+    folder = cache_dir()
+    path = folder / f"{name}{importlib.machinery.EXTENSION_SUFFIXES[0]}"
+    if not path.exists():
+        folder.mkdir(parents=True, exist_ok=True)
+        with _locked(folder / f"{unit.name}.lock"):
+            if not path.exists():
+                (say or _to_stderr)(f"compiling {unit.what} for this machine, once "
+                                    f"(about 10 s; kept in {folder})")
+                _build(unit, name, path)
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    _loaded[unit] = module
+    return module
+
+
+def _to_stderr(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
+
+
+@contextlib.contextmanager
+def _locked(lock: Path):
+    with open(lock, "a") as f:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
+def _build(unit: Unit, name: str, path: Path) -> None:
+    """Compile the unit in a process of its own (which imports Numba; this one need not), into
+    a temporary folder beside `path`, then move it there."""
+    with tempfile.TemporaryDirectory(dir=path.parent, prefix=f".{name}-") as tmp:
+        spec = json.dumps({"name": name, "factory": unit.factory, "args": list(unit.args), "out": tmp})
+        done = subprocess.run([sys.executable, "-m", __name__, spec], capture_output=True, text=True)
+        built = [p for p in Path(tmp).iterdir() if p.name.startswith(name) and p.suffix == ".so"]
+        if done.returncode != 0 or not built:
+            raise RuntimeError(f"compiling {unit.what} failed:\n{done.stderr.strip()}")
+        os.replace(built[0], path)
+
+
+def _resolve(ref: str):
+    module, _, attr = ref.partition(":")
+    return getattr(importlib.import_module(module), attr)
+
+
+def _compile(spec: dict) -> None:
+    """In the building process: every `@compiled` function becomes a Numba function where the
+    modules hold it, the two stubs above their compiled forms, then pycc compiles the unit."""
+    _check_numba()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # pycc's pending deprecation
+        from numba.pycc import CC
+    factory = _resolve(spec["factory"])  # imports what the unit is made of
+    _make_compiled()
+    cc = CC(spec["name"])
+    cc.output_dir = spec["out"]
+    cc.verbose = False
+    cc.target_cpu = "host"  # built for this machine: its own instruction set (see fingerprint)
+    for export, (fn, signature) in factory(*[_resolve(a) for a in spec["args"]]).items():
+        cc.export(export, signature)(fn)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        cc.compile()
+
+
+def _check_numba() -> None:
+    from packaging.specifiers import SpecifierSet
+    found = version("numba")
+    if found not in SpecifierSet(NUMBA_TESTED):
+        raise RuntimeError(f"numba {found} is installed; the compiled master is tested with numba"
+                           f"{NUMBA_TESTED} (controller/cosim/aot.py): install one of those")
+
+
+def _make_compiled() -> None:
+    from llvmlite import ir
+    from numba import njit, types
+    from numba.core.extending import intrinsic
+    from numba.np.arrayobj import populate_array
+
+    jitted = {}
+    for functions in compiling.MARKED.values():
+        for fn in functions:
+            jitted[fn] = njit(**fn.__compiled__)(fn)
+    # Wherever a module of ours or of a marked function's package holds a marked function (its
+    # own, or imported by name), the Numba one.
+    owners = {"controller"} | {name.split(".")[0] for name in compiling.MARKED}
+    for name, module in list(sys.modules.items()):
+        if name.split(".")[0] in owners and hasattr(module, "__dict__"):
+            namespace = module.__dict__
+            for key, value in list(namespace.items()):
+                if callable(value) and value in jitted:
+                    namespace[key] = jitted[value]
+
+    @intrinsic
+    def call_address(typingctx, address, args):
+        def codegen(context, builder, signature, llargs):
+            arg_types = signature.args[1].types
+            values = [builder.extract_value(llargs[1], i) for i in range(len(arg_types))]
+            fnty = ir.FunctionType(ir.IntType(32), [context.get_value_type(t) for t in arg_types])
+            return builder.call(builder.inttoptr(llargs[0], fnty.as_pointer()), values)
+
+        return types.int32(address, args), codegen
+
+    @intrinsic
+    def without_owner(typingctx, array):
+        def codegen(context, builder, signature, args):
+            src = context.make_array(signature.args[0])(context, builder, value=args[0])
+            out = context.make_array(signature.return_type)(context, builder)
+            populate_array(out, data=src.data, shape=src.shape, strides=src.strides,
+                           itemsize=src.itemsize, meminfo=None)
+            return out._getvalue()
+
+        return array(array), codegen
+
+    this = importlib.import_module("controller.cosim.aot")  # not __main__, the copy run here
+    this.c_call, this.unowned = call_address, without_owner
+
+
+if __name__ == "__main__":
+    _compile(json.loads(sys.argv[1]))
