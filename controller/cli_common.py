@@ -1,11 +1,15 @@
 """What every command line of the package shares: ``--version`` and the exit codes in ``--help``;
 options given at most once; the Dask options and the exit status of a stop by signal, shared by
-the commands that run on Dask (run-sweep, tune-fuzzy)."""
+the commands that run on Dask (run-sweep, tune-fuzzy); the optional dependencies a command needs.
+"""
 
 from __future__ import annotations
 
 import argparse
+import importlib
+import importlib.util
 import signal
+import sys
 
 from controller import __version__
 
@@ -55,10 +59,42 @@ def stopped_status(signum: int | None) -> int:
 
 def internal_error(prog: str, exc: BaseException, where: str = "") -> int:
     """Exit status 3 for a bug: its traceback, then one line that says so and what to send."""
-    import sys
     import traceback
 
     traceback.print_exc()
     print(f"{prog}: internal error ({type(exc).__name__}: {exc}): a bug, not your input; please "
           f"report it with the traceback above{where}", file=sys.stderr)
     return 3
+
+
+# What a command imports from an extra of pyproject.toml ([project.optional-dependencies]); `kernel`
+# modules are imported by the notebooks' kernels only, so run-notebooks checks that they are there.
+EXTRAS = {
+    "plot-run": ("plots", ("pandas", "matplotlib"), ()),
+    "compare-runs": ("plots", ("pandas",), ()),
+    "run-sweep": ("sweep", ("pandas", "dask", "distributed"), ()),
+    "tune-fuzzy": ("tuning", ("pandas", "dask", "distributed", "cma"), ()),
+    "run-notebooks": ("notebooks", ("nbformat", "nbclient", "nbconvert"),
+                      ("ipykernel", "pandas", "matplotlib", "scipy", "dask", "distributed")),
+}
+
+
+class MissingExtra(SystemExit):
+    """Exit status 2 for a command whose extra is not installed; the line went to stderr."""
+
+
+def require_extra(prog: str) -> None:
+    """Import what `prog` needs beyond the core dependencies, or print one line naming the extra
+    to install and exit with status 2 (argparse's status for a bad command line)."""
+    extra, imported, kernel = EXTRAS[prog]
+    for module in imported + kernel:
+        try:
+            if module in imported:
+                importlib.import_module(module)
+            elif importlib.util.find_spec(module) is None:
+                raise ModuleNotFoundError(f"No module named {module!r}", name=module)
+        except ImportError as exc:
+            reason = f"{type(exc).__name__}: {exc}".replace("\n", " ")
+            print(f"{prog} needs the [{extra}] extra: pip install 'twolink-robust-fuzzy[{extra}]' "
+                  f"({reason})", file=sys.stderr)
+            raise MissingExtra(2) from None

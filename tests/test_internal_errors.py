@@ -26,7 +26,7 @@ CASES = {
                                                                "--fmu", "{fmu}", "--quiet"]),
     "plot-run": ("controller.viewing.plot.plot_runs", ["{result}", "--out", "{tmp}/p.png"]),
     "compare-runs": ("controller.viewing.compare.compare_runs", ["{result}"]),
-    "export-ssp": ("controller.cosim.export_cli.export_ssp", ["{scenarios}/fig19.toml", "--out", "{tmp}/ssp"]),
+    "export-ssp": ("controller.cosim.ssp.export_ssp", ["{scenarios}/fig19.toml", "--out", "{tmp}/ssp"]),
     "run-notebooks": ("controller.analysis.notebooks.execute_notebook", ["--only", "paper_figures", "--out",
                                                                        "{tmp}/reports"]),
     "build-fmu": ("fmu_src.build.build_fmus", ["--fmi", "2", "--out", "{tmp}/build"]),

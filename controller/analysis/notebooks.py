@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 from controller.analysis.paths import QUICK_ENV, RESULTS_ENV, project_root, reports_dir
-from controller.cli_common import command_parser
+from controller.cli_common import command_parser, require_extra
 
 QUICK_FOLDER = "quick"  # <results>/quick/: every run, index and report of `run-notebooks --quick`
 EXIT_CODES = {0: "every notebook ran", 1: "a cell of some notebook raised or timed out",
@@ -136,6 +136,7 @@ def _parser():
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    require_extra("run-notebooks")
     try:
         return _run(args)
     except Exception as exc:  # a bug, not bad input: exit 3, never 1 (a notebook's cell failed)

@@ -12,9 +12,9 @@ import tomllib
 from pathlib import Path
 
 from controller.cli_common import command_parser, internal_error
-from controller.cosim import results
-from controller.cosim.master import RunInterrupted, run_scenario
-from controller.cosim.scenario import ScenarioError, load_scenario, override
+
+# The run's modules (the scenario schema, the master, its compiled loop) are imported in main:
+# --help and --version answer at once.
 
 EXIT_CODES = {
     0: "ok",
@@ -27,6 +27,8 @@ EXIT_CODES = {
 
 def parse_set(items: list[str], source: str) -> dict:
     """`--set KEY=VALUE` items as {dotted key: TOML value} (a bare word is a string)."""
+    from controller.cosim.scenario import ScenarioError
+
     changes = {}
     for item in items:
         key, sep, text = item.partition("=")
@@ -68,6 +70,10 @@ def build_parser():
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    from controller.cosim import results
+    from controller.cosim.master import RunInterrupted, run_scenario
+    from controller.cosim.scenario import ScenarioError, load_scenario, override
+
     out = args.out
     try:
         scenario = load_scenario(args.scenario)

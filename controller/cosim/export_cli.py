@@ -7,10 +7,8 @@ import sys
 from pathlib import Path
 
 from controller.cli_common import command_parser, internal_error
-from controller.cosim.cli import parse_set
-from controller.cosim.scenario import ScenarioError, load_scenario, override
-from controller.cosim.ssp import export_ssp
-from controller.written import OutputError
+
+# The scenario schema and the SSP writer (FMPy) are imported in main: --help answers at once.
 
 EXIT_CODES = {0: "the SSP was written", 2: "bad input (one line on stderr)", 3: "internal error"}
 
@@ -31,6 +29,11 @@ def build_parser():
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    from controller.cosim import ssp
+    from controller.cosim.cli import parse_set
+    from controller.cosim.scenario import ScenarioError, load_scenario, override
+    from controller.written import OutputError
+
     try:
         scenario = load_scenario(args.scenario)
         changes = parse_set(args.set, scenario.source)
@@ -43,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
         from controller.cosim.engines import fmu_pair
 
         plant, controller = fmu_pair(scenario.run.fmi, scenario.source)
-        path = export_ssp(scenario, args.out, plant, controller)
+        path = ssp.export_ssp(scenario, args.out, plant, controller)
     except (ScenarioError, OutputError) as exc:
         print(exc, file=sys.stderr)
         return 2

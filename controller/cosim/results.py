@@ -27,7 +27,6 @@ from pathlib import Path
 import tomli_w
 
 from controller import written
-from controller.cosim.logs import write_json
 
 RESULTS_ENV = "ARM_RESULTS_DIR"
 INDEX = "index.csv"
@@ -229,6 +228,8 @@ class ResultFolder:
         self.path("scenario.toml").write_text(text)
 
     def write_summary(self, summary: dict) -> None:
+        from controller.cosim.logs import write_json  # NumPy, the log writers: not for results_root()
+
         write_json(self.path("summary.json"), summary)
 
     def commit(self) -> Path:

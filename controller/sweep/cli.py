@@ -14,7 +14,8 @@ import signal
 import sys
 from concurrent.futures import CancelledError
 
-from controller.cli_common import Once, add_dask_options, command_parser, internal_error, stopped_status
+from controller.cli_common import (Once, add_dask_options, command_parser, internal_error, require_extra,
+                                   stopped_status)
 from controller.sweep.spec import SweepError, load_sweep_file
 from controller.sweep.stopping import StopOnSignals
 
@@ -78,6 +79,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         # from the start, pandas' and Dask's imports included (run_sweep sets its own as well)
         with StopOnSignals():
+            require_extra("run-sweep")
             from controller.sweep.runner import run_sweep  # after argument errors, which need no Dask
 
             spec = load_sweep_file(args.sweep)

@@ -7,7 +7,8 @@ import signal
 import sys
 from concurrent.futures import CancelledError
 
-from controller.cli_common import Once, add_dask_options, command_parser, internal_error, stopped_status
+from controller.cli_common import (Once, add_dask_options, command_parser, internal_error, require_extra,
+                                   stopped_status)
 from controller.errors import InputError
 from controller.sweep.stopping import StopOnSignals
 
@@ -40,6 +41,7 @@ def main(argv: list[str] | None = None, *, fmu_path=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         with StopOnSignals():  # from the start, Dask's imports included
+            require_extra("tune-fuzzy")
             from controller.tuning.runner import tune  # after argument errors, which need no Dask
 
             outcome = tune(args.tuning, args.out, scheduler=args.scheduler, workers=args.workers,

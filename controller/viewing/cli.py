@@ -10,7 +10,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from controller.cli_common import command_parser, internal_error
+from controller.cli_common import command_parser, internal_error, require_extra
 from controller.errors import InputError
 
 # The work's modules (pandas, matplotlib) are imported inside the commands: --help and
@@ -48,6 +48,7 @@ def plot_main(argv: list[str] | None = None) -> int:
     args = plot_parser().parse_args(argv)
 
     def work():
+        require_extra("plot-run")
         from controller.written import check_may_write
 
         from .plot import output_format, plot_runs, save_figure
@@ -90,6 +91,7 @@ def compare_main(argv: list[str] | None = None) -> int:
         return 2
 
     def work():
+        require_extra("compare-runs")
         from . import compare
         from .results import open_results
 
