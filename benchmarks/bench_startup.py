@@ -18,7 +18,8 @@ its logs, as `run-scenario` does, and times the phases of `run_scenario` where t
   compiled code       the first block's call: Numba loads the loop from its cache
   finish              closing the writers, summary.json, the folder moved into place
 Interpreter start-up is from the child's launch to its first line, process end from its last
-line to its exit (clock times the child prints), and `total` the child's wall time seen from
+line to its exit, which the child reaches as the console command does (controller/console.py:
+atexit's handlers, then no teardown of the modules; `--end exit` for the interpreter's own end) (clock times the child prints), and `total` the child's wall time seen from
 outside. Then `python -X importtime` of the same imports, self time summed
 per top-level package: which imports dominate. Prints medians.
 """
@@ -104,7 +105,7 @@ def timed_child(command: list[str]) -> tuple[dict, float]:
 
 
 def run_child(args, out: Path) -> tuple[dict, float]:
-    return timed_child([sys.executable, __file__, "--child", str(args.scenario), str(args.fmi), str(out)])
+    return timed_child([sys.executable, __file__, "--child", str(args.scenario), str(args.fmi), str(out), args.end])
 
 
 def import_self_times() -> dict[str, float]:
@@ -126,6 +127,8 @@ def main(argv=None) -> None:
     p.add_argument("--scenario", type=Path, default=REPO / "scenarios" / "fig11.toml")
     p.add_argument("--fmi", type=int, choices=(2, 3), default=2)
     p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--end", choices=("console", "exit"), default="console",
+                   help="how the child ends: as the console commands do (default), or sys.exit's full teardown")
     args = p.parse_args(argv)
     from fmu_src.build import ensure_fmu
 
@@ -140,7 +143,7 @@ def main(argv=None) -> None:
             imports.append(import_self_times())
     med = {k: statistics.median(t.get(k, 0.0) for t in phases)
            for k in (*PHASES, "in-process total", "interpreter start-up", "process end")}
-    print(f"run-scenario {args.scenario.name} --fmi {args.fmi}, one control step, with logs; "
+    print(f"run-scenario {args.scenario.name} --fmi {args.fmi}, one control step, with logs, --end {args.end}; "
           f"median of {args.repeats} fresh processes (ms)")
     print(f"| {'phase':<22} | {'ms':>8} |")
     print(f"|{'-' * 24}|{'-' * 10}|")
@@ -159,6 +162,10 @@ def main(argv=None) -> None:
 
 if __name__ == "__main__":
     if len(sys.argv) > 1 and sys.argv[1] == "--child":
+        if sys.argv[5] == "console":
+            from controller import console  # first: its atexit handler runs last
+
+            console.run(lambda: child(*sys.argv[2:3], int(sys.argv[3]), sys.argv[4]))
         child(*sys.argv[2:3], int(sys.argv[3]), sys.argv[4])
     else:
         main()

@@ -35,11 +35,15 @@ def hide(*modules: str) -> str:
     return HIDE.format(hidden=set(modules))
 
 
+def console_argv(name: str, args: list, *, before: str = "", after: str = "") -> list[str]:
+    return [sys.executable, "-c", CHILD.format(before=before, after=after), name, *map(str, args)]
+
+
 def run_console(name: str, args: list[str], *, before: str = "", after: str = "", tty_stderr: bool = False,
                 timeout: float = 300, **popen) -> subprocess.CompletedProcess:
     """The command's exit status, stdout and stderr; with ``tty_stderr`` its stderr is a pty (so
     that it shows its progress bar), and ``stderr`` holds what the pty showed."""
-    argv = [sys.executable, "-c", CHILD.format(before=before, after=after), name, *map(str, args)]
+    argv = console_argv(name, args, before=before, after=after)
     popen.setdefault("cwd", REPO)
     if not tty_stderr:
         return subprocess.run(argv, capture_output=True, text=True, timeout=timeout, **popen)
