@@ -3,10 +3,9 @@
     python benchmarks/bench_sweep.py [--points 32] [--repeats 5] [--duration 2.0] [--fmu PATH]
 
 Each repeat, for 1 and then 2 workers, starts fresh (not timed, and warmed up): a plain
-process pool of that many processes (no Dask, no sweep; process i on core i, as the workers)
+process pool of that many spawned processes (no Dask, no sweep)
 and the local cluster that run-sweep starts (``controller.sweep.cluster.sweep_client``,
-single-threaded worker processes, each on a core of its own, this process kept off them
-while there are cores to spare). It runs the same ``--points`` points (distinct alpha values, resolved as the
+single-threaded worker processes). It runs the same ``--points`` points (distinct alpha values, resolved as the
 sweep resolves them) first on the pool, then as a sweep, back to back so that a change of
 machine load hits both alike: on the pool, ``run_point`` of each point, the function a sweep
 task runs, whose own clock is the point's own run time (and the pool's wall time what the
@@ -30,7 +29,7 @@ baseline, ``grouping.GROUP_S = 0``). The difference of the first two is the comm
 finish (imports, cluster start, first run's compiled-code load, tables, shutdown), the same for
 1 and 2 workers. Also the CPU time of this process, which holds the client, the scheduler and
 the nannies, per grouped sweep: on 2 cores it is taken from the workers. The baseline: the
-same points on a plain process pool of 1 and 2 processes pinned as the workers are (no Dask,
+same points on a plain process pool of 1 and 2 processes (no Dask,
 no sweep), whose speed-up is what the machine itself allows at that moment; each repeat's
 speed-ups are printed side by side. Then, in this process, what a point
 costs besides its steps: ``run_point`` of a point that diverges at its 9th step with the FMU
@@ -79,25 +78,10 @@ def _run_point_calls(sweep: Path) -> list[tuple]:
     return [(p.scenario, str(spec.base)) for p in resolve_points(spec)]
 
 
-def _pin_to_next_core(started, cores: list[int]) -> None:
-    """Pool process initializer: the i-th process started onto ``cores[i]``, as the local
-    cluster pins its workers (``controller.sweep.cores``), so that both run on a core of
-    their own with the benchmark's process kept off it."""
-    from controller.sweep.cores import CAN_PIN, pin_threads
-
-    with started.get_lock():
-        index = started.value
-        started.value += 1
-    if CAN_PIN:
-        pin_threads({cores[index % len(cores)]})
-
-
-def pinned_pool(processes: int) -> ProcessPoolExecutor:
-    from controller.sweep.cores import usable_cores
-
+def process_pool(processes: int) -> ProcessPoolExecutor:
+    """The baseline: spawned processes, as the local cluster's workers are."""
     context = get_context("spawn")
-    return ProcessPoolExecutor(processes, mp_context=context, initializer=_pin_to_next_core,
-                               initargs=(context.Value("i", 0), usable_cores()))
+    return ProcessPoolExecutor(processes, mp_context=context)
 
 
 def own_run(scenario: dict, source: str, fmu: str, sha: str) -> float:
@@ -156,7 +140,7 @@ def main(argv: list[str] | None = None) -> int:
                 # ~5 % for good (memory layout, hash seed), so one pool and one cluster kept
                 # for all repeats would compare two lottery tickets. One cluster up at a
                 # time: an idle one costs CPU (heartbeats, monitors) that the other would pay.
-                with pinned_pool(workers) as pool, sweep_client(workers=workers) as client:
+                with process_pool(workers) as pool, sweep_client(workers=workers) as client:
                     # warm-up, not timed: imports, numba's cache and the FMU in every process
                     plain_pool(pool, calls[:1] * workers * 2, args.fmu, sha)
                     run_sweep(sweep, scratch / f"warm{workers}r{r}", client=client, fmu_path=args.fmu,
@@ -255,7 +239,7 @@ def gains(repeats: int, fmu: Path | None) -> int:
         for r in range(repeats):
             for workers in (1, 2):
                 command[workers].append(_command(workers, scratch / f"cmd{workers}r{r}", fmu))
-                with pinned_pool(workers) as pool:  # what the machine allows: no Dask, no sweep
+                with process_pool(workers) as pool:  # what the machine allows: no Dask, no sweep
                     plain_pool(pool, calls[:1] * workers * 2, fmu, sha)  # warm-up, not timed
                     pool_s[workers].append(plain_pool(pool, calls, fmu, sha)[0])
                 with sweep_client(workers=workers) as client:

@@ -15,7 +15,6 @@ import dask
 from distributed import Client, LocalCluster, WorkerPlugin
 from distributed.core import Status
 
-from controller.sweep.cores import kept_off_the_workers, usable_cores
 from controller.sweep.executor import LoopWaitsForShortRuns
 from controller.sweep.stopping import STOP_SIGNALS, signalled
 
@@ -63,8 +62,7 @@ def sweep_client(scheduler: str | None = None, workers: int | None = None,
     LocalCluster of ``workers`` (default: one per core) single-threaded worker processes,
     stopped on exit. One thread per process because a run is pure-Python CPU work that the
     GIL would serialise; the worker's event loop waits while a short run goes on
-    (:mod:`controller.sweep.executor`); each worker has a core of its own, and this process
-    keeps to the others while there are any (:mod:`controller.sweep.cores`).
+    (:mod:`controller.sweep.executor`).
     """
     address = scheduler_address(scheduler)
     if address:
@@ -76,7 +74,6 @@ def sweep_client(scheduler: str | None = None, workers: int | None = None,
                 yield client
         return
     n = workers or os.cpu_count() or 1
-    cores = usable_cores()
     # the workers' scratch space (their lock files) goes with the cluster, not into /tmp for good
     with tempfile.TemporaryDirectory(prefix="run-sweep-dask-") as scratch, \
             _QuietAfterAStop() as quiet, \
@@ -85,8 +82,8 @@ def sweep_client(scheduler: str | None = None, workers: int | None = None,
                            dashboard_address=":0", silence_logs=logging.ERROR,
                            plugins=(QuietWhileClosing(),)) as cluster, \
             Client(cluster) as client:
-        client.register_plugin(LoopWaitsForShortRuns(cores=cores))
-        with kept_off_the_workers(cores, n), quiet.stopped_by_errors():
+        client.register_plugin(LoopWaitsForShortRuns())
+        with quiet.stopped_by_errors():
             yield client
 
 

@@ -21,7 +21,6 @@ import threading
 from distributed import WorkerPlugin
 from distributed.threadpoolexecutor import ThreadPoolExecutor
 
-from controller.sweep.cores import CAN_PIN, pin_threads
 
 LOOP_WAIT_BUDGET_S = 2.0  # well inside Dask's timeouts (connect 30 s, worker TTL 5 min)
 
@@ -54,26 +53,16 @@ class LoopWaitsThreadPoolExecutor(ThreadPoolExecutor):
 
 class LoopWaitsForShortRuns(WorkerPlugin):
     """Replace each worker's default executor by a :class:`LoopWaitsThreadPoolExecutor` of as many
-    threads (registered with the scheduler, so a restarted worker gets it too).
-
-    ``cores``: also keep all of the worker's threads on one core, worker ``i`` on ``cores[i]``
-    (Linux; the local cluster only, whose workers are named 0..n-1). The list comes from the
-    client, so that a worker restarted by its nanny in the client's process, whose cores may
-    then be kept apart (:mod:`controller.sweep.cores`), still finds its own.
-    The loop and the run take turns, so they lose nothing by sharing a core, and a hand-over
-    on one core is cheaper than one between two (benchmarks/bench_sweep.py)."""
+    threads (registered with the scheduler, so a restarted worker gets it too)."""
 
     name = "twolink-loop-waits-for-short-runs"
 
-    def __init__(self, budget: float = LOOP_WAIT_BUDGET_S, cores: list[int] | None = None):
+    def __init__(self, budget: float = LOOP_WAIT_BUDGET_S):
         self.budget = budget
-        self.cores = cores
 
     def setup(self, worker) -> None:
         if worker.state.nthreads != 1:  # Dask's pool keeps its threads running side by side
             return
-        if self.cores and isinstance(worker.name, int) and CAN_PIN:
-            pin_threads({self.cores[worker.name % len(self.cores)]})
         old = worker.executors["default"]
         if isinstance(old, LoopWaitsThreadPoolExecutor):  # registered again: a new budget
             old.budget = self.budget

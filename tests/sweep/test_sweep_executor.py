@@ -49,9 +49,7 @@ def test_the_worker_loop_waits_during_a_short_run_and_not_past_the_budget():
     from controller.sweep.cluster import sweep_client
 
     with sweep_client(workers=1) as client:
-        kinds = client.run(lambda dask_worker: type(dask_worker.executors["default"]).__name__)
-        assert list(kinds.values()) == ["LoopWaitsThreadPoolExecutor"]
-
+        # (get_worker() inside the task: Dask gives it the worker's context on this executor too)
         start, end, ran = client.submit(_when_the_loop_ran, 0.5, pure=False).result(timeout=TIMEOUT)
         assert ran >= end  # short run: the loop did nothing until it was over
 
@@ -60,42 +58,14 @@ def test_the_worker_loop_waits_during_a_short_run_and_not_past_the_budget():
         assert ran < end - 1.0  # long run: the loop went on after ~0.3 s, beside it
 
 
-def _cores_of_my_threads() -> dict[int, set[int]]:
-    return {int(tid): os.sched_getaffinity(int(tid)) for tid in os.listdir("/proc/self/task")}
+BARRIER = threading.Barrier(2)  # the worker runs in this process (processes=False)
 
 
-def _cores_of_all_threads(dask_worker) -> tuple[int, list[int]]:
-    return dask_worker.name, sorted(set().union(*_cores_of_my_threads().values()))
-
-
-@pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="thread affinity is Linux-only")
-def test_each_local_worker_keeps_its_threads_on_a_core_of_its_own():
-    from controller.sweep.cluster import sweep_client
-
-    usable = sorted(os.sched_getaffinity(0))
-    with sweep_client(workers=2) as client:
-        by_name = dict(client.run(_cores_of_all_threads).values())
-    assert by_name == {0: [usable[0]], 1: [usable[1 % len(usable)]]}
-
-
-@pytest.mark.skipif(not hasattr(os, "sched_setaffinity") or len(os.sched_getaffinity(0)) < 2,
-                    reason="needs thread affinity and two cores")
-def test_the_sweeps_own_process_keeps_off_the_workers_cores_while_the_cluster_is_up():
-    from controller.sweep.cluster import sweep_client
-
-    usable = sorted(os.sched_getaffinity(0))
-    before = _cores_of_my_threads()
-    with sweep_client(workers=1) as client:
-        by_name = dict(client.run(_cores_of_all_threads).values())
-        during = _cores_of_my_threads()
-    after = _cores_of_my_threads()
-    assert by_name == {0: [usable[0]]}
-    assert set().union(*during.values()) == set(usable[1:])  # client, scheduler, nanny: elsewhere
-    assert {tid: after[tid] for tid in before if tid in after} == {tid: before[tid] for tid in before if tid in after}
-    assert set().union(*after.values()) == set(usable)
-
-    with sweep_client(workers=len(usable)) as client:  # no core to spare: this process floats
-        assert set().union(*_cores_of_my_threads().values()) == set(usable)
+def _meet(_task: int) -> bool:
+    """Both tasks must be running within 1.5 s: a loop that waited for the first (up to its 2 s
+    budget) before starting the second would break the barrier."""
+    BARRIER.wait(timeout=1.5)
+    return True
 
 
 def test_a_worker_of_several_threads_keeps_dasks_pool(tmp_path):
@@ -105,8 +75,8 @@ def test_a_worker_of_several_threads_keeps_dasks_pool(tmp_path):
                       local_directory=str(tmp_path)) as cluster, \
             Client(cluster) as client:
         client.register_plugin(LoopWaitsForShortRuns())
-        kinds = client.run(lambda dask_worker: type(dask_worker.executors["default"]).__name__)
-    assert list(kinds.values()) == ["ThreadPoolExecutor"]
+        both = client.map(_meet, [0, 1], pure=False)  # each waits for the other: at once or never
+        assert client.gather(both) == [True, True]
 
 
 def _sweep_with_a_worker_killed_midway(tmp_path: Path, fmu2_path: Path, config: dict) -> tuple[Path, dict]:

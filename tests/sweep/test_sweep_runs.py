@@ -22,6 +22,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import tomli_w
+from test_sweep_executor import _when_the_loop_ran
 
 REPO = Path(__file__).resolve().parents[2]
 SMOKE = REPO / "scenarios" / "sweeps" / "smoke.toml"
@@ -171,7 +172,7 @@ def test_sweep_runs_on_a_cluster_started_elsewhere_and_its_scheduler_sees_the_ta
 
     with Client(external_cluster, timeout=60) as client:
         workers = list(client.scheduler_info()["workers"])
-        executors = client.run(lambda dask_worker: type(dask_worker.executors["default"]).__name__)
+        start, end, ran = client.submit(_when_the_loop_ran, 0.5, pure=False).result(timeout=TIMEOUT)
         seen = client.run_on_scheduler(
             lambda dask_scheduler: sorted({str(t[0]) for t in dask_scheduler.transition_log}))
         fetched = client.run(lambda dask_worker: dask_worker.transfer_outgoing_count_total)
@@ -180,7 +181,7 @@ def test_sweep_runs_on_a_cluster_started_elsewhere_and_its_scheduler_sees_the_ta
     tasks = [k for k in seen if k.startswith("run_points-")]
     assert 1 <= len(tasks) <= 4 and {_first_hash(k) for k in tasks} <= set(hashes)
     assert set(table["worker"]) == set(workers)  # all ran on the one worker we started
-    assert list(executors.values()) == ["LoopWaitsThreadPoolExecutor"]  # the preload took
+    assert ran >= end  # the preload took: the worker's loop waited for a short run
     # The results came as events through the scheduler, each point once; none was fetched.
     reports = [r for m in events for r in m["reports"]]
     reported = {r["hash"]: r["result"] for r in reports}
