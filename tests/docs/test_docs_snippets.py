@@ -234,6 +234,9 @@ NOT_RUNNABLE = {
     "docs/paper.md: tau = Y(q, q', qr', qr'') (pi0 + u) - K sigma": "equations",
     "docs/paper.md: tau = Y (pi0 + u_p) - f_hat + d_hat + u_d - K sigma                    (eq. 8)": "an equation",
     "docs/paper.md: f_hat_i = beta^2 alpha arctan(z_i) / (z_i^2 + 1)                         (eq. 13)": "equations",
+    "README.md: pip install '.[plots]'      # plot-run, compare-runs (pandas, matplotlib)":
+        "installs packages; tests/console/test_extras.py checks that each command names its extra and "
+        "that all names every one",
     "docs/sweeps-cli.md: results/smoke: 4 points, 4 done before, 0 run now (0 ok, 0 diverged, 0 failed)":
         "example output of reruns with failed points; tests/sweep/test_sweep_runs.py checks these lines",
 }
