@@ -6,8 +6,11 @@ dotted name, vectors element by element from 1 (``controller.Lambda[1]``), plus 
 and ``plant.g``: the union of the keys of every shipped law (controller.laws.registry.SHIPPED)
 and trajectory kind (controller.trajectories.KINDS), read from their JSON schemas with their
 defaults and bounds. The inputs are the measured joint state; the outputs the torque and the
-law's signals of controller.signals, under their CSV names. `parameter_values` binds a scenario
-to these names (export-ssp, the tests' FMU loops).
+law's signals of controller.signals, under their CSV names. The fuzzy law's scheduler is
+parameters too, one per number of a scheduler file (docs/formats.md, "Scheduler files"):
+``controller.scheduler.inputs.e1[1]`` (lo), ``controller.scheduler.centres.alpha[1]`` ...,
+``controller.scheduler.rules.alpha[i,j]`` (the set 1..8 for e1 set i, e2 set j), starting at
+Table 1's. `parameter_values` binds a scenario to these names (export-ssp, the tests' FMU loops).
 """
 
 from __future__ import annotations
@@ -37,8 +40,8 @@ FMU_STARTS = {
     "controller.b1": 120.0,
     "trajectory.end": [-3.0, -3.0], "trajectory.duration": [1.0, 1.0],
 }
-# Keys the FMU has no parameter for. The C law holds Table 1 (arm_controller/variables.h), so a
-# scenario naming another scheduler file cannot be carried (parameter_values refuses it).
+# Keys the FMU has no parameter for: the scheduler file's name; its numbers are the parameters
+# controller.scheduler.* (scheduler_variables).
 NOT_IN_FMU = {"controller.scheduler"}
 # 0 is the FMU's "every control step" (None in a scenario).
 FMU_RULES = {"controller.schedule_period": "non_negative"}
@@ -60,6 +63,9 @@ FMU_BOUNDS = {
     "trajectory.amplitude": (-1e3, 1e3), "trajectory.frequency": (-1e3, 1e3), "trajectory.offset": (-1e3, 1e3),
     "trajectory.start": (-1e3, 1e3), "trajectory.end": (-1e3, 1e3), "trajectory.duration": (1e-9, 1e6),
 }
+# The scheduler's numbers: input universes (rad) and output centres within the ranges of the
+# inputs' angles and the gains above; rule consequents are set numbers.
+SCHEDULER_BOUNDS = {"inputs": (-1e3, 1e3), "centres": (-1e6, 1e6), "rules": (1.0, 8.0)}
 UNITS = {"Lambda": "1/s", "K": "N.m.s/rad", "eps_d": "rad/s", "schedule_period": "s",
          "amplitude": "rad", "frequency": "rad/s", "offset": "rad", "start": "rad", "end": "rad",
          "duration": "s"}
@@ -73,7 +79,7 @@ class FmuVariable:
     description: str
     unit: str | None = None
     start: float | str | None = None
-    rule: str | None = None         # finite, positive, non_negative (real parameters)
+    rule: str | None = None         # finite, positive, non_negative, set (real parameters)
     choices: tuple[str, ...] = ()   # string parameters
     depends_on: tuple[str, ...] = ()  # outputs
     bounds: tuple[float, float] | None = None  # real parameters: FMU_BOUNDS
@@ -169,6 +175,45 @@ def _parameters() -> list[FmuVariable]:
     return rows
 
 
+def scheduler_variables() -> list[FmuVariable]:
+    """One parameter per number of a scheduler file, Table 1's as start values: per input its
+    universe [lo, hi], per output its 8 centres, per output the 8 x 8 rule consequents (sets
+    1..8, as the file numbers them), in the order of controller.fuzzy.rules."""
+    from controller.fuzzy.rules import INPUTS, N_SETS, OUTPUTS
+    from controller.fuzzy.scheduler_file import SchedulerSpec
+
+    spec = SchedulerSpec.table1()
+    base, bounds = "controller.scheduler", SCHEDULER_BOUNDS
+    rows = [FmuVariable(f"{base}.inputs.{n}[{k + 1}]", "parameter",
+                        f"parameters.controller_scheduler_inputs[{i}][{k}]",
+                        f"fuzzy scheduler: universe of input {n}, {('lo', 'hi')[k]}", "rad",
+                        spec.inputs[n][k], "finite", bounds=bounds["inputs"])
+            for i, n in enumerate(INPUTS) for k in range(2)]
+    rows += [FmuVariable(f"{base}.centres.{n}[{k + 1}]", "parameter",
+                         f"parameters.controller_scheduler_centres[{o}][{k}]",
+                         f"fuzzy scheduler: centre of set {k + 1} of output {n}", None,
+                         spec.centres[n][k], "finite", bounds=bounds["centres"])
+             for o, n in enumerate(OUTPUTS) for k in range(N_SETS)]
+    rows += [FmuVariable(f"{base}.rules.{n}[{i + 1},{j + 1}]", "parameter",
+                         f"parameters.controller_scheduler_rules[{o}][{i}][{j}]",
+                         f"fuzzy scheduler: set of {n} for e1 set {i + 1}, e2 set {j + 1}", None,
+                         float(spec.rules[i, j, o] + 1), "set", bounds=bounds["rules"])
+             for o, n in enumerate(OUTPUTS) for i in range(N_SETS) for j in range(N_SETS)]
+    return rows
+
+
+def scheduler_values(spec) -> dict[str, float]:
+    """The scheduler parameters of a SchedulerSpec, by name (scheduler_variables' order)."""
+    from controller.fuzzy.rules import INPUTS, N_SETS, OUTPUTS
+
+    values = {f"controller.scheduler.inputs.{n}[{k + 1}]": spec.inputs[n][k] for n in INPUTS for k in range(2)}
+    values.update({f"controller.scheduler.centres.{n}[{k + 1}]": spec.centres[n][k]
+                   for n in OUTPUTS for k in range(N_SETS)})
+    values.update({f"controller.scheduler.rules.{n}[{i + 1},{j + 1}]": float(spec.rules[i, j, o] + 1)
+                   for o, n in enumerate(OUTPUTS) for i in range(N_SETS) for j in range(N_SETS)})
+    return values
+
+
 def variables() -> tuple[FmuVariable, ...]:
     """Every variable in value-reference order: time, inputs, outputs, parameters."""
     inputs = [FmuVariable(n, "input", f"{n[:-1]}[{int(n[-1]) - 1}]", d, u, 0.0, "finite") for n, u, d in INPUTS]
@@ -178,19 +223,13 @@ def variables() -> tuple[FmuVariable, ...]:
                             None if TABLE.by_name[n].unit == "-" else TABLE.by_name[n].unit,
                             depends_on=FEEDTHROUGH.get(n, ())) for n in TABLE.law]
     return tuple([FmuVariable("time", "independent", "time", "simulation time", "s")]
-                 + inputs + outputs + _parameters())
+                 + inputs + outputs + _parameters() + scheduler_variables())
 
 
 def parameter_values(scenario) -> dict[str, float | str]:
     """The FMU parameters that carry a scenario: its [controller] and [trajectory] keys (with
-    the FMU's start where the scenario leaves one at None), run.period and the plant's g."""
-    from controller.errors import InputError
-    from controller.fuzzy.scheduler_file import SchedulerSpec
-
-    spec = getattr(scenario.controller, "_spec", None)
-    if spec is not None and spec != SchedulerSpec.table1():
-        raise InputError(scenario.source, "controller.scheduler",
-                         "the controller FMU holds Table 1 only; this scheduler file cannot be exported")
+    the FMU's start where the scenario leaves one at None), run.period, the plant's g and, for a
+    law with a scheduler (the fuzzy law), every number of its scheduler file or Table 1."""
     values: dict[str, float | str] = {"run.period": scenario.run.period,
                                       "plant.g": scenario.plant.resolved()["g"]}
     tables = {"controller": scenario.controller.model_dump(by_alias=True),
@@ -209,4 +248,6 @@ def parameter_values(scenario) -> dict[str, float | str]:
             values.update({f"{key.name}[{i + 1}]": float(v) for i, v in enumerate(items)})
         else:
             values[key.name] = float(value)
+    if hasattr(scenario.controller, "scheduler_spec"):
+        values.update(scheduler_values(scenario.controller.scheduler_spec))
     return values

@@ -77,7 +77,7 @@ static int robust_part(const LawParameters *p, const double q[2], const double d
     return 0;
 }
 
-/* --- the fuzzy scheduler (Table 1; Mamdani min/max, centroid; docs/paper.md §7) --------- */
+/* --- the fuzzy scheduler (Table 1 or a file's; Mamdani min/max, centroid; docs/paper.md §7) */
 
 static void trapezoid(double t1, double f1, double t2, double f2, double *i0, double *i1)
 {
@@ -167,8 +167,8 @@ void fuzzy_gains(const LawParameters *p, double e1, double e2, double out[4])
         for (o = 0; o < FUZZY_OUTPUTS; o++) out[o] = NAN;
         return;
     }
-    memberships(e1, p->in_lo, p->in_width, &s1, &mu1[0], &mu1[1]);
-    memberships(e2, p->in_lo, p->in_width, &s2, &mu2[0], &mu2[1]);
+    memberships(e1, p->in_lo[0], p->in_width[0], &s1, &mu1[0], &mu1[1]);
+    memberships(e2, p->in_lo[1], p->in_width[1], &s2, &mu2[0], &mu2[1]);
     for (di = 0; di < 2; di++) {
         for (dj = 0; dj < 2; dj++) {
             const double w = py_min(mu1[di], mu2[dj]);
@@ -187,11 +187,29 @@ void fuzzy_gains(const LawParameters *p, double e1, double e2, double out[4])
             double i0, i1;
             if (a == 0.0 && b == 0.0) continue;
             segment_integrals(a, b, p->out_cells[o], &i0, &i1);
-            area += i0;
-            moment += s * i0 + i1;
+            if (p->out_even[o]) {  /* in units of the common width, as the expression below expects */
+                area += i0;
+                moment += s * i0 + i1;
+            } else {               /* x = c_s + w t on segment s of width w: dx = w dt */
+                const double c = p->out_centres[o][s], w = p->out_centres[o][s + 1] - c;
+                area += w * i0;
+                moment += w * (c * i0 + w * i1);
+            }
         }
-        out[o] = p->out_lo[o] + p->out_width[o] * moment / area;
+        out[o] = p->out_even[o] ? p->out_lo[o] + p->out_width[o] * moment / area : moment / area;
     }
+}
+
+int fuzzy_evenly_spaced(const double c[FUZZY_SETS])
+{
+    const double w = (c[N_SEG] - c[0]) / N_SEG;
+    double worst = 0.0;
+    int k;
+    for (k = 0; k < FUZZY_SETS; k++) {
+        const double d = fabs(c[k] - (c[0] + (double)k * w));
+        if (d > worst || isnan(d)) worst = d;  /* numpy's max: a NaN wins */
+    }
+    return worst <= 1e-12 * (c[N_SEG] - c[0]);
 }
 
 /* --- the laws ---------------------------------------------------------------------------- */

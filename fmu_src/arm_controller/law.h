@@ -3,7 +3,7 @@
  * The same arithmetic, in the same order, as the Numba kernels of controller/laws/_kernels.py
  * and the fuzzy evaluator of controller/fuzzy/fast.py, so that a step gives the same doubles:
  * Spong's robust law (eq. 36, 37), the proposed adaptive law (eq. 8, 13, 14) and its gains
- * from the Table 1 scheduler (docs/paper.md §4, §5, §7). */
+ * from a fuzzy scheduler given as data, Table 1 by default (docs/paper.md §4, §5, §7). */
 #ifndef ARM_CONTROLLER_LAW_H
 #define ARM_CONTROLLER_LAW_H
 
@@ -16,10 +16,7 @@
 #define FRICTION_EQ13 0
 #define FRICTION_EQ21 1
 
-#include "variables.h"  /* SIG_*: the logged signals */
-
-#define FUZZY_SETS 8
-#define FUZZY_OUTPUTS 4
+#include "variables.h"  /* SIG_*: the logged signals; FUZZY_SETS, FUZZY_INPUTS, FUZZY_OUTPUTS */
 
 typedef struct {
     int law;               /* LAW_ROBUST, LAW_ADAPTIVE or LAW_FUZZY */
@@ -34,12 +31,16 @@ typedef struct {
     int friction_gain;     /* FRICTION_EQ13: beta^2 alpha (eq. 13), FRICTION_EQ21: beta^2 alpha^2 (eq. 21) */
     /* fixed gains of the adaptive law */
     double alpha, beta, lambda, b1;
-    /* the fuzzy scheduler: output set per (e1 set, e2 set, output), 0-based; input lo and
-     * segment width, each output's lo and segment width; grid cells per output segment
-     * (0: the exact centroid) */
+    /* the fuzzy scheduler, in the layout of controller/fuzzy/fast.py's pack_scale: output set
+     * per (e1 set, e2 set, output), 0-based; per input its lo and segment width; per output its
+     * lo, segment width, whether its centres are evenly spaced (then the centroid is taken in
+     * units of the common width, else over each segment's own) and its centres; grid cells per
+     * output segment (0: the exact centroid) */
     int rules[FUZZY_SETS][FUZZY_SETS][FUZZY_OUTPUTS];
-    double in_lo, in_width;
+    double in_lo[FUZZY_INPUTS], in_width[FUZZY_INPUTS];
     double out_lo[FUZZY_OUTPUTS], out_width[FUZZY_OUTPUTS];
+    int out_even[FUZZY_OUTPUTS];
+    double out_centres[FUZZY_OUTPUTS][FUZZY_SETS];
     int out_cells[FUZZY_OUTPUTS];
     int steps_per_schedule; /* re-evaluate the fuzzy gains every N control steps (N >= 1) */
 } LawParameters;
@@ -79,5 +80,9 @@ int law_commit(const LawParameters *p, LawState *s, const LawOutputs *out);
 
 /* (alpha, beta, lambda, b1) of the fuzzy scheduler for errors (e1, e2). */
 void fuzzy_gains(const LawParameters *p, double e1, double e2, double out[4]);
+
+/* Whether 8 centres are c0 + k (c7 - c0) / 7 to 1e-12 of c7 - c0: controller/fuzzy/scheduler_file.py's
+ * evenly_spaced, the same operations. */
+int fuzzy_evenly_spaced(const double c[FUZZY_SETS]);
 
 #endif

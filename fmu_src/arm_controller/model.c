@@ -4,7 +4,8 @@
 #include <string.h>
 #include "model.h"
 
-typedef enum { RULE_NONE, RULE_FINITE, RULE_POSITIVE, RULE_NON_NEGATIVE } Rule;
+/* RULE_SET: a whole number, a fuzzy set 1..FUZZY_SETS (its range is the variable's min, max) */
+typedef enum { RULE_NONE, RULE_FINITE, RULE_POSITIVE, RULE_NON_NEGATIVE, RULE_SET } Rule;
 
 typedef struct {
     const char *name;
@@ -267,6 +268,32 @@ static int whole_steps(double span, double period) {
     return (n >= 1 && n <= INT_MAX && fabs(n - ratio) <= 1e-9 * ratio) ? (int)n : 0;
 }
 
+/* What a scheduler file must be beyond each number's own rule (controller/fuzzy/scheduler_file.py):
+ * each input's universe lo < hi, with segments of positive width, each output's centres strictly
+ * increasing. 0, or -1 with the first problem in msg. */
+static int scheduler_problem(const Parameters *q, char *msg, size_t msg_size) {
+    static const char *const inputs[FUZZY_INPUTS] = { "e1", "e2" };
+    static const char *const outputs[FUZZY_OUTPUTS] = { "alpha", "beta", "lambda", "b1" };
+    int i, o, k;
+    for (i = 0; i < FUZZY_INPUTS; i++) {
+        const double lo = q->controller_scheduler_inputs[i][0], hi = q->controller_scheduler_inputs[i][1];
+        if (!(lo < hi && (hi - lo) / (FUZZY_SETS - 1) > 0)) {
+            snprintf(msg, msg_size, "parameter controller.scheduler.inputs.%s = [%.17g, %.17g]: must be [lo, hi] "
+                     "with lo < hi", inputs[i], lo, hi);
+            return -1;
+        }
+    }
+    for (o = 0; o < FUZZY_OUTPUTS; o++)
+        for (k = 1; k < FUZZY_SETS; k++)
+            if (!(q->controller_scheduler_centres[o][k] > q->controller_scheduler_centres[o][k - 1])) {
+                snprintf(msg, msg_size, "parameter controller.scheduler.centres.%s[%d] = %.17g: must be greater than "
+                         "centres.%s[%d] = %.17g (the centres are strictly increasing)", outputs[o], k + 1,
+                         q->controller_scheduler_centres[o][k], outputs[o], k, q->controller_scheduler_centres[o][k - 1]);
+                return -1;
+            }
+    return 0;
+}
+
 int model_check_parameters(const Model *m, char *msg, size_t msg_size) {
     unsigned int vr;
     for (vr = 0; vr < VR_COUNT; vr++) {
@@ -288,6 +315,8 @@ int model_check_parameters(const Model *m, char *msg, size_t msg_size) {
             if (!isfinite(value)) problem = "must be a finite number";
             else if (v->rule == RULE_POSITIVE && !(value > 0)) problem = "must be > 0";
             else if (v->rule == RULE_NON_NEGATIVE && !(value >= 0)) problem = "must be >= 0";
+            else if (v->rule == RULE_SET && !(value == floor(value) && v->min <= value && value <= v->max))
+                problem = "must be a set number, a whole number in 1..8";
             else if (!(v->min <= value && value <= v->max)) {
                 snprintf(msg, msg_size, "parameter %s = %g: must be in [%g, %g], the range that keeps the law finite",
                          v->name, value, v->min, v->max);
@@ -306,7 +335,7 @@ int model_check_parameters(const Model *m, char *msg, size_t msg_size) {
                  m->parameters.run_period, INT_MAX);
         return -1;
     }
-    return 0;
+    return scheduler_problem(&m->parameters, msg, msg_size);
 }
 
 void model_initialize(Model *m, double t0) {
@@ -338,14 +367,22 @@ void model_initialize(Model *m, double t0) {
     p->beta = q->controller_beta;
     p->lambda = q->controller_lambda;
     p->b1 = q->controller_b1;
+    /* the scheduler in fast.py's layout (pack_scale): sets 0-based, lo and width (hi - lo) / 7 */
     for (i = 0; i < FUZZY_SETS; i++)
         for (j = 0; j < FUZZY_SETS; j++)
-            for (o = 0; o < FUZZY_OUTPUTS; o++) p->rules[i][j][o] = FUZZY_RULES[i][j][o];
-    p->in_lo = FUZZY_INPUT_LO;
-    p->in_width = FUZZY_INPUT_WIDTH;
+            for (o = 0; o < FUZZY_OUTPUTS; o++)
+                p->rules[i][j][o] = (int)q->controller_scheduler_rules[o][i][j] - 1;
+    for (i = 0; i < FUZZY_INPUTS; i++) {
+        const double lo = q->controller_scheduler_inputs[i][0], hi = q->controller_scheduler_inputs[i][1];
+        p->in_lo[i] = lo;
+        p->in_width[i] = (hi - lo) / (FUZZY_SETS - 1);
+    }
     for (o = 0; o < FUZZY_OUTPUTS; o++) {
-        p->out_lo[o] = FUZZY_OUTPUT_LO[o];
-        p->out_width[o] = FUZZY_OUTPUT_WIDTH[o];
+        const double *c = q->controller_scheduler_centres[o];
+        p->out_lo[o] = c[0];
+        p->out_width[o] = (c[FUZZY_SETS - 1] - c[0]) / (FUZZY_SETS - 1);
+        p->out_even[o] = fuzzy_evenly_spaced(c);
+        for (j = 0; j < FUZZY_SETS; j++) p->out_centres[o][j] = c[j];
         p->out_cells[o] = FUZZY_OUTPUT_CELLS;
     }
     p->steps_per_schedule = q->controller_schedule_period == 0

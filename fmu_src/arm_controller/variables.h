@@ -4,6 +4,13 @@
 
 #define STRING_VALUE_SIZE 16 /* room for a string parameter's value and its NUL */
 
+/* The fuzzy scheduler's layout (controller/fuzzy/rules.py) */
+#define FUZZY_SETS 8
+#define FUZZY_INPUTS 2
+#define FUZZY_OUTPUTS 4
+/* grid cells per output segment of the sampled centroid (controller/fuzzy/fast.py) */
+#define FUZZY_OUTPUT_CELLS 1000
+
 /* The law's logged signals (controller/signals.py), as indices of LawOutputs.signals */
 typedef enum {
     SIG_qd1,
@@ -46,6 +53,10 @@ typedef struct {
     double trajectory_start[2];
     double trajectory_end[2];
     double trajectory_duration[2];
+    /* the fuzzy scheduler, as a scheduler file holds it (docs/formats.md) */
+    double controller_scheduler_inputs[FUZZY_INPUTS][2];      /* [lo, hi] of e1, e2 */
+    double controller_scheduler_centres[FUZZY_OUTPUTS][FUZZY_SETS];  /* of alpha, beta, lambda, b1 */
+    double controller_scheduler_rules[FUZZY_OUTPUTS][FUZZY_SETS][FUZZY_SETS]; /* set 1..8 per e1 set, e2 set */
 } Parameters;
 
 typedef enum {
@@ -115,6 +126,298 @@ typedef enum {
     VR_trajectory_end_2 = 63,
     VR_trajectory_duration_1 = 64,
     VR_trajectory_duration_2 = 65,
+    VR_controller_scheduler_inputs_e1_1 = 66,
+    VR_controller_scheduler_inputs_e1_2 = 67,
+    VR_controller_scheduler_inputs_e2_1 = 68,
+    VR_controller_scheduler_inputs_e2_2 = 69,
+    VR_controller_scheduler_centres_alpha_1 = 70,
+    VR_controller_scheduler_centres_alpha_2 = 71,
+    VR_controller_scheduler_centres_alpha_3 = 72,
+    VR_controller_scheduler_centres_alpha_4 = 73,
+    VR_controller_scheduler_centres_alpha_5 = 74,
+    VR_controller_scheduler_centres_alpha_6 = 75,
+    VR_controller_scheduler_centres_alpha_7 = 76,
+    VR_controller_scheduler_centres_alpha_8 = 77,
+    VR_controller_scheduler_centres_beta_1 = 78,
+    VR_controller_scheduler_centres_beta_2 = 79,
+    VR_controller_scheduler_centres_beta_3 = 80,
+    VR_controller_scheduler_centres_beta_4 = 81,
+    VR_controller_scheduler_centres_beta_5 = 82,
+    VR_controller_scheduler_centres_beta_6 = 83,
+    VR_controller_scheduler_centres_beta_7 = 84,
+    VR_controller_scheduler_centres_beta_8 = 85,
+    VR_controller_scheduler_centres_lambda_1 = 86,
+    VR_controller_scheduler_centres_lambda_2 = 87,
+    VR_controller_scheduler_centres_lambda_3 = 88,
+    VR_controller_scheduler_centres_lambda_4 = 89,
+    VR_controller_scheduler_centres_lambda_5 = 90,
+    VR_controller_scheduler_centres_lambda_6 = 91,
+    VR_controller_scheduler_centres_lambda_7 = 92,
+    VR_controller_scheduler_centres_lambda_8 = 93,
+    VR_controller_scheduler_centres_b1_1 = 94,
+    VR_controller_scheduler_centres_b1_2 = 95,
+    VR_controller_scheduler_centres_b1_3 = 96,
+    VR_controller_scheduler_centres_b1_4 = 97,
+    VR_controller_scheduler_centres_b1_5 = 98,
+    VR_controller_scheduler_centres_b1_6 = 99,
+    VR_controller_scheduler_centres_b1_7 = 100,
+    VR_controller_scheduler_centres_b1_8 = 101,
+    VR_controller_scheduler_rules_alpha_1_1 = 102,
+    VR_controller_scheduler_rules_alpha_1_2 = 103,
+    VR_controller_scheduler_rules_alpha_1_3 = 104,
+    VR_controller_scheduler_rules_alpha_1_4 = 105,
+    VR_controller_scheduler_rules_alpha_1_5 = 106,
+    VR_controller_scheduler_rules_alpha_1_6 = 107,
+    VR_controller_scheduler_rules_alpha_1_7 = 108,
+    VR_controller_scheduler_rules_alpha_1_8 = 109,
+    VR_controller_scheduler_rules_alpha_2_1 = 110,
+    VR_controller_scheduler_rules_alpha_2_2 = 111,
+    VR_controller_scheduler_rules_alpha_2_3 = 112,
+    VR_controller_scheduler_rules_alpha_2_4 = 113,
+    VR_controller_scheduler_rules_alpha_2_5 = 114,
+    VR_controller_scheduler_rules_alpha_2_6 = 115,
+    VR_controller_scheduler_rules_alpha_2_7 = 116,
+    VR_controller_scheduler_rules_alpha_2_8 = 117,
+    VR_controller_scheduler_rules_alpha_3_1 = 118,
+    VR_controller_scheduler_rules_alpha_3_2 = 119,
+    VR_controller_scheduler_rules_alpha_3_3 = 120,
+    VR_controller_scheduler_rules_alpha_3_4 = 121,
+    VR_controller_scheduler_rules_alpha_3_5 = 122,
+    VR_controller_scheduler_rules_alpha_3_6 = 123,
+    VR_controller_scheduler_rules_alpha_3_7 = 124,
+    VR_controller_scheduler_rules_alpha_3_8 = 125,
+    VR_controller_scheduler_rules_alpha_4_1 = 126,
+    VR_controller_scheduler_rules_alpha_4_2 = 127,
+    VR_controller_scheduler_rules_alpha_4_3 = 128,
+    VR_controller_scheduler_rules_alpha_4_4 = 129,
+    VR_controller_scheduler_rules_alpha_4_5 = 130,
+    VR_controller_scheduler_rules_alpha_4_6 = 131,
+    VR_controller_scheduler_rules_alpha_4_7 = 132,
+    VR_controller_scheduler_rules_alpha_4_8 = 133,
+    VR_controller_scheduler_rules_alpha_5_1 = 134,
+    VR_controller_scheduler_rules_alpha_5_2 = 135,
+    VR_controller_scheduler_rules_alpha_5_3 = 136,
+    VR_controller_scheduler_rules_alpha_5_4 = 137,
+    VR_controller_scheduler_rules_alpha_5_5 = 138,
+    VR_controller_scheduler_rules_alpha_5_6 = 139,
+    VR_controller_scheduler_rules_alpha_5_7 = 140,
+    VR_controller_scheduler_rules_alpha_5_8 = 141,
+    VR_controller_scheduler_rules_alpha_6_1 = 142,
+    VR_controller_scheduler_rules_alpha_6_2 = 143,
+    VR_controller_scheduler_rules_alpha_6_3 = 144,
+    VR_controller_scheduler_rules_alpha_6_4 = 145,
+    VR_controller_scheduler_rules_alpha_6_5 = 146,
+    VR_controller_scheduler_rules_alpha_6_6 = 147,
+    VR_controller_scheduler_rules_alpha_6_7 = 148,
+    VR_controller_scheduler_rules_alpha_6_8 = 149,
+    VR_controller_scheduler_rules_alpha_7_1 = 150,
+    VR_controller_scheduler_rules_alpha_7_2 = 151,
+    VR_controller_scheduler_rules_alpha_7_3 = 152,
+    VR_controller_scheduler_rules_alpha_7_4 = 153,
+    VR_controller_scheduler_rules_alpha_7_5 = 154,
+    VR_controller_scheduler_rules_alpha_7_6 = 155,
+    VR_controller_scheduler_rules_alpha_7_7 = 156,
+    VR_controller_scheduler_rules_alpha_7_8 = 157,
+    VR_controller_scheduler_rules_alpha_8_1 = 158,
+    VR_controller_scheduler_rules_alpha_8_2 = 159,
+    VR_controller_scheduler_rules_alpha_8_3 = 160,
+    VR_controller_scheduler_rules_alpha_8_4 = 161,
+    VR_controller_scheduler_rules_alpha_8_5 = 162,
+    VR_controller_scheduler_rules_alpha_8_6 = 163,
+    VR_controller_scheduler_rules_alpha_8_7 = 164,
+    VR_controller_scheduler_rules_alpha_8_8 = 165,
+    VR_controller_scheduler_rules_beta_1_1 = 166,
+    VR_controller_scheduler_rules_beta_1_2 = 167,
+    VR_controller_scheduler_rules_beta_1_3 = 168,
+    VR_controller_scheduler_rules_beta_1_4 = 169,
+    VR_controller_scheduler_rules_beta_1_5 = 170,
+    VR_controller_scheduler_rules_beta_1_6 = 171,
+    VR_controller_scheduler_rules_beta_1_7 = 172,
+    VR_controller_scheduler_rules_beta_1_8 = 173,
+    VR_controller_scheduler_rules_beta_2_1 = 174,
+    VR_controller_scheduler_rules_beta_2_2 = 175,
+    VR_controller_scheduler_rules_beta_2_3 = 176,
+    VR_controller_scheduler_rules_beta_2_4 = 177,
+    VR_controller_scheduler_rules_beta_2_5 = 178,
+    VR_controller_scheduler_rules_beta_2_6 = 179,
+    VR_controller_scheduler_rules_beta_2_7 = 180,
+    VR_controller_scheduler_rules_beta_2_8 = 181,
+    VR_controller_scheduler_rules_beta_3_1 = 182,
+    VR_controller_scheduler_rules_beta_3_2 = 183,
+    VR_controller_scheduler_rules_beta_3_3 = 184,
+    VR_controller_scheduler_rules_beta_3_4 = 185,
+    VR_controller_scheduler_rules_beta_3_5 = 186,
+    VR_controller_scheduler_rules_beta_3_6 = 187,
+    VR_controller_scheduler_rules_beta_3_7 = 188,
+    VR_controller_scheduler_rules_beta_3_8 = 189,
+    VR_controller_scheduler_rules_beta_4_1 = 190,
+    VR_controller_scheduler_rules_beta_4_2 = 191,
+    VR_controller_scheduler_rules_beta_4_3 = 192,
+    VR_controller_scheduler_rules_beta_4_4 = 193,
+    VR_controller_scheduler_rules_beta_4_5 = 194,
+    VR_controller_scheduler_rules_beta_4_6 = 195,
+    VR_controller_scheduler_rules_beta_4_7 = 196,
+    VR_controller_scheduler_rules_beta_4_8 = 197,
+    VR_controller_scheduler_rules_beta_5_1 = 198,
+    VR_controller_scheduler_rules_beta_5_2 = 199,
+    VR_controller_scheduler_rules_beta_5_3 = 200,
+    VR_controller_scheduler_rules_beta_5_4 = 201,
+    VR_controller_scheduler_rules_beta_5_5 = 202,
+    VR_controller_scheduler_rules_beta_5_6 = 203,
+    VR_controller_scheduler_rules_beta_5_7 = 204,
+    VR_controller_scheduler_rules_beta_5_8 = 205,
+    VR_controller_scheduler_rules_beta_6_1 = 206,
+    VR_controller_scheduler_rules_beta_6_2 = 207,
+    VR_controller_scheduler_rules_beta_6_3 = 208,
+    VR_controller_scheduler_rules_beta_6_4 = 209,
+    VR_controller_scheduler_rules_beta_6_5 = 210,
+    VR_controller_scheduler_rules_beta_6_6 = 211,
+    VR_controller_scheduler_rules_beta_6_7 = 212,
+    VR_controller_scheduler_rules_beta_6_8 = 213,
+    VR_controller_scheduler_rules_beta_7_1 = 214,
+    VR_controller_scheduler_rules_beta_7_2 = 215,
+    VR_controller_scheduler_rules_beta_7_3 = 216,
+    VR_controller_scheduler_rules_beta_7_4 = 217,
+    VR_controller_scheduler_rules_beta_7_5 = 218,
+    VR_controller_scheduler_rules_beta_7_6 = 219,
+    VR_controller_scheduler_rules_beta_7_7 = 220,
+    VR_controller_scheduler_rules_beta_7_8 = 221,
+    VR_controller_scheduler_rules_beta_8_1 = 222,
+    VR_controller_scheduler_rules_beta_8_2 = 223,
+    VR_controller_scheduler_rules_beta_8_3 = 224,
+    VR_controller_scheduler_rules_beta_8_4 = 225,
+    VR_controller_scheduler_rules_beta_8_5 = 226,
+    VR_controller_scheduler_rules_beta_8_6 = 227,
+    VR_controller_scheduler_rules_beta_8_7 = 228,
+    VR_controller_scheduler_rules_beta_8_8 = 229,
+    VR_controller_scheduler_rules_lambda_1_1 = 230,
+    VR_controller_scheduler_rules_lambda_1_2 = 231,
+    VR_controller_scheduler_rules_lambda_1_3 = 232,
+    VR_controller_scheduler_rules_lambda_1_4 = 233,
+    VR_controller_scheduler_rules_lambda_1_5 = 234,
+    VR_controller_scheduler_rules_lambda_1_6 = 235,
+    VR_controller_scheduler_rules_lambda_1_7 = 236,
+    VR_controller_scheduler_rules_lambda_1_8 = 237,
+    VR_controller_scheduler_rules_lambda_2_1 = 238,
+    VR_controller_scheduler_rules_lambda_2_2 = 239,
+    VR_controller_scheduler_rules_lambda_2_3 = 240,
+    VR_controller_scheduler_rules_lambda_2_4 = 241,
+    VR_controller_scheduler_rules_lambda_2_5 = 242,
+    VR_controller_scheduler_rules_lambda_2_6 = 243,
+    VR_controller_scheduler_rules_lambda_2_7 = 244,
+    VR_controller_scheduler_rules_lambda_2_8 = 245,
+    VR_controller_scheduler_rules_lambda_3_1 = 246,
+    VR_controller_scheduler_rules_lambda_3_2 = 247,
+    VR_controller_scheduler_rules_lambda_3_3 = 248,
+    VR_controller_scheduler_rules_lambda_3_4 = 249,
+    VR_controller_scheduler_rules_lambda_3_5 = 250,
+    VR_controller_scheduler_rules_lambda_3_6 = 251,
+    VR_controller_scheduler_rules_lambda_3_7 = 252,
+    VR_controller_scheduler_rules_lambda_3_8 = 253,
+    VR_controller_scheduler_rules_lambda_4_1 = 254,
+    VR_controller_scheduler_rules_lambda_4_2 = 255,
+    VR_controller_scheduler_rules_lambda_4_3 = 256,
+    VR_controller_scheduler_rules_lambda_4_4 = 257,
+    VR_controller_scheduler_rules_lambda_4_5 = 258,
+    VR_controller_scheduler_rules_lambda_4_6 = 259,
+    VR_controller_scheduler_rules_lambda_4_7 = 260,
+    VR_controller_scheduler_rules_lambda_4_8 = 261,
+    VR_controller_scheduler_rules_lambda_5_1 = 262,
+    VR_controller_scheduler_rules_lambda_5_2 = 263,
+    VR_controller_scheduler_rules_lambda_5_3 = 264,
+    VR_controller_scheduler_rules_lambda_5_4 = 265,
+    VR_controller_scheduler_rules_lambda_5_5 = 266,
+    VR_controller_scheduler_rules_lambda_5_6 = 267,
+    VR_controller_scheduler_rules_lambda_5_7 = 268,
+    VR_controller_scheduler_rules_lambda_5_8 = 269,
+    VR_controller_scheduler_rules_lambda_6_1 = 270,
+    VR_controller_scheduler_rules_lambda_6_2 = 271,
+    VR_controller_scheduler_rules_lambda_6_3 = 272,
+    VR_controller_scheduler_rules_lambda_6_4 = 273,
+    VR_controller_scheduler_rules_lambda_6_5 = 274,
+    VR_controller_scheduler_rules_lambda_6_6 = 275,
+    VR_controller_scheduler_rules_lambda_6_7 = 276,
+    VR_controller_scheduler_rules_lambda_6_8 = 277,
+    VR_controller_scheduler_rules_lambda_7_1 = 278,
+    VR_controller_scheduler_rules_lambda_7_2 = 279,
+    VR_controller_scheduler_rules_lambda_7_3 = 280,
+    VR_controller_scheduler_rules_lambda_7_4 = 281,
+    VR_controller_scheduler_rules_lambda_7_5 = 282,
+    VR_controller_scheduler_rules_lambda_7_6 = 283,
+    VR_controller_scheduler_rules_lambda_7_7 = 284,
+    VR_controller_scheduler_rules_lambda_7_8 = 285,
+    VR_controller_scheduler_rules_lambda_8_1 = 286,
+    VR_controller_scheduler_rules_lambda_8_2 = 287,
+    VR_controller_scheduler_rules_lambda_8_3 = 288,
+    VR_controller_scheduler_rules_lambda_8_4 = 289,
+    VR_controller_scheduler_rules_lambda_8_5 = 290,
+    VR_controller_scheduler_rules_lambda_8_6 = 291,
+    VR_controller_scheduler_rules_lambda_8_7 = 292,
+    VR_controller_scheduler_rules_lambda_8_8 = 293,
+    VR_controller_scheduler_rules_b1_1_1 = 294,
+    VR_controller_scheduler_rules_b1_1_2 = 295,
+    VR_controller_scheduler_rules_b1_1_3 = 296,
+    VR_controller_scheduler_rules_b1_1_4 = 297,
+    VR_controller_scheduler_rules_b1_1_5 = 298,
+    VR_controller_scheduler_rules_b1_1_6 = 299,
+    VR_controller_scheduler_rules_b1_1_7 = 300,
+    VR_controller_scheduler_rules_b1_1_8 = 301,
+    VR_controller_scheduler_rules_b1_2_1 = 302,
+    VR_controller_scheduler_rules_b1_2_2 = 303,
+    VR_controller_scheduler_rules_b1_2_3 = 304,
+    VR_controller_scheduler_rules_b1_2_4 = 305,
+    VR_controller_scheduler_rules_b1_2_5 = 306,
+    VR_controller_scheduler_rules_b1_2_6 = 307,
+    VR_controller_scheduler_rules_b1_2_7 = 308,
+    VR_controller_scheduler_rules_b1_2_8 = 309,
+    VR_controller_scheduler_rules_b1_3_1 = 310,
+    VR_controller_scheduler_rules_b1_3_2 = 311,
+    VR_controller_scheduler_rules_b1_3_3 = 312,
+    VR_controller_scheduler_rules_b1_3_4 = 313,
+    VR_controller_scheduler_rules_b1_3_5 = 314,
+    VR_controller_scheduler_rules_b1_3_6 = 315,
+    VR_controller_scheduler_rules_b1_3_7 = 316,
+    VR_controller_scheduler_rules_b1_3_8 = 317,
+    VR_controller_scheduler_rules_b1_4_1 = 318,
+    VR_controller_scheduler_rules_b1_4_2 = 319,
+    VR_controller_scheduler_rules_b1_4_3 = 320,
+    VR_controller_scheduler_rules_b1_4_4 = 321,
+    VR_controller_scheduler_rules_b1_4_5 = 322,
+    VR_controller_scheduler_rules_b1_4_6 = 323,
+    VR_controller_scheduler_rules_b1_4_7 = 324,
+    VR_controller_scheduler_rules_b1_4_8 = 325,
+    VR_controller_scheduler_rules_b1_5_1 = 326,
+    VR_controller_scheduler_rules_b1_5_2 = 327,
+    VR_controller_scheduler_rules_b1_5_3 = 328,
+    VR_controller_scheduler_rules_b1_5_4 = 329,
+    VR_controller_scheduler_rules_b1_5_5 = 330,
+    VR_controller_scheduler_rules_b1_5_6 = 331,
+    VR_controller_scheduler_rules_b1_5_7 = 332,
+    VR_controller_scheduler_rules_b1_5_8 = 333,
+    VR_controller_scheduler_rules_b1_6_1 = 334,
+    VR_controller_scheduler_rules_b1_6_2 = 335,
+    VR_controller_scheduler_rules_b1_6_3 = 336,
+    VR_controller_scheduler_rules_b1_6_4 = 337,
+    VR_controller_scheduler_rules_b1_6_5 = 338,
+    VR_controller_scheduler_rules_b1_6_6 = 339,
+    VR_controller_scheduler_rules_b1_6_7 = 340,
+    VR_controller_scheduler_rules_b1_6_8 = 341,
+    VR_controller_scheduler_rules_b1_7_1 = 342,
+    VR_controller_scheduler_rules_b1_7_2 = 343,
+    VR_controller_scheduler_rules_b1_7_3 = 344,
+    VR_controller_scheduler_rules_b1_7_4 = 345,
+    VR_controller_scheduler_rules_b1_7_5 = 346,
+    VR_controller_scheduler_rules_b1_7_6 = 347,
+    VR_controller_scheduler_rules_b1_7_7 = 348,
+    VR_controller_scheduler_rules_b1_7_8 = 349,
+    VR_controller_scheduler_rules_b1_8_1 = 350,
+    VR_controller_scheduler_rules_b1_8_2 = 351,
+    VR_controller_scheduler_rules_b1_8_3 = 352,
+    VR_controller_scheduler_rules_b1_8_4 = 353,
+    VR_controller_scheduler_rules_b1_8_5 = 354,
+    VR_controller_scheduler_rules_b1_8_6 = 355,
+    VR_controller_scheduler_rules_b1_8_7 = 356,
+    VR_controller_scheduler_rules_b1_8_8 = 357,
     VR_COUNT
 } ValueReference;
 
@@ -182,6 +485,298 @@ typedef enum {
     X(VR_trajectory_end_2, "trajectory.end[2]", VAR_PARAMETER, parameters.trajectory_end[1], -3.0, RULE_FINITE, -1000.0, 1000.0) \
     X(VR_trajectory_duration_1, "trajectory.duration[1]", VAR_PARAMETER, parameters.trajectory_duration[0], 1.0, RULE_POSITIVE, 1e-09, 1000000.0) \
     X(VR_trajectory_duration_2, "trajectory.duration[2]", VAR_PARAMETER, parameters.trajectory_duration[1], 1.0, RULE_POSITIVE, 1e-09, 1000000.0) \
+    X(VR_controller_scheduler_inputs_e1_1, "controller.scheduler.inputs.e1[1]", VAR_PARAMETER, parameters.controller_scheduler_inputs[0][0], -0.05, RULE_FINITE, -1000.0, 1000.0) \
+    X(VR_controller_scheduler_inputs_e1_2, "controller.scheduler.inputs.e1[2]", VAR_PARAMETER, parameters.controller_scheduler_inputs[0][1], 0.05, RULE_FINITE, -1000.0, 1000.0) \
+    X(VR_controller_scheduler_inputs_e2_1, "controller.scheduler.inputs.e2[1]", VAR_PARAMETER, parameters.controller_scheduler_inputs[1][0], -0.05, RULE_FINITE, -1000.0, 1000.0) \
+    X(VR_controller_scheduler_inputs_e2_2, "controller.scheduler.inputs.e2[2]", VAR_PARAMETER, parameters.controller_scheduler_inputs[1][1], 0.05, RULE_FINITE, -1000.0, 1000.0) \
+    X(VR_controller_scheduler_centres_alpha_1, "controller.scheduler.centres.alpha[1]", VAR_PARAMETER, parameters.controller_scheduler_centres[0][0], 0.0, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_scheduler_centres_alpha_2, "controller.scheduler.centres.alpha[2]", VAR_PARAMETER, parameters.controller_scheduler_centres[0][1], 35.714285714285715, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_scheduler_centres_alpha_3, "controller.scheduler.centres.alpha[3]", VAR_PARAMETER, parameters.controller_scheduler_centres[0][2], 71.42857142857143, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_scheduler_centres_alpha_4, "controller.scheduler.centres.alpha[4]", VAR_PARAMETER, parameters.controller_scheduler_centres[0][3], 107.14285714285714, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_scheduler_centres_alpha_5, "controller.scheduler.centres.alpha[5]", VAR_PARAMETER, parameters.controller_scheduler_centres[0][4], 142.85714285714286, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_scheduler_centres_alpha_6, "controller.scheduler.centres.alpha[6]", VAR_PARAMETER, parameters.controller_scheduler_centres[0][5], 178.57142857142858, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_scheduler_centres_alpha_7, "controller.scheduler.centres.alpha[7]", VAR_PARAMETER, parameters.controller_scheduler_centres[0][6], 214.28571428571428, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_scheduler_centres_alpha_8, "controller.scheduler.centres.alpha[8]", VAR_PARAMETER, parameters.controller_scheduler_centres[0][7], 250.0, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_scheduler_centres_beta_1, "controller.scheduler.centres.beta[1]", VAR_PARAMETER, parameters.controller_scheduler_centres[1][0], -500.0, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_scheduler_centres_beta_2, "controller.scheduler.centres.beta[2]", VAR_PARAMETER, parameters.controller_scheduler_centres[1][1], -357.1428571428571, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_scheduler_centres_beta_3, "controller.scheduler.centres.beta[3]", VAR_PARAMETER, parameters.controller_scheduler_centres[1][2], -214.28571428571428, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_scheduler_centres_beta_4, "controller.scheduler.centres.beta[4]", VAR_PARAMETER, parameters.controller_scheduler_centres[1][3], -71.42857142857144, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_scheduler_centres_beta_5, "controller.scheduler.centres.beta[5]", VAR_PARAMETER, parameters.controller_scheduler_centres[1][4], 71.42857142857144, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_scheduler_centres_beta_6, "controller.scheduler.centres.beta[6]", VAR_PARAMETER, parameters.controller_scheduler_centres[1][5], 214.28571428571433, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_scheduler_centres_beta_7, "controller.scheduler.centres.beta[7]", VAR_PARAMETER, parameters.controller_scheduler_centres[1][6], 357.1428571428571, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_scheduler_centres_beta_8, "controller.scheduler.centres.beta[8]", VAR_PARAMETER, parameters.controller_scheduler_centres[1][7], 500.0, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_scheduler_centres_lambda_1, "controller.scheduler.centres.lambda[1]", VAR_PARAMETER, parameters.controller_scheduler_centres[2][0], -200.0, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_scheduler_centres_lambda_2, "controller.scheduler.centres.lambda[2]", VAR_PARAMETER, parameters.controller_scheduler_centres[2][1], -142.85714285714286, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_scheduler_centres_lambda_3, "controller.scheduler.centres.lambda[3]", VAR_PARAMETER, parameters.controller_scheduler_centres[2][2], -85.71428571428571, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_scheduler_centres_lambda_4, "controller.scheduler.centres.lambda[4]", VAR_PARAMETER, parameters.controller_scheduler_centres[2][3], -28.571428571428584, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_scheduler_centres_lambda_5, "controller.scheduler.centres.lambda[5]", VAR_PARAMETER, parameters.controller_scheduler_centres[2][4], 28.571428571428584, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_scheduler_centres_lambda_6, "controller.scheduler.centres.lambda[6]", VAR_PARAMETER, parameters.controller_scheduler_centres[2][5], 85.71428571428572, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_scheduler_centres_lambda_7, "controller.scheduler.centres.lambda[7]", VAR_PARAMETER, parameters.controller_scheduler_centres[2][6], 142.85714285714283, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_scheduler_centres_lambda_8, "controller.scheduler.centres.lambda[8]", VAR_PARAMETER, parameters.controller_scheduler_centres[2][7], 200.0, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_scheduler_centres_b1_1, "controller.scheduler.centres.b1[1]", VAR_PARAMETER, parameters.controller_scheduler_centres[3][0], 0.0, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_scheduler_centres_b1_2, "controller.scheduler.centres.b1[2]", VAR_PARAMETER, parameters.controller_scheduler_centres[3][1], 71.42857142857143, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_scheduler_centres_b1_3, "controller.scheduler.centres.b1[3]", VAR_PARAMETER, parameters.controller_scheduler_centres[3][2], 142.85714285714286, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_scheduler_centres_b1_4, "controller.scheduler.centres.b1[4]", VAR_PARAMETER, parameters.controller_scheduler_centres[3][3], 214.28571428571428, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_scheduler_centres_b1_5, "controller.scheduler.centres.b1[5]", VAR_PARAMETER, parameters.controller_scheduler_centres[3][4], 285.7142857142857, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_scheduler_centres_b1_6, "controller.scheduler.centres.b1[6]", VAR_PARAMETER, parameters.controller_scheduler_centres[3][5], 357.14285714285717, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_scheduler_centres_b1_7, "controller.scheduler.centres.b1[7]", VAR_PARAMETER, parameters.controller_scheduler_centres[3][6], 428.57142857142856, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_scheduler_centres_b1_8, "controller.scheduler.centres.b1[8]", VAR_PARAMETER, parameters.controller_scheduler_centres[3][7], 500.0, RULE_FINITE, -1000000.0, 1000000.0) \
+    X(VR_controller_scheduler_rules_alpha_1_1, "controller.scheduler.rules.alpha[1,1]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][0][0], 1.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_1_2, "controller.scheduler.rules.alpha[1,2]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][0][1], 1.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_1_3, "controller.scheduler.rules.alpha[1,3]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][0][2], 2.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_1_4, "controller.scheduler.rules.alpha[1,4]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][0][3], 3.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_1_5, "controller.scheduler.rules.alpha[1,5]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][0][4], 2.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_1_6, "controller.scheduler.rules.alpha[1,6]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][0][5], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_1_7, "controller.scheduler.rules.alpha[1,7]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][0][6], 6.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_1_8, "controller.scheduler.rules.alpha[1,8]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][0][7], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_2_1, "controller.scheduler.rules.alpha[2,1]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][1][0], 2.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_2_2, "controller.scheduler.rules.alpha[2,2]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][1][1], 3.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_2_3, "controller.scheduler.rules.alpha[2,3]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][1][2], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_2_4, "controller.scheduler.rules.alpha[2,4]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][1][3], 1.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_2_5, "controller.scheduler.rules.alpha[2,5]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][1][4], 7.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_2_6, "controller.scheduler.rules.alpha[2,6]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][1][5], 7.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_2_7, "controller.scheduler.rules.alpha[2,7]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][1][6], 7.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_2_8, "controller.scheduler.rules.alpha[2,8]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][1][7], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_3_1, "controller.scheduler.rules.alpha[3,1]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][2][0], 6.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_3_2, "controller.scheduler.rules.alpha[3,2]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][2][1], 3.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_3_3, "controller.scheduler.rules.alpha[3,3]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][2][2], 6.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_3_4, "controller.scheduler.rules.alpha[3,4]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][2][3], 2.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_3_5, "controller.scheduler.rules.alpha[3,5]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][2][4], 1.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_3_6, "controller.scheduler.rules.alpha[3,6]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][2][5], 1.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_3_7, "controller.scheduler.rules.alpha[3,7]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][2][6], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_3_8, "controller.scheduler.rules.alpha[3,8]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][2][7], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_4_1, "controller.scheduler.rules.alpha[4,1]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][3][0], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_4_2, "controller.scheduler.rules.alpha[4,2]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][3][1], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_4_3, "controller.scheduler.rules.alpha[4,3]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][3][2], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_4_4, "controller.scheduler.rules.alpha[4,4]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][3][3], 1.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_4_5, "controller.scheduler.rules.alpha[4,5]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][3][4], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_4_6, "controller.scheduler.rules.alpha[4,6]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][3][5], 1.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_4_7, "controller.scheduler.rules.alpha[4,7]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][3][6], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_4_8, "controller.scheduler.rules.alpha[4,8]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][3][7], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_5_1, "controller.scheduler.rules.alpha[5,1]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][4][0], 7.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_5_2, "controller.scheduler.rules.alpha[5,2]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][4][1], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_5_3, "controller.scheduler.rules.alpha[5,3]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][4][2], 7.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_5_4, "controller.scheduler.rules.alpha[5,4]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][4][3], 1.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_5_5, "controller.scheduler.rules.alpha[5,5]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][4][4], 2.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_5_6, "controller.scheduler.rules.alpha[5,6]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][4][5], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_5_7, "controller.scheduler.rules.alpha[5,7]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][4][6], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_5_8, "controller.scheduler.rules.alpha[5,8]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][4][7], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_6_1, "controller.scheduler.rules.alpha[6,1]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][5][0], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_6_2, "controller.scheduler.rules.alpha[6,2]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][5][1], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_6_3, "controller.scheduler.rules.alpha[6,3]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][5][2], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_6_4, "controller.scheduler.rules.alpha[6,4]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][5][3], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_6_5, "controller.scheduler.rules.alpha[6,5]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][5][4], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_6_6, "controller.scheduler.rules.alpha[6,6]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][5][5], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_6_7, "controller.scheduler.rules.alpha[6,7]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][5][6], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_6_8, "controller.scheduler.rules.alpha[6,8]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][5][7], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_7_1, "controller.scheduler.rules.alpha[7,1]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][6][0], 1.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_7_2, "controller.scheduler.rules.alpha[7,2]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][6][1], 2.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_7_3, "controller.scheduler.rules.alpha[7,3]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][6][2], 3.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_7_4, "controller.scheduler.rules.alpha[7,4]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][6][3], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_7_5, "controller.scheduler.rules.alpha[7,5]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][6][4], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_7_6, "controller.scheduler.rules.alpha[7,6]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][6][5], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_7_7, "controller.scheduler.rules.alpha[7,7]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][6][6], 2.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_7_8, "controller.scheduler.rules.alpha[7,8]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][6][7], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_8_1, "controller.scheduler.rules.alpha[8,1]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][7][0], 2.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_8_2, "controller.scheduler.rules.alpha[8,2]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][7][1], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_8_3, "controller.scheduler.rules.alpha[8,3]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][7][2], 6.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_8_4, "controller.scheduler.rules.alpha[8,4]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][7][3], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_8_5, "controller.scheduler.rules.alpha[8,5]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][7][4], 7.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_8_6, "controller.scheduler.rules.alpha[8,6]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][7][5], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_8_7, "controller.scheduler.rules.alpha[8,7]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][7][6], 6.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_alpha_8_8, "controller.scheduler.rules.alpha[8,8]", VAR_PARAMETER, parameters.controller_scheduler_rules[0][7][7], 6.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_1_1, "controller.scheduler.rules.beta[1,1]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][0][0], 1.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_1_2, "controller.scheduler.rules.beta[1,2]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][0][1], 2.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_1_3, "controller.scheduler.rules.beta[1,3]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][0][2], 3.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_1_4, "controller.scheduler.rules.beta[1,4]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][0][3], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_1_5, "controller.scheduler.rules.beta[1,5]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][0][4], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_1_6, "controller.scheduler.rules.beta[1,6]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][0][5], 6.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_1_7, "controller.scheduler.rules.beta[1,7]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][0][6], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_1_8, "controller.scheduler.rules.beta[1,8]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][0][7], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_2_1, "controller.scheduler.rules.beta[2,1]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][1][0], 3.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_2_2, "controller.scheduler.rules.beta[2,2]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][1][1], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_2_3, "controller.scheduler.rules.beta[2,3]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][1][2], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_2_4, "controller.scheduler.rules.beta[2,4]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][1][3], 3.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_2_5, "controller.scheduler.rules.beta[2,5]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][1][4], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_2_6, "controller.scheduler.rules.beta[2,6]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][1][5], 6.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_2_7, "controller.scheduler.rules.beta[2,7]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][1][6], 2.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_2_8, "controller.scheduler.rules.beta[2,8]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][1][7], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_3_1, "controller.scheduler.rules.beta[3,1]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][2][0], 1.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_3_2, "controller.scheduler.rules.beta[3,2]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][2][1], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_3_3, "controller.scheduler.rules.beta[3,3]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][2][2], 6.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_3_4, "controller.scheduler.rules.beta[3,4]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][2][3], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_3_5, "controller.scheduler.rules.beta[3,5]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][2][4], 2.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_3_6, "controller.scheduler.rules.beta[3,6]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][2][5], 3.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_3_7, "controller.scheduler.rules.beta[3,7]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][2][6], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_3_8, "controller.scheduler.rules.beta[3,8]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][2][7], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_4_1, "controller.scheduler.rules.beta[4,1]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][3][0], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_4_2, "controller.scheduler.rules.beta[4,2]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][3][1], 3.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_4_3, "controller.scheduler.rules.beta[4,3]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][3][2], 6.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_4_4, "controller.scheduler.rules.beta[4,4]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][3][3], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_4_5, "controller.scheduler.rules.beta[4,5]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][3][4], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_4_6, "controller.scheduler.rules.beta[4,6]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][3][5], 7.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_4_7, "controller.scheduler.rules.beta[4,7]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][3][6], 7.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_4_8, "controller.scheduler.rules.beta[4,8]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][3][7], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_5_1, "controller.scheduler.rules.beta[5,1]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][4][0], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_5_2, "controller.scheduler.rules.beta[5,2]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][4][1], 7.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_5_3, "controller.scheduler.rules.beta[5,3]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][4][2], 6.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_5_4, "controller.scheduler.rules.beta[5,4]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][4][3], 2.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_5_5, "controller.scheduler.rules.beta[5,5]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][4][4], 7.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_5_6, "controller.scheduler.rules.beta[5,6]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][4][5], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_5_7, "controller.scheduler.rules.beta[5,7]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][4][6], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_5_8, "controller.scheduler.rules.beta[5,8]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][4][7], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_6_1, "controller.scheduler.rules.beta[6,1]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][5][0], 7.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_6_2, "controller.scheduler.rules.beta[6,2]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][5][1], 7.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_6_3, "controller.scheduler.rules.beta[6,3]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][5][2], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_6_4, "controller.scheduler.rules.beta[6,4]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][5][3], 6.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_6_5, "controller.scheduler.rules.beta[6,5]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][5][4], 6.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_6_6, "controller.scheduler.rules.beta[6,6]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][5][5], 7.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_6_7, "controller.scheduler.rules.beta[6,7]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][5][6], 7.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_6_8, "controller.scheduler.rules.beta[6,8]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][5][7], 7.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_7_1, "controller.scheduler.rules.beta[7,1]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][6][0], 1.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_7_2, "controller.scheduler.rules.beta[7,2]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][6][1], 2.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_7_3, "controller.scheduler.rules.beta[7,3]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][6][2], 3.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_7_4, "controller.scheduler.rules.beta[7,4]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][6][3], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_7_5, "controller.scheduler.rules.beta[7,5]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][6][4], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_7_6, "controller.scheduler.rules.beta[7,6]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][6][5], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_7_7, "controller.scheduler.rules.beta[7,7]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][6][6], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_7_8, "controller.scheduler.rules.beta[7,8]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][6][7], 1.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_8_1, "controller.scheduler.rules.beta[8,1]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][7][0], 2.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_8_2, "controller.scheduler.rules.beta[8,2]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][7][1], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_8_3, "controller.scheduler.rules.beta[8,3]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][7][2], 2.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_8_4, "controller.scheduler.rules.beta[8,4]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][7][3], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_8_5, "controller.scheduler.rules.beta[8,5]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][7][4], 7.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_8_6, "controller.scheduler.rules.beta[8,6]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][7][5], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_8_7, "controller.scheduler.rules.beta[8,7]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][7][6], 6.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_beta_8_8, "controller.scheduler.rules.beta[8,8]", VAR_PARAMETER, parameters.controller_scheduler_rules[1][7][7], 3.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_1_1, "controller.scheduler.rules.lambda[1,1]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][0][0], 1.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_1_2, "controller.scheduler.rules.lambda[1,2]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][0][1], 2.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_1_3, "controller.scheduler.rules.lambda[1,3]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][0][2], 3.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_1_4, "controller.scheduler.rules.lambda[1,4]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][0][3], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_1_5, "controller.scheduler.rules.lambda[1,5]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][0][4], 1.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_1_6, "controller.scheduler.rules.lambda[1,6]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][0][5], 6.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_1_7, "controller.scheduler.rules.lambda[1,7]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][0][6], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_1_8, "controller.scheduler.rules.lambda[1,8]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][0][7], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_2_1, "controller.scheduler.rules.lambda[2,1]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][1][0], 3.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_2_2, "controller.scheduler.rules.lambda[2,2]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][1][1], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_2_3, "controller.scheduler.rules.lambda[2,3]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][1][2], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_2_4, "controller.scheduler.rules.lambda[2,4]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][1][3], 3.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_2_5, "controller.scheduler.rules.lambda[2,5]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][1][4], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_2_6, "controller.scheduler.rules.lambda[2,6]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][1][5], 6.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_2_7, "controller.scheduler.rules.lambda[2,7]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][1][6], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_2_8, "controller.scheduler.rules.lambda[2,8]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][1][7], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_3_1, "controller.scheduler.rules.lambda[3,1]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][2][0], 2.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_3_2, "controller.scheduler.rules.lambda[3,2]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][2][1], 2.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_3_3, "controller.scheduler.rules.lambda[3,3]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][2][2], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_3_4, "controller.scheduler.rules.lambda[3,4]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][2][3], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_3_5, "controller.scheduler.rules.lambda[3,5]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][2][4], 3.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_3_6, "controller.scheduler.rules.lambda[3,6]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][2][5], 3.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_3_7, "controller.scheduler.rules.lambda[3,7]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][2][6], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_3_8, "controller.scheduler.rules.lambda[3,8]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][2][7], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_4_1, "controller.scheduler.rules.lambda[4,1]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][3][0], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_4_2, "controller.scheduler.rules.lambda[4,2]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][3][1], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_4_3, "controller.scheduler.rules.lambda[4,3]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][3][2], 6.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_4_4, "controller.scheduler.rules.lambda[4,4]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][3][3], 7.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_4_5, "controller.scheduler.rules.lambda[4,5]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][3][4], 1.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_4_6, "controller.scheduler.rules.lambda[4,6]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][3][5], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_4_7, "controller.scheduler.rules.lambda[4,7]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][3][6], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_4_8, "controller.scheduler.rules.lambda[4,8]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][3][7], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_5_1, "controller.scheduler.rules.lambda[5,1]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][4][0], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_5_2, "controller.scheduler.rules.lambda[5,2]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][4][1], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_5_3, "controller.scheduler.rules.lambda[5,3]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][4][2], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_5_4, "controller.scheduler.rules.lambda[5,4]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][4][3], 2.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_5_5, "controller.scheduler.rules.lambda[5,5]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][4][4], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_5_6, "controller.scheduler.rules.lambda[5,6]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][4][5], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_5_7, "controller.scheduler.rules.lambda[5,7]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][4][6], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_5_8, "controller.scheduler.rules.lambda[5,8]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][4][7], 6.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_6_1, "controller.scheduler.rules.lambda[6,1]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][5][0], 3.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_6_2, "controller.scheduler.rules.lambda[6,2]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][5][1], 1.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_6_3, "controller.scheduler.rules.lambda[6,3]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][5][2], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_6_4, "controller.scheduler.rules.lambda[6,4]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][5][3], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_6_5, "controller.scheduler.rules.lambda[6,5]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][5][4], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_6_6, "controller.scheduler.rules.lambda[6,6]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][5][5], 3.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_6_7, "controller.scheduler.rules.lambda[6,7]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][5][6], 3.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_6_8, "controller.scheduler.rules.lambda[6,8]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][5][7], 7.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_7_1, "controller.scheduler.rules.lambda[7,1]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][6][0], 1.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_7_2, "controller.scheduler.rules.lambda[7,2]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][6][1], 2.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_7_3, "controller.scheduler.rules.lambda[7,3]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][6][2], 3.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_7_4, "controller.scheduler.rules.lambda[7,4]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][6][3], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_7_5, "controller.scheduler.rules.lambda[7,5]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][6][4], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_7_6, "controller.scheduler.rules.lambda[7,6]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][6][5], 3.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_7_7, "controller.scheduler.rules.lambda[7,7]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][6][6], 1.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_7_8, "controller.scheduler.rules.lambda[7,8]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][6][7], 6.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_8_1, "controller.scheduler.rules.lambda[8,1]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][7][0], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_8_2, "controller.scheduler.rules.lambda[8,2]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][7][1], 2.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_8_3, "controller.scheduler.rules.lambda[8,3]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][7][2], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_8_4, "controller.scheduler.rules.lambda[8,4]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][7][3], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_8_5, "controller.scheduler.rules.lambda[8,5]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][7][4], 7.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_8_6, "controller.scheduler.rules.lambda[8,6]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][7][5], 3.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_8_7, "controller.scheduler.rules.lambda[8,7]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][7][6], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_lambda_8_8, "controller.scheduler.rules.lambda[8,8]", VAR_PARAMETER, parameters.controller_scheduler_rules[2][7][7], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_1_1, "controller.scheduler.rules.b1[1,1]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][0][0], 1.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_1_2, "controller.scheduler.rules.b1[1,2]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][0][1], 3.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_1_3, "controller.scheduler.rules.b1[1,3]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][0][2], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_1_4, "controller.scheduler.rules.b1[1,4]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][0][3], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_1_5, "controller.scheduler.rules.b1[1,5]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][0][4], 6.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_1_6, "controller.scheduler.rules.b1[1,6]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][0][5], 7.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_1_7, "controller.scheduler.rules.b1[1,7]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][0][6], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_1_8, "controller.scheduler.rules.b1[1,8]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][0][7], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_2_1, "controller.scheduler.rules.b1[2,1]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][1][0], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_2_2, "controller.scheduler.rules.b1[2,2]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][1][1], 6.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_2_3, "controller.scheduler.rules.b1[2,3]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][1][2], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_2_4, "controller.scheduler.rules.b1[2,4]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][1][3], 6.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_2_5, "controller.scheduler.rules.b1[2,5]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][1][4], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_2_6, "controller.scheduler.rules.b1[2,6]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][1][5], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_2_7, "controller.scheduler.rules.b1[2,7]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][1][6], 3.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_2_8, "controller.scheduler.rules.b1[2,8]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][1][7], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_3_1, "controller.scheduler.rules.b1[3,1]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][2][0], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_3_2, "controller.scheduler.rules.b1[3,2]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][2][1], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_3_3, "controller.scheduler.rules.b1[3,3]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][2][2], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_3_4, "controller.scheduler.rules.b1[3,4]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][2][3], 6.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_3_5, "controller.scheduler.rules.b1[3,5]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][2][4], 7.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_3_6, "controller.scheduler.rules.b1[3,6]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][2][5], 2.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_3_7, "controller.scheduler.rules.b1[3,7]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][2][6], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_3_8, "controller.scheduler.rules.b1[3,8]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][2][7], 1.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_4_1, "controller.scheduler.rules.b1[4,1]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][3][0], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_4_2, "controller.scheduler.rules.b1[4,2]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][3][1], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_4_3, "controller.scheduler.rules.b1[4,3]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][3][2], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_4_4, "controller.scheduler.rules.b1[4,4]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][3][3], 6.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_4_5, "controller.scheduler.rules.b1[4,5]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][3][4], 3.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_4_6, "controller.scheduler.rules.b1[4,6]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][3][5], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_4_7, "controller.scheduler.rules.b1[4,7]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][3][6], 7.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_4_8, "controller.scheduler.rules.b1[4,8]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][3][7], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_5_1, "controller.scheduler.rules.b1[5,1]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][4][0], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_5_2, "controller.scheduler.rules.b1[5,2]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][4][1], 3.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_5_3, "controller.scheduler.rules.b1[5,3]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][4][2], 3.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_5_4, "controller.scheduler.rules.b1[5,4]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][4][3], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_5_5, "controller.scheduler.rules.b1[5,5]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][4][4], 1.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_5_6, "controller.scheduler.rules.b1[5,6]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][4][5], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_5_7, "controller.scheduler.rules.b1[5,7]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][4][6], 7.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_5_8, "controller.scheduler.rules.b1[5,8]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][4][7], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_6_1, "controller.scheduler.rules.b1[6,1]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][5][0], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_6_2, "controller.scheduler.rules.b1[6,2]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][5][1], 3.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_6_3, "controller.scheduler.rules.b1[6,3]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][5][2], 6.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_6_4, "controller.scheduler.rules.b1[6,4]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][5][3], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_6_5, "controller.scheduler.rules.b1[6,5]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][5][4], 6.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_6_6, "controller.scheduler.rules.b1[6,6]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][5][5], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_6_7, "controller.scheduler.rules.b1[6,7]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][5][6], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_6_8, "controller.scheduler.rules.b1[6,8]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][5][7], 7.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_7_1, "controller.scheduler.rules.b1[7,1]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][6][0], 3.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_7_2, "controller.scheduler.rules.b1[7,2]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][6][1], 4.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_7_3, "controller.scheduler.rules.b1[7,3]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][6][2], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_7_4, "controller.scheduler.rules.b1[7,4]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][6][3], 6.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_7_5, "controller.scheduler.rules.b1[7,5]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][6][4], 7.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_7_6, "controller.scheduler.rules.b1[7,6]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][6][5], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_7_7, "controller.scheduler.rules.b1[7,7]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][6][6], 3.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_7_8, "controller.scheduler.rules.b1[7,8]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][6][7], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_8_1, "controller.scheduler.rules.b1[8,1]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][7][0], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_8_2, "controller.scheduler.rules.b1[8,2]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][7][1], 7.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_8_3, "controller.scheduler.rules.b1[8,3]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][7][2], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_8_4, "controller.scheduler.rules.b1[8,4]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][7][3], 7.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_8_5, "controller.scheduler.rules.b1[8,5]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][7][4], 8.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_8_6, "controller.scheduler.rules.b1[8,6]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][7][5], 5.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_8_7, "controller.scheduler.rules.b1[8,7]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][7][6], 6.0, RULE_SET, 1.0, 8.0) \
+    X(VR_controller_scheduler_rules_b1_8_8, "controller.scheduler.rules.b1[8,8]", VAR_PARAMETER, parameters.controller_scheduler_rules[3][7][7], 8.0, RULE_SET, 1.0, 8.0) \
 
 /* X(vr, name, Model field, start, choices) */
 #define STRING_VARIABLES(X) \
@@ -194,22 +789,5 @@ typedef enum {
 #define CONTROLLER_FORM_CHOICES "norm|elementwise"
 #define CONTROLLER_FRICTION_GAIN_CHOICES "eq13|eq21"
 #define TRAJECTORY_KIND_CHOICES "cosine|quintic"
-
-/* Table 1: output set (0-based) per (e1 set, e2 set) for alpha, beta, lambda, b1 */
-static const int FUZZY_RULES[8][8][4] = {
-    {{0, 0, 0, 0}, {0, 1, 1, 2}, {1, 2, 2, 3}, {2, 3, 3, 4}, {1, 4, 0, 5}, {4, 5, 5, 6}, {5, 3, 3, 7}, {7, 7, 7, 4}},
-    {{1, 2, 2, 4}, {2, 3, 3, 5}, {3, 4, 4, 7}, {0, 2, 2, 5}, {6, 3, 3, 4}, {6, 5, 5, 7}, {6, 1, 3, 2}, {3, 3, 3, 3}},
-    {{5, 0, 1, 4}, {2, 3, 1, 7}, {5, 5, 3, 4}, {1, 4, 4, 5}, {0, 1, 2, 6}, {0, 2, 2, 1}, {7, 7, 7, 7}, {4, 4, 4, 0}},
-    {{4, 4, 4, 7}, {4, 2, 4, 3}, {7, 5, 5, 7}, {0, 4, 6, 5}, {7, 4, 0, 2}, {0, 6, 3, 4}, {4, 6, 4, 6}, {7, 4, 3, 7}},
-    {{6, 3, 3, 7}, {7, 6, 4, 2}, {6, 5, 3, 2}, {0, 1, 1, 7}, {1, 6, 7, 0}, {7, 4, 4, 3}, {3, 3, 3, 6}, {7, 7, 5, 7}},
-    {{7, 6, 2, 3}, {7, 6, 0, 2}, {4, 4, 3, 5}, {3, 5, 4, 7}, {3, 5, 4, 5}, {3, 6, 2, 3}, {3, 6, 2, 7}, {7, 6, 6, 6}},
-    {{0, 0, 0, 2}, {1, 1, 1, 3}, {2, 2, 2, 4}, {3, 3, 3, 5}, {4, 4, 4, 6}, {7, 3, 2, 7}, {1, 4, 0, 2}, {7, 0, 5, 7}},
-    {{1, 1, 3, 4}, {3, 3, 1, 6}, {5, 1, 3, 4}, {7, 7, 7, 6}, {6, 6, 6, 7}, {3, 3, 2, 4}, {5, 5, 3, 5}, {5, 2, 7, 7}},
-};
-#define FUZZY_INPUT_LO (-0.05)
-#define FUZZY_INPUT_WIDTH (0.014285714285714287)
-static const double FUZZY_OUTPUT_LO[] = {0.0, -500.0, -200.0, 0.0};
-static const double FUZZY_OUTPUT_WIDTH[] = {35.714285714285715, 142.85714285714286, 57.142857142857146, 71.42857142857143};
-#define FUZZY_OUTPUT_CELLS 1000
 
 #endif
