@@ -3,6 +3,7 @@ scikit-fuzzy and against Simpson's rule on random files, refusals, and a scenari
 scheduler file."""
 
 import sys
+import tomllib
 
 import numpy as np
 import pandas as pd
@@ -217,20 +218,25 @@ def test_a_scenario_naming_a_scheduler_file_runs_its_gains(tmp_path, fmu2_path):
                                                    zip(rows["e1"][1:], rows["e2"][1:])]))
 
 
-def test_the_controller_fmu_refuses_a_scheduler_other_than_table1(tmp_path):
-    """The C law holds Table 1: export-ssp (and the engines that run its SSP) refuse another
-    scheduler file in one line, and accept Table 1 named explicitly."""
+def test_the_controller_fmu_parameters_carry_every_number_of_the_scheduler_file(tmp_path):
+    """export-ssp (and the engines that run its SSP) give the controller FMU the scheduler's
+    numbers: those of the file a scenario names, by the file's own keys, and Table 1's named
+    explicitly or not at all alike."""
     import shutil
 
     from controller.controller_fmu import parameter_values
     from controller.cosim.scenario import scenario_from_dict
-    write_scheduler(random_spec(4), tmp_path / "other.toml")
+    spec = random_spec(4)
+    write_scheduler(spec, tmp_path / "other.toml")
     shutil.copy(TABLE1_FILE, tmp_path / "t1.toml")
     base = {"run": {"duration": 1.0, "period": 1e-3}, "controller": {"law": "fuzzy"}}
-    other = scenario_from_dict({**base, "controller": {"law": "fuzzy", "scheduler": "other.toml"}},
-                               tmp_path / "s.toml")
-    with pytest.raises(InputError, match="s.toml: controller.scheduler: the controller FMU holds Table 1 only"):
-        parameter_values(other)
+    other = parameter_values(scenario_from_dict({**base, "controller": {"law": "fuzzy", "scheduler": "other.toml"}},
+                                                tmp_path / "s.toml"))
+    d = tomllib.loads((tmp_path / "other.toml").read_text())
+    assert other["controller.scheduler.inputs.e2[2]"] == d["inputs"]["e2"][1]
+    assert other["controller.scheduler.centres.lambda[5]"] == d["centres"]["lambda"][4]
+    assert other["controller.scheduler.rules.b1[3,7]"] == d["rules"]["b1"][2][6]
+    assert sum(n.startswith("controller.scheduler.") for n in other) == 2 * 2 + 4 * 8 + 4 * 64
     same = scenario_from_dict({**base, "controller": {"law": "fuzzy", "scheduler": "t1.toml"}},
                               tmp_path / "s.toml")
     assert parameter_values(same) == parameter_values(scenario_from_dict(base, tmp_path / "s.toml"))

@@ -22,7 +22,11 @@ SCENARIOS = sorted((Path(__file__).resolve().parents[2] / "scenarios").glob("fig
 QUINTIC = {"trajectory": {"kind": "quintic", "start": [0.0, 0.0], "end": [-1.0, 0.5], "duration": [1.5, 0.8]}}
 
 
-CASES = [(p, None) for p in SCENARIOS] + [(SCENARIOS[i], QUINTIC) for i in (0, 6, 12)]
+# The scenarios of a scheduler file of their own (tune-fuzzy's), whose numbers parameter_values gives.
+TUNED = sorted((SCENARIOS[0].parent / "tuned").glob("fig*_tuned.toml"))
+
+
+CASES = [(p, None) for p in SCENARIOS + TUNED] + [(SCENARIOS[i], QUINTIC) for i in (0, 6, 12)]
 
 
 @pytest.mark.parametrize("version", [2, 3])

@@ -112,7 +112,7 @@ def test_every_key_of_every_law_and_trajectory_kind_is_a_parameter_with_the_pyth
     for section, model in tables:
         for name, field in model.model_fields.items():
             key = f"{section}.{field.alias or name}"
-            if key in NOT_IN_FMU:  # a file, not a number: the FMU holds Table 1 in C
+            if key in NOT_IN_FMU:  # a file's name: its numbers are controller.scheduler.*
                 assert key not in start, key
                 continue
             if field.is_required() or name in ("law", "kind"):

@@ -18,15 +18,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
+from fmu_loop import CONTROLLER_OUT, same
+from test_controller_fmu_interface import Controller
 
 from controller.controller_fmu import parameter_values
 from controller.cosim.scenario import scenario_from_dict
-from controller.fuzzy.scheduler_file import SchedulerSpec, evenly_spaced, write_scheduler
+from controller.fuzzy.scheduler_file import (
+    SchedulerSpec,
+    evenly_spaced,
+    write_scheduler,
+)
 from controller.laws.registry import build_law, laws
 from controller.trajectories import KINDS
-
-from fmu_loop import CONTROLLER_OUT, same
-from test_controller_fmu_interface import Controller
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 PERIOD, STEPS = 1e-3, 300

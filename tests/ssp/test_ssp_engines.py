@@ -33,7 +33,8 @@ def _run(tmp_path, name, *args):
     return out
 
 
-@pytest.mark.parametrize("name", ["fig11", "fig19"])
+# tuned/fig19_tuned: a scheduler file of its own, whose 292 numbers the SSP binds on the controller
+@pytest.mark.parametrize("name", ["fig11", "fig19", "tuned/fig19_tuned"])
 def test_libcosim_runs_the_ssp_exactly_as_our_master_in_its_order_and_on_its_clock(name, tmp_path):
     ours = _run(tmp_path, f"{name}-jacobi", "--set", "run.exchange=jacobi", "--set", "run.clock=nanoseconds")
     theirs = _run(tmp_path, f"{name}-libcosim", "--engine", "libcosim")

@@ -64,6 +64,32 @@ def test_the_exported_ssp_is_valid_ssp_1_0_with_every_parameter_bound(name, vers
     assert step == oms == scenario.run.period
 
 
+@pytest.mark.parametrize("version", [2, 3])
+def test_a_scenario_naming_a_scheduler_file_is_exported_with_every_number_of_that_file(version, plant_fmus,
+                                                                                      controller_fmus, tmp_path):
+    """The tuned Fig. 19: its scheduler file's universes, centres and 256 consequents (read here from
+    the file itself) are bound on the controller under the FMU's names, and each is a parameter of
+    the FMU's model description."""
+    import tomllib
+
+    from fmpy import read_model_description
+
+    scenario = load_scenario(SCENARIOS / "tuned" / "fig19_tuned.toml")
+    root, _ = _ssd(export_ssp(scenario, tmp_path, plant_fmus[version], controller_fmus[version]))
+    bound = {p.get("name"): float(p[0].get("value"))
+             for p in root.findall(".//ssd:Component[@name='controller']//ssv:Parameter", NS)
+             if p.get("name").startswith("controller.scheduler.")}
+    file = tomllib.loads((SCENARIOS / "tuned" / "fig13_fig19.scheduler.toml").read_text())
+    expected = {f"controller.scheduler.{section}.{n}[{k + 1}]": float(x)
+                for section in ("inputs", "centres") for n, xs in file[section].items() for k, x in enumerate(xs)}
+    expected.update({f"controller.scheduler.rules.{n}[{i + 1},{j + 1}]": float(s)
+                     for n, rows in file["rules"].items() for i, row in enumerate(rows) for j, s in enumerate(row)})
+    assert len(expected) == 2 * 2 + 4 * 8 + 4 * 64
+    assert bound == expected
+    declared = {v.name: v.causality for v in read_model_description(str(controller_fmus[version])).modelVariables}
+    assert all(declared[n] == "parameter" for n in expected)
+
+
 def test_export_ssp_writes_the_file_and_refuses_bad_input_in_one_line(tmp_path):
     command = [sys.executable, "-m", "controller.cosim.export_cli"]
     done = subprocess.run([*command, str(SCENARIOS / "fig19.toml"), "--out", str(tmp_path / "ssp")],
