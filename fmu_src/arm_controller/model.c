@@ -205,6 +205,11 @@ int model_get(Model *m, unsigned int vr, double *value, char *msg, size_t msg_si
 
 int model_set(Model *m, unsigned int vr, double value, char *msg, size_t msg_size) {
     const Variable *v = lookup(vr);
+    if (v && v->type == TYPE_STRING) {  /* a law, form, gain or kind given as a number: no code means one */
+        snprintf(msg, msg_size, "%s = %g: a String parameter, one of %s, set by its name (setString); not set",
+                 v->name, value, v->choices);
+        return -1;
+    }
     if (!v || v->type != TYPE_REAL || v->kind == VAR_OUTPUT || v->kind == VAR_INDEPENDENT) {
         snprintf(msg, msg_size, "value reference %u is not a real input or parameter", vr);
         return -1;

@@ -1,8 +1,8 @@
 /* Calls the ArmController FMI 2 and FMI 3 functions directly, the way an importer written in C would:
  * every law, form and trajectory kind, state save/restore/serialise, reset, and what the FMU must
  * refuse (non-finite measurements, outputs or states the law cannot compute finitely, parameters
- * beyond their bounds, unknown strings, bad steps, calls after an error), then a seeded random
- * sequence of hostile calls. Built and run under AddressSanitizer and UndefinedBehaviorSanitizer by
+ * beyond their bounds, unknown strings, bad scheduler numbers, bad steps, calls after an error), then a
+ * seeded random sequence of hostile calls, random schedulers among them. Built and run under AddressSanitizer and UndefinedBehaviorSanitizer by
  * test_controller_fmu_sanitizers.py. Exit status 0 and "driver: all N checks passed" when every
  * check holds. "driver --leak" leaks on purpose, so the test can see that leak detection is active. */
 #include <math.h>
@@ -131,6 +131,68 @@ static void bad_string2(fmi2ValueReference vr, const char *value, const char *ex
     fmi2FreeInstance(c);
 }
 
+/* The scheduler parameters: per input lo, hi; per output 8 centres; per output 8 x 8 sets (variables.h). */
+#define SCHEDULER_FIRST VR_controller_scheduler_inputs_e1_1
+#define N_SCHEDULER (VR_COUNT - SCHEDULER_FIRST)
+#define N_SCHEDULER_INPUTS (2 * FUZZY_INPUTS)
+#define N_SCHEDULER_NUMBERS (N_SCHEDULER_INPUTS + FUZZY_OUTPUTS * FUZZY_SETS)
+
+static unsigned int next(void);
+
+/* A valid scheduler drawn at random: universes around 0 of 1e-4 ... 0.1 rad, centres increasing by
+ * uneven gaps within the gains' ranges, any sets. vr[] and value[] of all its parameters. */
+static void random_scheduler(fmi2ValueReference vr[N_SCHEDULER], double value[N_SCHEDULER]) {
+    int i, o, k;
+    for (i = 0; i < N_SCHEDULER; i++) vr[i] = SCHEDULER_FIRST + (fmi2ValueReference)i;
+    for (i = 0; i < FUZZY_INPUTS; i++) {
+        value[2 * i] = -1e-4 * (1 + (double)(next() % 1000));
+        value[2 * i + 1] = 1e-4 * (1 + (double)(next() % 1000));
+    }
+    for (o = 0; o < FUZZY_OUTPUTS; o++) {
+        double c = -500.0 + (double)(next() % 500);
+        for (k = 0; k < FUZZY_SETS; k++) {
+            value[N_SCHEDULER_INPUTS + o * FUZZY_SETS + k] = c;
+            c += 1.0 + (double)(next() % 100000) / 997.0;
+        }
+    }
+    for (i = N_SCHEDULER_NUMBERS; i < N_SCHEDULER; i++) value[i] = 1 + (double)(next() % FUZZY_SETS);
+}
+
+static void test_scheduler2(void) {
+    static double table1[50][15], other[50][15];
+    fmi2ValueReference vr[N_SCHEDULER];
+    double value[N_SCHEDULER];
+    int i, differ = 0;
+    fmi2Component c = new2(), d = new2();
+    /* a random valid scheduler runs, finite, and gives other gains than Table 1 */
+    random_scheduler(vr, value);
+    EXPECT(fmi2SetReal(d, vr, N_SCHEDULER, value) == fmi2OK);
+    EXPECT(init2(c, "fuzzy", NULL) == fmi2OK && init2(d, "fuzzy", NULL) == fmi2OK);
+    run2(c, 0, 50, table1);
+    run2(d, 0, 50, other);
+    for (i = 0; i < 15; i++) EXPECT(isfinite(other[49][i]));
+    for (i = 0; i < 50; i++) differ += table1[i][6] != other[i][6];
+    EXPECT(differ > 0);
+    fmi2FreeInstance(c);
+    fmi2FreeInstance(d);
+    /* each number refused by its own rule, naming it */
+    bad_parameter2(VR_controller_scheduler_rules_alpha_2_3, 0.0, "controller.scheduler.rules.alpha[2,3]", "set number");
+    bad_parameter2(VR_controller_scheduler_rules_b1_8_8, 9.0, "controller.scheduler.rules.b1[8,8]", "set number");
+    bad_parameter2(VR_controller_scheduler_rules_beta_4_5, 2.5, "controller.scheduler.rules.beta[4,5]", "set number");
+    bad_parameter2(VR_controller_scheduler_rules_lambda_1_1, NAN, "controller.scheduler.rules.lambda[1,1]", "finite");
+    bad_parameter2(VR_controller_scheduler_rules_lambda_1_2, -1e300, "controller.scheduler.rules.lambda[1,2]", "set number");
+    bad_parameter2(VR_controller_scheduler_centres_beta_3, INFINITY, "controller.scheduler.centres.beta[3]", "finite");
+    bad_parameter2(VR_controller_scheduler_centres_alpha_8, 1e300, "controller.scheduler.centres.alpha[8]", "must be in");
+    bad_parameter2(VR_controller_scheduler_inputs_e1_1, NAN, "controller.scheduler.inputs.e1[1]", "finite");
+    /* and as a whole: a universe with lo >= hi, centres that do not increase */
+    bad_parameter2(VR_controller_scheduler_inputs_e2_1, 0.05, "controller.scheduler.inputs.e2", "lo < hi");
+    bad_parameter2(VR_controller_scheduler_inputs_e1_2, -0.06, "controller.scheduler.inputs.e1", "lo < hi");
+    bad_parameter2(VR_controller_scheduler_centres_lambda_5, -1000.0, "controller.scheduler.centres.lambda[5]",
+                   "strictly increasing");
+    bad_parameter2(VR_controller_scheduler_centres_b1_1, 500.0, "controller.scheduler.centres.b1[2]",
+                   "strictly increasing");
+}
+
 static void test_refusals2(void) {
     static double first[40][15], again[40][15];
     fmi2Component c = new2(), twin = new2();
@@ -237,6 +299,21 @@ static void test_refusals2(void) {
     bad_string2(VR_trajectory_kind, "Cosine", "must be one of cosine|quintic");
     bad_string2(VR_trajectory_kind, "cosine-and-more-than-sixteen", "longer than");
     bad_string2(VR_trajectory_kind, NULL, "NULL");
+    bad_string2(VR_controller_law, "2", "controller.law = '2': must be one of");
+    /* a choice given as a number: refused by the real and integer setters, never run as a law */
+    {
+        const fmi2ValueReference vr = VR_controller_law;
+        const double two = 2.0;
+        const fmi2Integer one = 1;
+        fmi2Component c = new2();
+        EXPECT(fmi2SetReal(c, &vr, 1, &two) == fmi2Error);
+        EXPECT(strstr(last_message, "controller.law = 2: a String parameter") != NULL);
+        EXPECT(fmi2Reset(c) == fmi2OK);
+        EXPECT(fmi2SetInteger(c, &vr, 1, &one) == fmi2Error);
+        EXPECT(fmi2Reset(c) == fmi2OK);
+        EXPECT(init2(c, NULL, NULL) == fmi2OK);
+        fmi2FreeInstance(c);
+    }
 }
 
 /* ---------------------------------------------------------------- FMI 3 */
@@ -339,14 +416,14 @@ static double hostile(void) {
 
 typedef enum { S_INSTANTIATED = 1, S_INIT = 2, S_STEP = 4, S_TERMINATED = 8, S_ERROR = 16 } Expected;
 enum { SET_INPUT, SET_PARAMETER, SET_LAW, DO_STEP, GET_OUTPUTS, SETUP, ENTER_INIT, EXIT_INIT, TERMINATE, RESET,
-       GET_STATE, SET_STATE, N_CALLS };
+       GET_STATE, SET_STATE, SET_SCHEDULER, N_CALLS };
 
 /* Where the FMI 2.0 Co-Simulation state table (4.2.4) allows each call (getters also before initialisation). */
 static const int allowed_in[N_CALLS] = {
     [SET_INPUT] = S_INSTANTIATED | S_INIT | S_STEP, [SET_PARAMETER] = S_INSTANTIATED | S_INIT,
     [SET_LAW] = S_INSTANTIATED | S_INIT, [DO_STEP] = S_STEP, [GET_OUTPUTS] = 31, [SETUP] = S_INSTANTIATED,
     [ENTER_INIT] = S_INSTANTIATED, [EXIT_INIT] = S_INIT, [TERMINATE] = S_STEP, [RESET] = 31, [GET_STATE] = 31,
-    [SET_STATE] = 31,
+    [SET_STATE] = 31, [SET_SCHEDULER] = S_INSTANTIATED | S_INIT,
 };
 
 /* 100000 calls in random order and state, with hostile values: no call succeeds where the state table forbids it
@@ -373,10 +450,20 @@ static void test_random2(void) {
             s = fmi2SetReal(c, &vr, 1, &v);
             break;
         }
-        case SET_PARAMETER: {
+        case SET_PARAMETER: {  /* a law's parameter (a string parameter's vr too: refused) or a scheduler number */
             const fmi2ValueReference vr = VR_run_period + next() % (VR_COUNT - VR_run_period);
-            const double v = next() % 2 ? 1e-4 : hostile();
-            s = fmi2SetReal(c, &vr, 1, &v); /* a string parameter's vr too: refused */
+            const double v = next() % 2 ? (vr >= SCHEDULER_FIRST + N_SCHEDULER_NUMBERS ? 1 + (double)(next() % 10)
+                                           : vr >= SCHEDULER_FIRST ? 0.01 * (double)(next() % 5) : 1e-4)
+                                        : hostile();
+            s = fmi2SetReal(c, &vr, 1, &v);
+            break;
+        }
+        case SET_SCHEDULER: {  /* a whole scheduler, valid or with one hostile number */
+            fmi2ValueReference vr[N_SCHEDULER];
+            double v[N_SCHEDULER];
+            random_scheduler(vr, v);
+            if (next() % 4 == 0) v[next() % N_SCHEDULER] = hostile();
+            s = fmi2SetReal(c, vr, N_SCHEDULER, v);
             break;
         }
         case SET_LAW: {
@@ -462,6 +549,7 @@ int main(int argc, char **argv) {
     }
     test_laws2();
     test_refusals2();
+    test_scheduler2();
     test_fmi3();
     test_random2();
     if (failures) {

@@ -277,3 +277,71 @@ def test_a_registry_name_is_accepted_exactly_when_the_c_code_has_its_form(monkey
             finally:
                 fmu.freeInstance()
     assert set(CONTROLLER_OUT) <= set(vr)
+
+
+STRING_PARAMETERS = ("controller.law", "controller.form", "controller.friction_gain", "trajectory.kind")
+
+
+@pytest.mark.parametrize("name", STRING_PARAMETERS)
+def test_a_choice_given_as_a_number_is_refused_by_every_setter_naming_it_and_its_value(controller, name):
+    """Codes an importer might guess (0, 1, 2 ... one past the last name, -1), as numeric strings, as
+    reals and as integers: each refused with Error where it is set, the parameter keeps its value,
+    and initialisation then runs the value it had."""
+    valid = _choices()[name]
+    vr = controller.vr[name]
+    before = controller.fmu.getString([vr])
+    codes = [-1, *range(len(valid) + 1)]
+    for code in codes:
+        _refused(lambda: controller.fmu.setString([vr], [str(code)]))
+        assert f"{name} = '{code}': must be one of {'|'.join(valid)}" in controller.messages[-1], controller.messages
+        assert controller.fmu.getString([vr]) == before
+        controller.fmu.reset()
+        _refused(lambda: controller.set_real([vr], [float(code)]))
+        assert f"{name} = {code:g}: a String parameter" in controller.messages[-1], controller.messages
+        assert controller.fmu.getString([vr]) == before
+        controller.fmu.reset()
+        set_integer = controller.fmu.setInteger if controller.version == 2 else controller.fmu.setInt32
+        _refused(lambda: set_integer([vr], [code]))
+        assert "has no variables of this type" in controller.messages[-1], controller.messages
+        assert controller.fmu.getString([vr]) == before   # the getters still answer after the error
+        controller.fmu.reset()
+    controller.initialise()
+    assert controller.fmu.getString([vr]) == before
+    controller.measure((1e-3, -1e-3, 0.0, 0.0))
+    assert all(math.isfinite(x) for x in controller.outputs()[:2])
+
+
+# Scheduler numbers a hostile caller may set: each refused at initialisation, naming it.
+BAD_SCHEDULER = [
+    ("controller.scheduler.inputs.e1[1]", math.nan, "controller.scheduler.inputs.e1[1] = nan", "finite"),
+    ("controller.scheduler.inputs.e2[2]", -math.inf, "controller.scheduler.inputs.e2[2] = -inf", "finite"),
+    ("controller.scheduler.inputs.e1[2]", -0.05, "controller.scheduler.inputs.e1 = [-0.05", "lo < hi"),
+    ("controller.scheduler.inputs.e2[1]", 0.07, "controller.scheduler.inputs.e2 = [0.07", "lo < hi"),
+    ("controller.scheduler.inputs.e1[1]", -1e300, "controller.scheduler.inputs.e1[1] = ", "must be in ["),
+    ("controller.scheduler.centres.alpha[4]", math.inf, "controller.scheduler.centres.alpha[4] = inf", "finite"),
+    ("controller.scheduler.centres.beta[1]", 1e300, "controller.scheduler.centres.beta[1] = ", "must be in ["),
+    ("controller.scheduler.centres.lambda[5]", -28.571428571428584, "controller.scheduler.centres.lambda[5] = ",
+     "strictly increasing"),
+    ("controller.scheduler.centres.b1[8]", 0.0, "controller.scheduler.centres.b1[8] = 0", "strictly increasing"),
+    ("controller.scheduler.rules.alpha[1,1]", 0.0, "controller.scheduler.rules.alpha[1,1] = 0", "set number"),
+    ("controller.scheduler.rules.beta[8,8]", 9.0, "controller.scheduler.rules.beta[8,8] = 9", "set number"),
+    ("controller.scheduler.rules.lambda[3,5]", 2.5, "controller.scheduler.rules.lambda[3,5] = 2.5", "set number"),
+    ("controller.scheduler.rules.b1[2,7]", -1.0, "controller.scheduler.rules.b1[2,7] = -1", "set number"),
+    ("controller.scheduler.rules.b1[7,2]", math.nan, "controller.scheduler.rules.b1[7,2] = nan", "finite"),
+    ("controller.scheduler.rules.alpha[4,4]", 1e300, "controller.scheduler.rules.alpha[4,4] = ", "set number"),
+]
+
+
+@pytest.mark.parametrize("name, value, named, problem", BAD_SCHEDULER, ids=[f"{n}={v}" for n, v, _, _ in BAD_SCHEDULER])
+def test_bad_scheduler_numbers_are_refused_at_initialisation_naming_them(pair, name, value, named, problem):
+    """A universe with lo >= hi (Table 1's is [-0.05, 0.05]), centres that do not increase (Table 1's
+    lambda[4] = -28.571428571428584), sets outside 1..8 or not whole: Error when initialisation ends,
+    one message naming the number; the FMU is then reset and runs Table 1 as an untouched one does."""
+    c, untouched = pair
+    _refused(lambda: c.initialise(**{name: value}))
+    assert any(named in m and problem in m for m in c.messages), c.messages
+    _refused(lambda: c.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=T))
+    c.fmu.reset()
+    c.initialise()
+    untouched.initialise()
+    assert _run(c, 0, 20) == _run(untouched, 0, 20)
