@@ -249,5 +249,13 @@ def parameter_values(scenario) -> dict[str, float | str]:
         else:
             values[key.name] = float(value)
     if hasattr(scenario.controller, "scheduler_spec"):
-        values.update(scheduler_values(scenario.controller.scheduler_spec))
+        scheduler = scheduler_values(scenario.controller.scheduler_spec)
+        for name, value in scheduler.items():
+            lo, hi = SCHEDULER_BOUNDS[name.split(".")[2]]
+            if not lo <= value <= hi:
+                from controller.errors import InputError
+                raise InputError(scenario.source, "controller.scheduler",
+                                 f"{name.removeprefix('controller.scheduler.')} = {value:g} is beyond the "
+                                 f"controller FMU's range [{lo:g}, {hi:g}]")
+        values.update(scheduler)
     return values

@@ -90,6 +90,23 @@ def test_a_scenario_naming_a_scheduler_file_is_exported_with_every_number_of_tha
     assert all(declared[n] == "parameter" for n in expected)
 
 
+def test_a_scheduler_beyond_the_controller_fmu_s_ranges_is_refused_by_export_ssp_in_one_line(tmp_path):
+    """A valid scheduler file (the Python law runs it) whose centre 2e6 the FMU would refuse at
+    initialisation: export-ssp says so before writing anything, exit 2, no traceback."""
+    scheduler = (SCENARIOS / "tuned" / "fig13_fig19.scheduler.toml").read_text()
+    (tmp_path / "big.toml").write_text(scheduler.replace(", 500.0]\n\n#", ", 2000000.0]\n\n#", 1))  # b1's last
+    assert "2000000.0]" in (tmp_path / "big.toml").read_text()
+    scenario = (SCENARIOS / "tuned" / "fig19_tuned.toml").read_text().replace(
+        '"fig13_fig19.scheduler.toml"', '"big.toml"')
+    (tmp_path / "big_fig19.toml").write_text(scenario)
+    done = subprocess.run([sys.executable, "-m", "controller.cosim.export_cli", str(tmp_path / "big_fig19.toml"),
+                           "--out", str(tmp_path / "ssp")], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1, done.stderr
+    assert ("controller.scheduler: centres.b1[8] = 2e+06 is beyond the controller FMU's range [-1e+06, 1e+06]"
+            in done.stderr), done.stderr
+    assert not (tmp_path / "ssp" / "big_fig19.ssp").exists()
+
+
 def test_export_ssp_writes_the_file_and_refuses_bad_input_in_one_line(tmp_path):
     command = [sys.executable, "-m", "controller.cosim.export_cli"]
     done = subprocess.run([*command, str(SCENARIOS / "fig19.toml"), "--out", str(tmp_path / "ssp")],
