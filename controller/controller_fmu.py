@@ -242,6 +242,11 @@ def parameter_values(scenario) -> dict[str, float | str]:
         if value is None:
             value = FMU_STARTS[key.name]
         if key.choices:
+            if value not in key.choices:  # a plug-in law or kind: Python only
+                from controller.errors import InputError
+                raise InputError(scenario.source, key.name,
+                                 f"{value!r} has no C form in the controller FMU (one of {'|'.join(key.choices)}); "
+                                 "it runs in run-scenario's own master only")
             values[key.name] = value
         elif key.size:
             items = value if isinstance(value, (list, tuple)) else [value] * key.size

@@ -107,6 +107,28 @@ def test_a_scheduler_beyond_the_controller_fmu_s_ranges_is_refused_by_export_ssp
     assert not (tmp_path / "ssp" / "big_fig19.ssp").exists()
 
 
+def test_a_plug_in_law_without_a_c_form_is_refused_by_export_ssp_in_one_line(tmp_path):
+    """tests/plugins/pd_gravity_law.py, installed as pip would for a subprocess (as
+    tests/cosim/test_cosim_extending.py does): run-scenario runs it, the controller FMU has no C
+    code for it, so export-ssp names the law and writes nothing."""
+    import os
+
+    site = tmp_path / "site"
+    info = site / "twolink_pd_gravity-0.1.dist-info"
+    info.mkdir(parents=True)
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: twolink-pd-gravity\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text("[twolink.laws]\npd_gravity = pd_gravity_law:PDGravityLaw\n")
+    plugins = Path(__file__).resolve().parents[1] / "plugins"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(site), str(plugins), os.environ.get("PYTHONPATH", "")]),
+           "PYTHONWARNINGS": "ignore"}
+    (tmp_path / "pd.toml").write_text('[run]\nduration = 1.0\nperiod = 1e-3\n[controller]\nlaw = "pd_gravity"\n')
+    done = subprocess.run([sys.executable, "-m", "controller.cosim.export_cli", str(tmp_path / "pd.toml"),
+                           "--out", str(tmp_path / "ssp")], capture_output=True, text=True, timeout=300, env=env)
+    assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1, done.stderr
+    assert "pd.toml: controller.law: 'pd_gravity' has no C form in the controller FMU" in done.stderr, done.stderr
+    assert not (tmp_path / "ssp").exists() or not any((tmp_path / "ssp").iterdir())
+
+
 def test_export_ssp_writes_the_file_and_refuses_bad_input_in_one_line(tmp_path):
     command = [sys.executable, "-m", "controller.cosim.export_cli"]
     done = subprocess.run([*command, str(SCENARIOS / "fig19.toml"), "--out", str(tmp_path / "ssp")],
