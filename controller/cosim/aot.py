@@ -23,6 +23,7 @@ import importlib.machinery
 import importlib.util
 import os
 import platform
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -34,8 +35,8 @@ from typing import Callable
 
 from controller import compiling
 
-# The Numba versions this module is tested with; pyproject.toml's pin says the same.
-NUMBA_TESTED = ">=0.60,<0.69"
+# The Numba versions this module is tested with, [from, to); pyproject.toml's pin says the same.
+NUMBA_TESTED = ((0, 60), (0, 69))
 CACHE_ENV = "TWOLINK_COMPILED_DIR"
 
 
@@ -86,28 +87,59 @@ def fingerprint(unit: Unit) -> str:
     h = hashlib.sha256()
     for f in sorted(files):
         h.update(f.encode() + b"\0" + Path(f).read_bytes())
-    h.update(f"{version('numba')} {sys.version} {platform.machine()}".encode())
+    h.update(f"{version('numba')} {sys.version} {platform.machine()} {_cpu()}".encode())
     return h.hexdigest()[:16]
 
 
+def _cpu() -> str:
+    """The processor's model and features, as far as the system says: code built for one is not
+    run on another (a cache folder shared between machines)."""
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return platform.processor()
+    lines = [line for line in text.splitlines() if line.startswith(("model name", "flags", "Features"))]
+    return "\n".join(sorted(set(lines)))
+
+
 _loaded: dict[Unit, object] = {}
+_building: dict[Unit, subprocess.Popen] = {}
+
+
+def _path(unit: Unit) -> tuple[str, Path]:
+    name = f"{unit.name}_{fingerprint(unit)}"
+    return name, cache_dir() / f"{name}{importlib.machinery.EXTENSION_SUFFIXES[0]}"
+
+
+def start(unit: Unit, say: Callable[[str], None] | None = None) -> None:
+    """Start building the unit in a process of its own, if it is not in the cache, and say so
+    in one line (`say`; default: standard error); `load` waits for it. The builder imports
+    Numba (this process need not) and holds a lock, so that parallel processes build it once."""
+    if unit in _loaded or unit in _building:
+        return
+    name, path = _path(unit)
+    if path.exists():
+        return
+    path.parent.mkdir(parents=True, exist_ok=True)
+    (say or _to_stderr)(f"compiling {unit.what} for this machine, once (about 10 s; kept in "
+                        f"{path.parent})")
+    spec = json.dumps({"name": name, "factory": unit.factory, "args": list(unit.args),
+                       "path": str(path), "lock": str(path.parent / f"{unit.name}.lock")})
+    _building[unit] = subprocess.Popen([sys.executable, "-m", __name__, spec], stdout=subprocess.DEVNULL,
+                                       stderr=subprocess.PIPE, text=True)
 
 
 def load(unit: Unit, say: Callable[[str], None] | None = None):
-    """The unit's extension module, built first if it is not in the cache (`say` gets the one
-    line that says so; default: standard error)."""
+    """The unit's extension module, built first if it is not in the cache (see `start`)."""
     if unit in _loaded:  # the sources are fingerprinted once per process
         return _loaded[unit]
-    name = f"{unit.name}_{fingerprint(unit)}"
-    folder = cache_dir()
-    path = folder / f"{name}{importlib.machinery.EXTENSION_SUFFIXES[0]}"
-    if not path.exists():
-        folder.mkdir(parents=True, exist_ok=True)
-        with _locked(folder / f"{unit.name}.lock"):
-            if not path.exists():
-                (say or _to_stderr)(f"compiling {unit.what} for this machine, once "
-                                    f"(about 10 s; kept in {folder})")
-                _build(unit, name, path)
+    start(unit, say)
+    name, path = _path(unit)
+    builder = _building.pop(unit, None)
+    if builder is not None:
+        _, errors = builder.communicate()
+        if builder.returncode != 0 or not path.exists():
+            raise RuntimeError(f"compiling {unit.what} failed:\n{errors.strip()}")
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
@@ -129,49 +161,83 @@ def _locked(lock: Path):
             fcntl.flock(f, fcntl.LOCK_UN)
 
 
-def _build(unit: Unit, name: str, path: Path) -> None:
-    """Compile the unit in a process of its own (which imports Numba; this one need not), into
-    a temporary folder beside `path`, then move it there."""
-    with tempfile.TemporaryDirectory(dir=path.parent, prefix=f".{name}-") as tmp:
-        spec = json.dumps({"name": name, "factory": unit.factory, "args": list(unit.args), "out": tmp})
-        done = subprocess.run([sys.executable, "-m", __name__, spec], capture_output=True, text=True)
-        built = [p for p in Path(tmp).iterdir() if p.name.startswith(name) and p.suffix == ".so"]
-        if done.returncode != 0 or not built:
-            raise RuntimeError(f"compiling {unit.what} failed:\n{done.stderr.strip()}")
-        os.replace(built[0], path)
-
-
 def _resolve(ref: str):
     module, _, attr = ref.partition(":")
     return getattr(importlib.import_module(module), attr)
 
 
 def _compile(spec: dict) -> None:
-    """In the building process: every `@compiled` function becomes a Numba function where the
-    modules hold it, the two stubs above their compiled forms, then pycc compiles the unit."""
-    _check_numba()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # pycc's pending deprecation
-        from numba.pycc import CC
-    factory = _resolve(spec["factory"])  # imports what the unit is made of
-    _make_compiled()
-    cc = CC(spec["name"])
-    cc.output_dir = spec["out"]
-    cc.verbose = False
-    cc.target_cpu = "host"  # built for this machine: its own instruction set (see fingerprint)
-    for export, (fn, signature) in factory(*[_resolve(a) for a in spec["args"]]).items():
-        cc.export(export, signature)(fn)
+    """In the building process: under the unit's lock, unless another process built it
+    meanwhile, every `@compiled` function becomes a Numba function where the modules hold it,
+    the two stubs above their compiled forms; pycc compiles the unit into a temporary folder
+    beside its place, and it is moved there."""
+    path = Path(spec["path"])
+    with _locked(Path(spec["lock"])):
+        if path.exists():
+            return
+        build_dir = tempfile.mkdtemp(dir=path.parent, prefix=f".{spec['name']}-c-")
+        mixins = _C_HELPERS.submit(_compile_helpers, spec["name"], build_dir)  # C, on the other core meanwhile
+        _check_numba()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # pycc's pending deprecation
+            from numba.pycc import CC
+        factory = _resolve(spec["factory"])
+        factory(*[_resolve(a) for a in spec["args"]])  # imports all the unit is made of
+        _make_compiled()
+
+        class WithHelpers(CC):
+            def _compile_mixins(self, build_dir):
+                return mixins.result()
+
+        cc = WithHelpers(spec["name"])
+        cc.verbose = False
+        cc.target_cpu = "host"  # built for this machine: its own instruction set (see fingerprint)
+        for export, (fn, signature) in factory(*[_resolve(a) for a in spec["args"]]).items():
+            cc.export(export, signature)(fn)
+        with tempfile.TemporaryDirectory(dir=path.parent, prefix=f".{spec['name']}-") as tmp:
+            cc.output_dir = tmp
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                cc.compile()
+            built = [p for p in Path(tmp).iterdir() if p.suffix == ".so"]
+            os.replace(built[0], path)
+        shutil.rmtree(build_dir, ignore_errors=True)
+
+
+def _compile_helpers(name: str, build_dir: str) -> list[str]:
+    """pycc's own C helpers, in parallel: the glue of module `name` (its own), and Numba's runtime
+    and containers, the same for every unit, compiled once per Numba version into the cache.
+    Their object files."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        cc.compile()
+        from numba.pycc import CC
+    cc = CC(name)
+    own, *shared = cc._get_mixin_sources()
+    kwargs = dict(include_dirs=cc._toolchain.get_python_include_dirs(),
+                  macros=cc._get_mixin_defines(), extra_cflags=cc._get_extra_cflags())
+    compile_one = lambda source, folder: cc._toolchain.compile_objects([source], folder, **kwargs)  # noqa: E731
+    which = hashlib.sha256("\0".join(shared).encode()).hexdigest()[:8]
+    folder = cache_dir() / f"pycc-helpers-{version('numba')}-{sys.implementation.cache_tag}-{which}"
+    from concurrent.futures import ThreadPoolExecutor
+    with ThreadPoolExecutor(2) as pool:
+        mine = pool.submit(compile_one, os.path.realpath(own), build_dir)
+        with _locked(cache_dir() / "pycc-helpers.lock"):
+            done = folder / "objects.json"
+            objects = json.loads(done.read_text()) if done.exists() else []
+            if not objects or not all(Path(o).exists() for o in objects):
+                parts = pool.map(lambda i: compile_one(os.path.realpath(shared[i]), str(folder / str(i))),
+                                 range(len(shared)))  # a folder each: distutils makes its folders unlocked
+                objects = [o for part in parts for o in part]
+                done.write_text(json.dumps(objects))
+        return mine.result() + objects
 
 
 def _check_numba() -> None:
-    from packaging.specifiers import SpecifierSet
     found = version("numba")
-    if found not in SpecifierSet(NUMBA_TESTED):
-        raise RuntimeError(f"numba {found} is installed; the compiled master is tested with numba"
-                           f"{NUMBA_TESTED} (controller/cosim/aot.py): install one of those")
+    if not NUMBA_TESTED[0] <= tuple(int(x) for x in found.split(".")[:2]) < NUMBA_TESTED[1]:
+        raise RuntimeError(f"numba {found} is installed; the compiled master is tested with numba "
+                           f">={'.'.join(map(str, NUMBA_TESTED[0]))},<{'.'.join(map(str, NUMBA_TESTED[1]))} "
+                           f"(controller/cosim/aot.py): install one of those")
 
 
 def _make_compiled() -> None:
@@ -219,5 +285,9 @@ def _make_compiled() -> None:
     this.c_call, this.unowned = call_address, without_owner
 
 
+_C_HELPERS = None  # the building process's thread for pycc's C helpers
+
 if __name__ == "__main__":
+    from concurrent.futures import ThreadPoolExecutor
+    _C_HELPERS = ThreadPoolExecutor(1)
     _compile(json.loads(sys.argv[1]))

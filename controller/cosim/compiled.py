@@ -109,7 +109,8 @@ def loop(kernel, desired):
                     _row(rows, n_rows, t, y, sig, n_sig, tau1, tau2)
                     n_rows += 1
                 return kk - k0, n_rows, next_log, BLOCK_FMU_ERROR, s, which
-            y[:] = out
+            for j in range(len(out)):  # not y[:] = out, whose shape check costs seconds to compile
+                y[j] = out[j]
             kk += 1
         return kk - k0, n_rows, next_log, BLOCK_DONE, np.int32(0), 0
 

@@ -5,8 +5,8 @@ The folder they are written into, aside and then put in place complete, is
 
 The masters hand their logged rows over in blocks: 2-D float arrays whose columns are
 `ROW_LAYOUT` (what a step leaves, in the order it has it). The CSV gets one write per block,
-its floats as ``repr`` writes them (shortest text that reads back to the same double;
-controller.cosim.float_text makes it for a whole block); the MCAP (controller.cosim.mcap_log)
+its floats as Arrow's CSV writer writes them (the shortest text that reads back to the same
+double: "0.001", "1e-05", "2" for 2.0, "nan", "inf"); the MCAP (controller.cosim.mcap_log)
 one binary CDR message per topic per row, laid out for a whole chunk of rows at once, so CSV
 and MCAP hold bit-identical values, NaN and infinities included.
 """
@@ -24,8 +24,9 @@ from pathlib import Path
 from typing import Sequence
 
 import numpy as np
+import pyarrow as pa
+import pyarrow.csv as pa_csv
 
-from controller.cosim.float_text import csv_rows
 from controller.cosim.mcap_log import McapLog, message_fields, schema_name
 from controller.cosim.plant import OUTPUTS as PLANT_OUTPUTS
 from controller.signals import TABLE, SignalTable
@@ -78,10 +79,15 @@ class CsvLog:
     def __init__(self, path: Path, table: SignalTable = TABLE):
         self._file = open(path, "wb")
         self._file.write((",".join(table.columns) + "\n").encode("ascii"))
+        self._names = list(table.columns)
+        self._options = pa_csv.WriteOptions(include_header=False)
 
     def write_rows(self, block: np.ndarray) -> None:
         if len(block):
-            self._file.write(csv_rows(block))
+            block = np.asarray(block, dtype=np.float64)
+            columns = [pa.array(block[:, j]) for j in range(block.shape[1])]
+            pa_csv.write_csv(pa.Table.from_arrays(columns, names=self._names), self._file,
+                             write_options=self._options)
 
     def close(self) -> None:
         if not self._file.closed:

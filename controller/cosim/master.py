@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 from fmpy.fmi1 import FMICallException
 
-from controller.cosim import aot, common_unit, results
+from controller.cosim import aot, results
 from controller.cosim.plant import FmuPlant, PlantError, sha256
 from controller.cosim.recorder import RunRecorder
 from controller.cosim.scenario import RunSection, Scenario, ScenarioError, load_scenario, override
@@ -286,14 +286,32 @@ def _loop(law, plant: FmuPlant, run: RunSection, master: str):
     """The loop that runs: (simulate, its first argument, its second). The compiled one
     (controller.cosim.compiled) where the law has a compiled form and the plant is stepped
     as it stands (gauss-seidel, float clock, our master), else the Python loop above."""
+    step = _compiled_step(law, run, master)
+    if step is not None:
+        from controller.cosim import compiled
+
+        aot.load(compiled.unit(step))  # built, if it must be, before the run's clock starts
+        return compiled.simulate, step, plant
+    return simulate, law, _stepper(plant, run)
+
+
+def _compiled_step(law, run: RunSection, master: str):
+    """The law's CompiledStep where the compiled loop runs it, else None."""
     if master == "compiled" and run.engine == "master" and run.exchange == "gauss-seidel" and run.clock == "float":
         from controller.cosim import compiled
 
-        step = compiled.compiled_step(law)
-        if step is not None:
-            aot.load(compiled.unit(step))  # compiled here, if it must be, before the run's clock starts
-            return compiled.simulate, step, plant
-    return simulate, law, _stepper(plant, run)
+        return compiled.compiled_step(law)
+    return None
+
+
+def _start_compiling(scenario: Scenario, master: str) -> None:
+    """Start building the scenario's compiled loop if it is not built yet (while the FMU is
+    looked up, built and loaded)."""
+    step = _compiled_step(build_law(scenario), scenario.run, master) if scenario.run.engine == "master" else None
+    if step is not None:
+        from controller.cosim import compiled
+
+        aot.start(compiled.unit(step))
 
 
 def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, quiet=True,
@@ -330,6 +348,7 @@ def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, 
     if out_dir is not None:
         with _bad_out(scenario):
             results.check_writable(Path(out_dir))
+    _start_compiling(scenario, master)
     fmu = unzipped.path if unzipped is not None else _resolve_fmu(fmu_path, scenario.run.fmi, scenario.source)
     head = _summary_head(scenario, fmu, unzipped.sha256 if unzipped is not None else None)
     stop, error = _StopOnSignal(), None
@@ -341,7 +360,6 @@ def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, 
             loop, stepped, step = _loop(law, plant, scenario.run, master)
         else:
             loop, stepped, step = simulate, law, engine.step_plant
-        common_unit.load()  # the statistics' and the CSV's compiled code
         with _bad_out(scenario, out_dir):
             folder = results.ResultFolder(Path(out_dir), index=bool(index)) if out_dir is not None else None
             recorder = RunRecorder(scenario, folder, head, logs=logs, log_process=log_process,

@@ -53,10 +53,10 @@ def _read_summary(path: Path) -> dict:
 
 def _read_frame(path: Path) -> pd.DataFrame:
     try:
-        frame = pd.read_csv(path)
+        frame = pd.read_csv(path, dtype=float)
     except pd.errors.EmptyDataError:
         raise InputError(path, "(file)", "is empty") from None
-    except (OSError, UnicodeDecodeError, pd.errors.ParserError) as exc:
+    except (OSError, UnicodeDecodeError, ValueError, pd.errors.ParserError) as exc:  # ValueError: not a number
         raise InputError(path, "(file)", f"cannot be read as CSV ({exc})") from None
     missing = [c for c in REQUIRED_COLUMNS if c not in frame.columns]
     if missing:

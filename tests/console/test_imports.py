@@ -1,7 +1,7 @@
-"""Each command imports only what it uses: run-scenario (and build-fmu, which it calls when the FMU
-is missing) import exactly the core dependencies of pyproject.toml and nothing of an extra, so
-that the core can neither grow nor shrink unnoticed; every command's --help imports nothing
-beyond the core. Each case runs the command's console entry in a fresh interpreter and reads
+"""Each command imports only what it uses: run-scenario (with build-fmu, which it calls when the FMU
+is missing, and the process that compiles its loop on a first run) import exactly the core
+dependencies of pyproject.toml and nothing of an extra, so that the core can neither grow nor
+shrink unnoticed; every command's --help imports nothing beyond the core. Each case runs the command's console entry in a fresh interpreter and reads
 ``sys.modules`` at its exit, with who imported each package first."""
 
 from __future__ import annotations
@@ -21,9 +21,6 @@ OURS = ("controller", "fmu_src")
 # The extras' modules (and the heavy ones nothing of run-scenario needs).
 FORBIDDEN = {"dask", "distributed", "cma", "matplotlib", "jupyter", "jupyter_core", "jupyter_client", "nbclient",
              "nbconvert", "nbformat", "IPython", "ipykernel", "skfuzzy", "networkx", "pandas", "scipy"}
-# Imported by a dependency of its own accord, not by our code: Numba imports SciPy when it is
-# installed (for np.linalg). Goes when Numba leaves the run's imports.
-PULLED_IN = {"scipy": "numba"}
 COMMANDS = ("build-fmu", "run-scenario", "export-ssp", "run-sweep", "tune-fuzzy", "run-notebooks", "plot-run",
             "compare-runs")
 
@@ -96,9 +93,7 @@ def _extras_imported(report: dict) -> dict[str, str]:
     tops = {name.partition(".")[0] for name in report["modules"]}
     found = {}
     for top in tops & FORBIDDEN:
-        importer = report["importers"].get(top, "?")
-        if PULLED_IN.get(top) != importer.partition(".")[0]:
-            found[top] = importer
+        found[top] = report["importers"].get(top, "?")
     return found
 
 
@@ -107,6 +102,20 @@ def run_scenario_imports(tmp_path_factory, fmu2_path):
     tmp = tmp_path_factory.mktemp("imports")
     return _imports(tmp, "run-scenario", ["scenarios/fig11.toml", "--out", tmp / "fig11", "--fmu", fmu2_path,
                                           "--set", "run.duration=0.5"], tty_stderr=True)  # its progress bar too
+
+
+def _builder_imports() -> set[str]:
+    """The distributions the process that compiles a loop imports besides ours: what the import
+    statements of controller/cosim/aot.py name (it imports our modules, which run-scenario
+    imports too, and Numba)."""
+    tree = ast.parse((REPO / "controller" / "cosim" / "aot.py").read_text())
+    named = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            named |= {alias.name.partition(".")[0] for alias in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            named.add(node.module.partition(".")[0])
+    return _distributions(named - set(sys.stdlib_module_names) - set(OURS))
 
 
 @pytest.fixture(scope="module")
@@ -121,7 +130,8 @@ def test_run_scenario_imports_nothing_of_an_extra(run_scenario_imports):
 
 def test_run_scenario_and_build_fmu_import_exactly_the_core_dependencies(run_scenario_imports,
                                                                           build_fmu_imports):
-    imported = _direct(run_scenario_imports) | _direct(build_fmu_imports)
+    imported = _direct(run_scenario_imports) | _direct(build_fmu_imports) | _builder_imports()
+    assert "numba" not in {name.partition(".")[0] for name in run_scenario_imports["modules"]}
     core = _core()
     assert imported - core == set(), "imported but not a core dependency of pyproject.toml"
     assert core - imported == set(), "a core dependency of pyproject.toml that run-scenario does not import"

@@ -49,7 +49,7 @@ def write_earlier_result(folder: Path) -> Path:
 
 
 def read_csv(folder: Path) -> pd.DataFrame:
-    return pd.read_csv(folder / "timeseries.csv")
+    return pd.read_csv(folder / "timeseries.csv", dtype=float)
 
 
 def read_summary(folder: Path) -> dict:

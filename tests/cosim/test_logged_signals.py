@@ -163,8 +163,9 @@ from controller.laws import RobustLaw
 from controller.trajectory import CosineTrajectory
 law = RobustLaw(CosineTrajectory(), 1e-4)
 law.step(0.3, 0.1, 0.2, 0.5, -0.4)
-from controller.cosim import aot, common_unit
-print(json.dumps({**law.signals().as_dict(), "fingerprint": aot.fingerprint(common_unit.UNIT)}))
+from controller.cosim import aot, compiled
+unit = compiled.unit(compiled.compiled_step(law))
+print(json.dumps({**law.signals().as_dict(), "fingerprint": aot.fingerprint(unit)}))
 """
 
 
