@@ -130,8 +130,12 @@ def _row(rows, r, t, y, sig, n_sig, tau1, tau2):
 
 
 def exports(kernel, desired) -> dict:
-    """The loop module's functions (aot.Unit's factory)."""
-    return {"run_block": (loop(kernel, desired), SIGNATURE)}
+    """The loop module's functions (aot.Unit's factory): the loop, and the statistics of its
+    blocks of steps (controller.cosim.stats)."""
+    from controller.cosim import stats
+
+    return {"run_block": (loop(kernel, desired), SIGNATURE),
+            "block_figures": (stats.block_figures, "void(float64[:, :], int64, float64, float64, float64[:, :])")}
 
 
 def unit(step: CompiledStep) -> aot.Unit:
@@ -155,7 +159,9 @@ def simulate(step: CompiledStep, plant, y, run, recorder, stop) -> Outcome:
     """`controller.cosim.master.simulate` for a law's CompiledStep on an FmuPlant: the same
     rows, statistics (in the same blocks of STAT_BLOCK steps), divergence reasons and Outcome.
     The stop flag and the progress are looked at between blocks of STAT_BLOCK steps."""
-    run_block = aot.load(unit(step)).run_block
+    module = aot.load(unit(step))
+    run_block = module.run_block
+    recorder.stats.figures = module.block_figures
     fmi, instance, functions, vr_in, vr_out = plant.compiled_interface()
     y = np.array(y, dtype=float)
     n_y, n_sig = len(y), len(step.sig)

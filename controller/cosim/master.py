@@ -304,14 +304,18 @@ def _compiled_step(law, run: RunSection, master: str):
     return None
 
 
-def _start_compiling(scenario: Scenario, master: str) -> None:
-    """Start building the scenario's compiled loop if it is not built yet (while the FMU is
-    looked up, built and loaded)."""
+def start_compiling(scenario: Scenario, master: str = "compiled"):
+    """Start building the scenario's compiled loop if it is not built yet (run_scenario: while
+    the FMU is looked up, built and loaded); its aot.Unit, which aot.load waits for, or None
+    when the scenario runs in the Python loop."""
     step = _compiled_step(build_law(scenario), scenario.run, master) if scenario.run.engine == "master" else None
-    if step is not None:
-        from controller.cosim import compiled
+    if step is None:
+        return None
+    from controller.cosim import compiled
 
-        aot.start(compiled.unit(step))
+    unit = compiled.unit(step)
+    aot.start(unit)
+    return unit
 
 
 def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, quiet=True,
@@ -348,7 +352,7 @@ def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, 
     if out_dir is not None:
         with _bad_out(scenario):
             results.check_writable(Path(out_dir))
-    _start_compiling(scenario, master)
+    start_compiling(scenario, master)
     fmu = unzipped.path if unzipped is not None else _resolve_fmu(fmu_path, scenario.run.fmi, scenario.source)
     head = _summary_head(scenario, fmu, unzipped.sha256 if unzipped is not None else None)
     stop, error = _StopOnSignal(), None

@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from controller.compiling import compiled
 from controller.signals import TABLE, SignalTable
 
 # What the master hands over for every control step, in this order.
@@ -38,17 +39,19 @@ class RunStatistics:
         self.sum_sq = np.zeros(n)
         self.n_finite = np.zeros(n, dtype=np.int64)
         self.n = 0
+        self.figures = block_figures  # the compiled loop gives its compiled form
 
     def add(self, block) -> None:
         """block: STEP_COLUMNS of steps n, n+1, ... (tuples, or the rows of an array)"""
         if len(block) == 0:
             return
         a = np.ascontiguousarray(block, dtype=float)
-        max_abs, ss_max_abs, sum_sq, n_finite = _block_figures(a, self.n, self.h, self.settling - 1e-12)
-        self.max_abs = np.fmax(self.max_abs, max_abs)
-        self.ss_max_abs = np.fmax(self.ss_max_abs, ss_max_abs)
-        self.sum_sq += sum_sq
-        self.n_finite += n_finite
+        out = np.empty((4, a.shape[1]))
+        self.figures(a, self.n, self.h, self.settling - 1e-12, out)
+        self.max_abs = np.fmax(self.max_abs, out[0])
+        self.ss_max_abs = np.fmax(self.ss_max_abs, out[1])
+        self.sum_sq += out[2]
+        self.n_finite += out[3].astype(np.int64)
         self.n += len(a)
 
     def as_dict(self) -> dict:
@@ -59,15 +62,29 @@ class RunStatistics:
         return {key: float(value[stat][column[name]]) for key, stat, name in self._keys}
 
 
-def _block_figures(a, n, h, settled):
-    """Per column of a block of steps n, n+1, ...: max |x| and max |x| over t >= `settled`
-    (NaN skipped; NaN for none), the sum of the squares of the finite values (added row by row,
-    in step order, as NumPy's sum over the first axis of a C-ordered array does) and their
-    count. A few passes of NumPy over a block of 20,000 steps: about 0.01 us a step."""
-    x = np.abs(a)
-    max_abs = np.fmax.reduce(x, axis=0)
-    after = x[(n + np.arange(len(a))) * h >= settled]  # t of each step, as the loop computes it
-    ss_max_abs = np.fmax.reduce(after, axis=0) if len(after) else np.full(a.shape[1], np.nan)
-    finite = np.isfinite(a)
-    sum_sq = np.where(finite, a * a, 0.0).sum(axis=0)
-    return max_abs, ss_max_abs, sum_sq, finite.sum(axis=0)
+@compiled(inline=False)
+def block_figures(a, n, h, settled, out):
+    """Per column j of a block of steps n, n+1, ...: into out[0, j] max |x| and out[1, j] max |x|
+    over t >= `settled` (NaN skipped; NaN for none), out[2, j] the sum of the squares of the
+    finite values, added row by row in step order, and out[3, j] their count. One pass: the
+    compiled loop runs it compiled (controller.cosim.compiled), the Python loop as written."""
+    m = a.shape[1]
+    for j in range(m):
+        out[0, j] = math.nan
+        out[1, j] = math.nan
+        out[2, j] = 0.0
+        out[3, j] = 0.0
+    for i in range(a.shape[0]):
+        after = (n + i) * h >= settled
+        for j in range(m):
+            v = a[i, j]
+            if v != v:
+                continue
+            x = abs(v)
+            if not x <= out[0, j]:
+                out[0, j] = x
+            if after and not x <= out[1, j]:
+                out[1, j] = x
+            if x != math.inf:
+                out[2, j] += v * v
+                out[3, j] += 1.0

@@ -25,6 +25,7 @@ import tomli_w
 from distributed import Client
 from distributed.client import FutureCancelledError
 
+from controller.cosim import aot
 from controller.sweep.cluster import scheduler_address, sweep_client
 from controller.sweep.fmus import fmus_for
 from controller.sweep.grouping import Groups, planned_steps
@@ -83,6 +84,7 @@ def run_sweep(sweep: SweepSpec | str | Path, out_dir: str | Path | None = None, 
         spec = sweep if isinstance(sweep, SweepSpec) else load_sweep_file(sweep)
         points = resolve_points(spec)
         fmus = fmus_for(points, spec.source, fmu_path)
+        loops = _start_compiling(points, spec.source)
         out = Path(out_dir) if out_dir is not None else default_out_dir(spec)
         stop_if_signalled()
         if client is None and scheduler_address(scheduler):
@@ -99,6 +101,8 @@ def run_sweep(sweep: SweepSpec | str | Path, out_dir: str | Path | None = None, 
                 todo = [p for p in points if not store.has(p.hash)]
                 outcome.skipped = len(points) - len(todo)
                 if todo:
+                    for unit in loops:  # built here, once, rather than by each worker
+                        aot.load(unit)
                     needed = {v: fmus[v] for v in {p.fmi for p in todo}}
                     refresh = partial(store.write_tables, points, spec.varied_keys)
                     if client is not None:
@@ -113,6 +117,20 @@ def run_sweep(sweep: SweepSpec | str | Path, out_dir: str | Path | None = None, 
                 with stop.deferred():  # a second signal waits for the tables
                     outcome.table = store.write_tables(points, spec.varied_keys)
     return outcome
+
+
+def _start_compiling(points: list[Point], source: str) -> list:
+    """Start building the compiled loop of each law and trajectory kind the points run, if it is
+    not built yet; their aot.Units."""
+    from controller.cosim.master import start_compiling
+    from controller.cosim.scenario import scenario_from_dict
+
+    first = {}
+    for p in points:
+        s = p.scenario
+        first.setdefault((s["controller"]["law"], s["trajectory"]["kind"], str(s["run"])), p)
+    units = (start_compiling(scenario_from_dict(p.scenario, source)) for p in first.values())
+    return [u for u in units if u is not None]
 
 
 def _run_points(client: Client, spec: SweepSpec, todo: list[Point],
