@@ -1,6 +1,6 @@
 """Cost of the controller per call: the fuzzy evaluator against scikit-fuzzy and inside a
-compiled loop, one step of each law, first-call JIT time, and the universe resolution of the
-scheduler.
+compiled loop, one step of each law as Python runs it, the first call in a fresh interpreter,
+and the universe resolution of the scheduler.
 
     python benchmarks/bench_controller.py [--repeats 7]
 
@@ -22,11 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from numba import njit
-
 from controller.dynamics import PI0, RHO, regressor
 from controller.fuzzy import paper_scheduler, paper_simulation, reference_gains
-from controller.fuzzy.fast import fuzzy_gains
 from controller.fuzzy.rules import OUTPUT_POINTS, OUTPUT_UNIVERSES, OUTPUTS
 from controller.laws import AdaptiveLaw, FuzzyAdaptiveLaw, RobustLaw
 from controller.trajectory import CosineTrajectory
@@ -47,25 +44,6 @@ def per_call_us(fn, inputs, repeats):
     return statistics.median(times)
 
 
-@njit
-def _independent_calls(e1, e2, table, scale, cells):
-    acc = 0.0
-    for i in range(e1.size):
-        a, b, lam, b1 = fuzzy_gains(e1[i], e2[i], table, scale, cells)
-        acc += a + b + lam + b1
-    return acc
-
-
-@njit
-def _chained_calls(e1, e2, table, scale, cells):
-    acc = 0.0
-    for i in range(e1.size):
-        z = acc - acc  # 0.0 that the compiler cannot drop: each call waits for the last one
-        a, b, lam, b1 = fuzzy_gains(e1[i] + z, e2[i] + z, table, scale, cells)
-        acc += a + b + lam + b1
-    return acc
-
-
 def compiled_loop_ns(repeats: int) -> dict[str, float]:
     """ns per fuzzy_gains call inside a compiled loop over every step's errors of a 1 s Fig. 19
     run, calls independent and each waiting for the previous one's gains (as the compiled master
@@ -81,9 +59,35 @@ def compiled_loop_ns(repeats: int) -> dict[str, float]:
                      log_process=False)
         series = load_timeseries(Path(out) / "run")
     e1, e2 = (np.ascontiguousarray(series[name].to_numpy(dtype=np.float64)) for name in ("e1", "e2"))
-    args = paper_scheduler().kernel_args
+    # The evaluator compiled as the compiled master's builder compiles it (Numba, just in time here)
+    from numba import njit
+
+    from controller.cosim import aot
+    from controller.fuzzy import fast
+
+    aot._make_compiled()
+    gains = fast.fuzzy_gains
+
+    @njit
+    def independent(e1, e2, f):
+        acc = 0.0
+        for i in range(e1.size):
+            a, b, lam, b1 = gains(e1[i], e2[i], f, 0)
+            acc += a + b + lam + b1
+        return acc
+
+    @njit
+    def chained(e1, e2, f):
+        acc = 0.0
+        for i in range(e1.size):
+            z = acc - acc  # 0.0 that the compiler cannot drop: each call waits for the last one
+            a, b, lam, b1 = gains(e1[i] + z, e2[i] + z, f, 0)
+            acc += a + b + lam + b1
+        return acc
+
+    args = (paper_scheduler().numbers,)
     out = {}
-    for label, loop in (("independent calls", _independent_calls), ("each call waiting for the last", _chained_calls)):
+    for label, loop in (("independent calls", independent), ("each call waiting for the last", chained)):
         loop(e1[:10], e2[:10], *args)
         times = []
         for _ in range(repeats):
@@ -109,8 +113,8 @@ def numpy_robust_step(t, q1, q2, dq1, dq2, L=np.diag([30.0, 30.0]), K=np.diag([6
 
 
 def first_call_seconds() -> dict[str, float]:
-    """Import + first step of each law in a fresh interpreter, with an empty and a warm Numba
-    cache (NUMBA_CACHE_DIR in a temporary folder, so the repository's cache is left alone)."""
+    """Import + first step of each law in a fresh interpreter (Python runs the laws as written:
+    nothing is compiled), twice."""
     code = ("import time; t0 = time.perf_counter();"
             "from controller.laws import FuzzyAdaptiveLaw, RobustLaw, AdaptiveLaw;"
             "from controller.trajectory import CosineTrajectory as C;"
@@ -118,12 +122,9 @@ def first_call_seconds() -> dict[str, float]:
             " AdaptiveLaw(C(), 1e-4, alpha=1, beta=1, lam=1, b1=1), FuzzyAdaptiveLaw(C(), 1e-4))];"
             "print(time.perf_counter() - t0)")
     out = {}
-    with tempfile.TemporaryDirectory() as cache:
-        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-        for label in ("cold cache (compile)", "warm cache"):
-            run = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                                 text=True, check=True)
-            out[label] = float(run.stdout.strip().splitlines()[-1])
+    for label in ("first", "second"):
+        run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+        out[label] = float(run.stdout.strip().splitlines()[-1])
     return out
 
 

@@ -8,7 +8,7 @@ Each repeat, in the same process:
      process, each minus a one-step run of the same kind just before it (the start-up: FMU load,
      files, writer process), per control step;
   2. the writers alone on that run's rows (from its CSV), per logged row: the CSV text
-     (controller.cosim.float_text against ``repr`` per float), run.mcap as written
+     (Arrow's CSV writer, as controller.cosim.logs.CsvLog uses it, against ``repr`` per float), run.mcap as written
      (controller.cosim.mcap_log), and the ways it could be written one message at a time: the
      `mcap` package's Writer with JSON text (the former format) or with the same CDR bytes, and
      the Rust-backed `foxglove-sdk` (only when it is installed: it is not a dependency).
@@ -27,7 +27,7 @@ import numpy as np
 import pandas as pd
 
 from controller.cosim import override, run_scenario
-from controller.cosim.float_text import csv_rows
+from controller.cosim.logs import CsvLog
 from controller.cosim.logs import TOPICS, message_fields
 from controller.cosim.mcap_log import CDR_HEADER, McapLog, ros2msg_schema, schema_name
 
@@ -61,10 +61,11 @@ def csv_repr(rows: np.ndarray, path: Path) -> None:
             f.write("\n".join([",".join(map(repr, r)) for r in rows[i:i + BLOCK].tolist()]) + "\n")
 
 
-def csv_fast(rows: np.ndarray, path: Path) -> None:
-    with open(path, "wb") as f:
-        for i in range(0, len(rows), BLOCK):
-            f.write(csv_rows(rows[i:i + BLOCK]))
+def csv_arrow(rows: np.ndarray, path: Path) -> None:
+    log = CsvLog(path)
+    for i in range(0, len(rows), BLOCK):
+        log.write_rows(rows[i:i + BLOCK])
+    log.close()
 
 
 def mcap_blocks(rows: np.ndarray, path: Path) -> None:
@@ -137,7 +138,7 @@ def timed(f, *args) -> float:
 def main(argv=None) -> None:
     args, scenario = scenario_arguments(__doc__.splitlines()[0], repeats=5, argv=argv)
     runs = {k: [] for k in ("no logs", "logs, writer process", "logs, in-process")}
-    writers = {k: [] for k in ("CSV, repr per float (before)", "CSV, float_text", "run.mcap, mcap_log (CDR blocks)",
+    writers = {k: [] for k in ("CSV, repr per float (before)", "CSV, Arrow's writer (CsvLog)", "run.mcap, mcap_log (CDR blocks)",
                                "mcap Writer, JSON per message (before)", "mcap Writer, CDR per message",
                                "foxglove-sdk, CDR per message")}
     rows_logged = 0
@@ -147,12 +148,12 @@ def main(argv=None) -> None:
             runs["no logs"].append(per_step(scenario, None, args.fmu, logs=False))
             runs["logs, writer process"].append(per_step(scenario, tmp / "process", args.fmu))
             runs["logs, in-process"].append(per_step(scenario, tmp / "inline", args.fmu, log_process=False))
-            frame = pd.read_csv(tmp / "process" / "timeseries.csv")
+            frame = pd.read_csv(tmp / "process" / "timeseries.csv", dtype=float)
             names, rows = list(frame.columns), frame.to_numpy()
             rows_logged = len(rows)
             w = writers
             w["CSV, repr per float (before)"].append(timed(csv_repr, rows, tmp / "a.csv"))
-            w["CSV, float_text"].append(timed(csv_fast, rows, tmp / "b.csv"))
+            w["CSV, Arrow's writer (CsvLog)"].append(timed(csv_arrow, rows, tmp / "b.csv"))
             w["run.mcap, mcap_log (CDR blocks)"].append(timed(mcap_blocks, rows, tmp / "a.mcap"))
             w["mcap Writer, JSON per message (before)"].append(timed(mcap_writer, rows, names, tmp / "b.mcap", "json"))
             w["mcap Writer, CDR per message"].append(timed(mcap_writer, rows, names, tmp / "c.mcap", "cdr"))

@@ -5,17 +5,14 @@
 Each repeat starts a new Python process that runs the scenario for one control step with
 its logs, as `run-scenario` does, and times the phases of `run_scenario` where they happen
 (its own functions wrapped with timers, so the path measured is the real one):
-  imports             controller.cosim.cli and controller.cosim.compiled
+  imports             controller.cosim.cli and the modules a run imports
   scenario            reading and checking the TOML file
   FMU lookup          ensure_fmu: is build/fmi<N>/TwoLinkArm.fmu there and newer than fmu_src/
   FMU sha256          the FMU's digest for summary.json
   FMU load            model description, unzip, load the library, instantiate, initialise
-  Numba start         the first call of any compiled function (the law's table check, whose
-                      code is cached): Numba sets up its compiler's registries, cached code or not
-  law                 the rest of the law's set-up
+  law                 the law's set-up (twice: once to start building its loop, once to run)
+  compiled code       fingerprinting the loop's sources and importing its module from the cache
   result folder       the folder, scenario.toml, the log writers (and their process)
-  kernel check        the once-per-process check that the cached kernels are today's
-  compiled code       the first block's call: Numba loads the loop from its cache
   finish              closing the writers, summary.json, the folder moved into place
 Interpreter start-up is from the child's launch to its first line, process end from its last
 line to its exit, which the child reaches as the console command does (controller/console.py:
@@ -38,8 +35,8 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-PHASES = ("imports", "scenario", "FMU lookup", "FMU sha256", "FMU load", "Numba start", "law", "result folder",
-          "kernel check", "compiled code", "finish")
+PHASES = ("imports", "scenario", "FMU lookup", "FMU sha256", "FMU load", "law", "compiled code", "result folder",
+          "finish")
 
 
 def child(scenario_path: str, fmi: int, out: str) -> None:
@@ -47,8 +44,8 @@ def child(scenario_path: str, fmi: int, out: str) -> None:
     t = {"launched": time.time()}
     start = time.perf_counter()
     import controller.cosim.cli  # noqa: F401  (what run-scenario imports)
-    from controller.cosim import compiled, master, recorder
-    from controller.laws import _kernels
+    import controller.cosim.compiled  # noqa: F401
+    from controller.cosim import aot, master, recorder
 
     t["imports"] = time.perf_counter() - start
 
@@ -72,11 +69,9 @@ def child(scenario_path: str, fmi: int, out: str) -> None:
     timed(master, "sha256", "FMU sha256")
     timed(master, "_open", "FMU load")
     timed(master, "build_law", "law")
-    timed(_kernels, "recompile_if_the_table_changed", "Numba start", first_only=True)
     timed(master.results, "ResultFolder", "result folder")
     timed(master, "RunRecorder", "result folder")
-    timed(compiled, "_recompile_if_the_kernels_changed", "kernel check")
-    timed(compiled, "run_block", "compiled code", first_only=True)
+    timed(aot, "load", "compiled code", first_only=True)
     timed(recorder.RunRecorder, "finish", "finish")
     scenario_start = time.perf_counter()
     scenario = master.load_scenario(scenario_path)
@@ -84,7 +79,6 @@ def child(scenario_path: str, fmi: int, out: str) -> None:
     t["scenario"] = time.perf_counter() - scenario_start
     master.run_scenario(scenario, Path(out), log_process=True)
     t["in-process total"] = time.perf_counter() - start
-    t["law"] -= t.get("Numba start", 0.0)  # inside the law's set-up
     t["ended"] = time.time()
     print(json.dumps(t))
 
@@ -110,7 +104,7 @@ def run_child(args, out: Path) -> tuple[dict, float]:
 
 def import_self_times() -> dict[str, float]:
     """Self time of every import of run-scenario's modules, summed per top-level package (s)."""
-    code = "import controller.cosim.cli, controller.cosim.compiled"
+    code = "import controller.cosim.cli, controller.cosim.master, controller.cosim.compiled"
     result = subprocess.run([sys.executable, "-X", "importtime", "-c", code], capture_output=True, text=True,
                             cwd=REPO, env={**os.environ, "PYTHONPATH": str(REPO)})
     totals: dict[str, float] = {}
@@ -135,7 +129,7 @@ def main(argv=None) -> None:
     ensure_fmu(args.fmi)  # built once here, so that the runs measure the lookup only
     phases, walls, imports = [], [], []
     with tempfile.TemporaryDirectory() as tmp:
-        run_child(args, Path(tmp) / "warm")  # Numba's cache and the OS's file cache warm
+        run_child(args, Path(tmp) / "warm")  # the compiled loop built, the OS file cache warm
         for i in range(args.repeats):
             t, wall = run_child(args, Path(tmp) / f"run{i}")
             phases.append(t)

@@ -85,8 +85,9 @@ def fingerprint(unit: Unit) -> str:
         if b"@compiled" in f.read_bytes():
             files.add(str(f))
     h = hashlib.sha256()
-    for f in sorted(files):
-        h.update(f.encode() + b"\0" + Path(f).read_bytes())
+    for f in sorted(files):  # named within the package: a copy of it elsewhere is the same code
+        name = Path(f).relative_to(package.parent) if Path(f).is_relative_to(package.parent) else Path(f).name
+        h.update(f"{name}".encode() + b"\0" + Path(f).read_bytes())
     h.update(f"{version('numba')} {sys.version} {platform.machine()} {_cpu()}".encode())
     return h.hexdigest()[:16]
 

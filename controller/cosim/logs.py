@@ -6,7 +6,7 @@ The folder they are written into, aside and then put in place complete, is
 The masters hand their logged rows over in blocks: 2-D float arrays whose columns are
 `ROW_LAYOUT` (what a step leaves, in the order it has it). The CSV gets one write per block,
 its floats as Arrow's CSV writer writes them (the shortest text that reads back to the same
-double: "0.001", "1e-05", "2" for 2.0, "nan", "inf"); the MCAP (controller.cosim.mcap_log)
+double: "0.001", "0.00001", "1e-7", "2" for 2.0, "nan", "inf"); the MCAP (controller.cosim.mcap_log)
 one binary CDR message per topic per row, laid out for a whole chunk of rows at once, so CSV
 and MCAP hold bit-identical values, NaN and infinities included.
 """

@@ -123,7 +123,7 @@ def simulate(law, step_plant, y, run: RunSection, recorder: RunRecorder, stop: _
                     rows_append((t, *y, *signals(), tau1, tau2))
                 break
             k += 1
-            if k == 1:  # the law's first step compiled or loaded its kernels: us_per_step starts here
+            if k == 1:  # us_per_step starts after the first step (its first calls, imports)
                 recorder.loop_started(1)
             if stop.signum is not None:
                 status = "interrupted"

@@ -77,7 +77,7 @@ class RunRecorder:
 
     def loop_started(self, step: int) -> None:
         """The loop's clock starts now, at `step`: us_per_step counts the steps from there to the
-        end of the loop, not what came before (start-up, Numba compiling or loading the loop)."""
+        end of the loop, not what came before (start-up, the compiled loop built or loaded)."""
         self._loop_start = (time.perf_counter(), step)
 
     def progress(self, steps: int) -> None:

@@ -80,7 +80,7 @@ def sweep_client(scheduler: str | None = None, workers: int | None = None,
             dask.config.set(LOCAL_CLUSTER_CONFIG), \
             _local_cluster(n_workers=n, threads_per_worker=1, processes=True, local_directory=scratch,
                            dashboard_address=":0", silence_logs=logging.ERROR,
-                           plugins=(QuietWhileClosing(),)) as cluster, \
+                           plugins=(QuietWhileClosing(), ReadyToRun())) as cluster, \
             Client(cluster) as client:
         client.register_plugin(LoopWaitsForShortRuns())
         with quiet.stopped_by_errors():
@@ -152,6 +152,22 @@ class _QuietAfterAStop(logging.Filter):
     def __exit__(self, *exc) -> None:
         for handler in self._handlers:
             handler.removeFilter(self)
+
+
+class ReadyToRun(WorkerPlugin):
+    """A worker of the local cluster imports what a point runs as it starts (about 0.3 s of our
+    modules, pydantic, FMPy), so that its first point costs what a later one does; a worker
+    started elsewhere does it in the preload (controller.sweep.executor.dask_setup)."""
+
+    name = "twolink-ready-to-run"
+
+    def setup(self, worker) -> None:
+        import_what_a_point_runs()
+
+
+def import_what_a_point_runs() -> None:
+    import controller.cosim.compiled  # noqa: F401
+    import controller.sweep.task  # noqa: F401
 
 
 class QuietWhileClosing(WorkerPlugin):

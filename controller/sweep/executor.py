@@ -76,3 +76,6 @@ def dask_setup(worker) -> None:
     """Dask's preload hook, for workers started elsewhere:
     ``dask worker ADDRESS --nthreads 1 --preload controller.sweep.executor``."""
     LoopWaitsForShortRuns().setup(worker)
+    from controller.sweep.cluster import import_what_a_point_runs
+
+    import_what_a_point_runs()

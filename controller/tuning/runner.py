@@ -16,6 +16,7 @@ from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 
+from controller.cosim import aot
 from controller.errors import InputError
 from controller.sweep.stopping import StopOnSignals, stop_if_signalled
 from controller.tuning.journal import Journal
@@ -50,6 +51,16 @@ def start_scheduler(tuning: TuningSpec):
     return SchedulerSpec.table1() if tuning.start_path is None else load_scheduler(tuning.start_path)
 
 
+def _start_compiling(tuning: TuningSpec) -> list:
+    """Start building the compiled loop of each tuning scenario if it is not built yet (a
+    candidate's scheduler is numbers of the loop's law, not code); their aot.Units."""
+    from controller.cosim.master import start_compiling
+    from controller.cosim.scenario import scenario_from_dict
+
+    units = (start_compiling(scenario_from_dict(s.scenario, tuning.source)) for s in tuning.scenarios)
+    return list({u for u in units if u is not None})
+
+
 def tune(tuning: TuningSpec | str | Path, out_dir: str | Path | None = None, *,
          scheduler: str | None = None, workers: int | None = None,
          fmu_path: str | Path | None = None, progress: bool | None = None) -> TuneOutcome:
@@ -71,6 +82,7 @@ def tune(tuning: TuningSpec | str | Path, out_dir: str | Path | None = None, *,
         batches = math.ceil((tuning.file.budget.evaluations - 1) / batch)
         out = Path(out_dir) if out_dir is not None else default_out_dir(tuning)
         fmus = fmus_of(tuning.scenarios, tuning.source, fmu_path)
+        loops = _start_compiling(tuning)
         outcome = TuneOutcome(out, 1 + batches * batch)
         weights = {s.name: s.weight for s in tuning.scenarios}
         objective = tuning.file.objective
@@ -91,6 +103,8 @@ def tune(tuning: TuningSpec | str | Path, out_dir: str | Path | None = None, *,
             def run(candidates: list[tuple[int, int, list[float], object]]) -> None:
                 nonlocal evaluator
                 if evaluator is None:  # a local cluster is started when the first evaluation is due
+                    for unit in loops:  # built here, once, rather than by each worker
+                        aot.load(unit)
                     evaluator = Evaluator(client or held.enter_context(sweep_client(scheduler, workers)),
                                           tuning.scenarios, fmus)
                 by_number = {n: (b, x) for n, b, x, _ in candidates}

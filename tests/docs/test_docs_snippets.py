@@ -5,7 +5,7 @@ below as not runnable, with the reason. A block that is neither fails
 What "run" means for each kind of block:
 
 - **shell** (every line starts with a command: `run-scenario`, `python`, ...): each command runs
-  with bash in a fresh copy of the repository (its git files, the Numba cache, and `build/`
+  with bash in a fresh copy of the repository (its git files, the compiled loops, and `build/`
   holding this session's FMUs), with the package imported from that copy; it must exit 0, and a
   `# -> PATH` comment must name a path the command made. A block whose lines start with `$ `
   is a transcript: each command's output must be the lines that follow it.
@@ -209,7 +209,7 @@ NOT_RUNNABLE = {
         "a row to insert into controller/signals.py; tests/cosim/test_logged_signals.py makes that change in a "
         "copy of the package and runs it",
     "docs/extending-signals.md: S_SIGMA1 = _S[\"sigma1\"]":
-        "lines to insert into controller/laws/_kernels.py (tests/cosim/test_logged_signals.py)",
+        "lines to insert into controller/laws/_common.py and robust.py (tests/cosim/test_logged_signals.py)",
     "docs/extending-signals.md: Signal(\"ddq1\", \"rad/s^2\", \"plant\", \"/arm/joint_state\", \"joint acceleration 1 at t_k\"),":
         "a row to insert into controller/signals.py",
     "docs/extending-signals.md: from controller.laws.base import SIGNAL_NAMES":
@@ -404,9 +404,9 @@ def _set_keys(path: Path, changes: dict) -> None:
     path.write_text(tomli_w.dumps(data))
 
 
-def _warm_numba_cache(fmu: Path, logs: Path) -> None:
-    """Compile (or load) every kernel once in the repository, so that the copies carry its cache:
-    a copy without it would spend a minute compiling. The compiled and the Python loop, all three
+def _warm_compiled_loops(fmu: Path, logs: Path) -> None:
+    """Build (or load) the compiled loops once, so that the copies find them: the same sources, so
+    the same fingerprints, in the same cache folder. The compiled and the Python loop, all three
     laws, the logs (their writer process)."""
     from controller.cosim import run_scenario
     from controller.cosim.scenario import load_scenario, override
@@ -421,7 +421,7 @@ def _warm_numba_cache(fmu: Path, logs: Path) -> None:
 def template(tmp_path_factory, plant_fmus, controller_fmus) -> Path:
     """A copy of the repository as a user's checkout after `build-fmu`, shortened (SHORTENED)."""
     root = tmp_path_factory.mktemp("docs-template") / "repo"
-    _warm_numba_cache(plant_fmus[2], root.parent / "warm")
+    _warm_compiled_loops(plant_fmus[2], root.parent / "warm")
     for name in _tracked_files():
         (root / name).parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(REPO / name, root / name)

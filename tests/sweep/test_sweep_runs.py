@@ -128,13 +128,16 @@ def external_cluster(tmp_path):
     with the preload that the README gives (controller.sweep.executor)."""
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
+    # this folder on their path: the test submits a function of its own (test_sweep_executor's)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(Path(__file__).parent),
+                                                                   os.environ.get("PYTHONPATH")]))}
     procs = [subprocess.Popen([str(BIN / "dask"), "scheduler", "--host", "127.0.0.1", "--port", str(port),
-                               "--no-dashboard"], stdout=subprocess.DEVNULL,
+                               "--no-dashboard"], stdout=subprocess.DEVNULL, env=env,
                               stderr=open(tmp_path / "scheduler.log", "w"))]
     procs.append(subprocess.Popen([str(BIN / "dask"), "worker", address, "--nworkers", "1", "--nthreads", "1",
                                    "--preload", "controller.sweep.executor", "--no-dashboard", "--listen-address", f"tcp://127.0.0.1:{_free_port()}",
                                    "--local-directory", str(tmp_path / "worker")],
-                                  stdout=subprocess.DEVNULL, stderr=open(tmp_path / "worker.log", "w")))
+                                  stdout=subprocess.DEVNULL, stderr=open(tmp_path / "worker.log", "w"), env=env))
     try:
         yield address
     finally:
@@ -172,10 +175,10 @@ def test_sweep_runs_on_a_cluster_started_elsewhere_and_its_scheduler_sees_the_ta
 
     with Client(external_cluster, timeout=60) as client:
         workers = list(client.scheduler_info()["workers"])
+        fetched = client.run(lambda dask_worker: dask_worker.transfer_outgoing_count_total)  # before a result of ours
         start, end, ran = client.submit(_when_the_loop_ran, 0.5, pure=False).result(timeout=TIMEOUT)
         seen = client.run_on_scheduler(
             lambda dask_scheduler: sorted({str(t[0]) for t in dask_scheduler.transition_log}))
-        fetched = client.run(lambda dask_worker: dask_worker.transfer_outgoing_count_total)
         events = [msg for _, msg in client.get_events(REPORTS_TOPIC)]
     hashes = [p.hash for p in resolve_points(load_sweep_file(SMOKE))]
     tasks = [k for k in seen if k.startswith("run_points-")]
@@ -423,8 +426,9 @@ def test_ctrl_c_on_a_terminal_gives_the_summary_alone_and_the_sweep_resumes(tmp_
                                                                            terminal):
     # A terminal sends the SIGINT of ^C to the whole foreground group: the local cluster's
     # worker processes get it too, and must not die of it printing tracebacks.
+    # 8 points of 4e5 steps, about 0.15 s each compiled: the signal lands between two of them
     n = 8
-    sweep, out = alpha_sweep(n, 1.0), tmp_path / "out"
+    sweep, out = alpha_sweep(n, 40.0), tmp_path / "out"
     cmd = [str(BIN / "run-sweep"), str(sweep), "--out", str(out), "--workers", "2", "--fmu", str(fmu2_path)]
     term = terminal(cmd)
     deadline = time.monotonic() + TIMEOUT
