@@ -29,7 +29,6 @@ import sys
 import tempfile
 import warnings
 from dataclasses import dataclass
-from importlib.metadata import version
 from pathlib import Path
 from typing import Callable
 
@@ -88,8 +87,16 @@ def fingerprint(unit: Unit) -> str:
     for f in sorted(files):  # named within the package: a copy of it elsewhere is the same code
         name = Path(f).relative_to(package.parent) if Path(f).is_relative_to(package.parent) else Path(f).name
         h.update(f"{name}".encode() + b"\0" + Path(f).read_bytes())
-    h.update(f"{version('numba')} {sys.version} {platform.machine()} {_cpu()}".encode())
+    h.update(_numba_version() + f" {sys.version} {platform.machine()} {_cpu()}".encode())
     return h.hexdigest()[:16]
+
+
+def _numba_version() -> bytes:
+    """Numba's version file, found without importing Numba or importlib.metadata (40 ms)."""
+    spec = importlib.util.find_spec("numba")
+    if spec is None or spec.origin is None:
+        return b"no numba"
+    return (Path(spec.origin).parent / "_version.py").read_bytes()
 
 
 def _cpu() -> str:
@@ -218,6 +225,8 @@ def _compile_helpers(name: str, build_dir: str) -> list[str]:
                   macros=cc._get_mixin_defines(), extra_cflags=cc._get_extra_cflags())
     compile_one = lambda source, folder: cc._toolchain.compile_objects([source], folder, **kwargs)  # noqa: E731
     which = hashlib.sha256("\0".join(shared).encode()).hexdigest()[:8]
+    from importlib.metadata import version
+
     folder = cache_dir() / f"pycc-helpers-{version('numba')}-{sys.implementation.cache_tag}-{which}"
     from concurrent.futures import ThreadPoolExecutor
     with ThreadPoolExecutor(2) as pool:
@@ -234,6 +243,8 @@ def _compile_helpers(name: str, build_dir: str) -> list[str]:
 
 
 def _check_numba() -> None:
+    from importlib.metadata import version
+
     found = version("numba")
     if not NUMBA_TESTED[0] <= tuple(int(x) for x in found.split(".")[:2]) < NUMBA_TESTED[1]:
         raise RuntimeError(f"numba {found} is installed; the compiled master is tested with numba "

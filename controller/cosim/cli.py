@@ -70,6 +70,16 @@ def build_parser():
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    from controller.cosim import logs
+
+    logs.start_writer_early()  # it readies itself while the rest is imported and set up
+    try:
+        return _run(args)
+    finally:
+        logs.dismiss_early_writer()
+
+
+def _run(args) -> int:
     from controller.cosim import results
     from controller.cosim.master import RunInterrupted, run_scenario
     from controller.cosim.scenario import ScenarioError, load_scenario, override

@@ -130,10 +130,12 @@ class RowLogs:
             self._mcap.close()
 
 
-def _writer_process(conn, sender, errors, csv_path, mcap_path, metadata) -> None:
-    """Body of the writer process: blocks of rows from the pipe until an empty one or the end
-    of file, then finish the files. A file that cannot be written (a full disk) is sent back
-    on `errors` as (errno, strerror, filename).
+def _writer_process(conn, sender, errors) -> None:
+    """Body of the writer process: first Arrow's compute functions made ready (its first cast,
+    about 0.3 s in any process, which the CSV's text needs), then the files' paths and metadata,
+    then blocks of rows from the pipe until an empty one or the end of file, then finish the
+    files. The end of file before the paths: no run needed it (it exits). A file that cannot be
+    written (a full disk) is sent back on `errors` as (errno, strerror, filename).
 
     It ignores SIGINT and SIGTERM: a Ctrl-C reaches the whole process group, and the master
     (which stops at a step boundary) tells the writer when to finish; if the master dies, the
@@ -142,6 +144,13 @@ def _writer_process(conn, sender, errors, csv_path, mcap_path, metadata) -> None
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     sender.close()  # the forked copy of the master's end: else the pipe never reaches its end
+    import pyarrow.compute
+
+    pyarrow.compute.cast(pa.array([0.5]), pa.string())
+    try:
+        csv_path, mcap_path, metadata = json.loads(conn.recv_bytes())
+    except EOFError:
+        return
     logs = None
     try:
         logs = RowLogs(Path(csv_path), Path(mcap_path), metadata)
@@ -166,21 +175,61 @@ def _writer_process(conn, sender, errors, csv_path, mcap_path, metadata) -> None
         raise
 
 
+class _WriterProcess:
+    """A writer process, forked, readying itself, waiting for its files."""
+
+    def __init__(self):
+        # fork: no re-import of __main__ (a script without a main guard would start itself again)
+        ctx = multiprocessing.get_context("fork")
+        receiver, self.conn = ctx.Pipe(duplex=False)
+        self.errors, errors = ctx.Pipe(duplex=False)
+        self.pid = os.getpid()
+        self.proc = ctx.Process(target=_writer_process, name="run-scenario-logs",
+                                args=(receiver, self.conn, errors))
+        self.proc.start()
+        receiver.close()
+        errors.close()
+
+    def dismiss(self) -> None:
+        self.conn.close()
+        self.proc.join()
+
+
+_early: _WriterProcess | None = None
+
+
+def start_writer_early() -> None:
+    """Fork the next run's writer process now, while this one imports and sets up the rest of
+    the run, so that its first cast (see _writer_process) is done beside that work rather than
+    after the loop; the next RowLogsProcess of this process takes it. Where no writer process
+    may be started (open_row_logs), nothing."""
+    global _early
+    if _early is None and _may_fork():
+        _flush_std()
+        with contextlib.suppress(Exception):
+            _early = _WriterProcess()
+
+
+def dismiss_early_writer() -> None:
+    """End a writer started early that no run took."""
+    global _early
+    early, _early = _early, None
+    if early is not None and early.pid == os.getpid():
+        early.dismiss()
+
+
 class RowLogsProcess:
     """The same as RowLogs, written by a second process fed through a pipe (the rows' bytes),
     so that the text of the CSV and the compression of the MCAP run beside the control loop."""
 
     def __init__(self, csv_path: Path, mcap_path: Path, metadata: dict[str, str] | None = None):
-        # fork: no re-import of __main__ (a script without a main guard would start itself again)
-        ctx = multiprocessing.get_context("fork")
-        receiver, self._conn = ctx.Pipe(duplex=False)
-        self._errors, errors = ctx.Pipe(duplex=False)
+        global _early
+        writer, _early = _early, None
+        if writer is None or writer.pid != os.getpid() or not writer.proc.is_alive():
+            writer = _WriterProcess()
+        self._proc, self._conn, self._errors = writer.proc, writer.conn, writer.errors
         self._failure: Exception | None = None
-        self._proc = ctx.Process(target=_writer_process, name="run-scenario-logs",
-                                 args=(receiver, self._conn, errors, str(csv_path), str(mcap_path), metadata))
-        self._proc.start()
-        receiver.close()
-        errors.close()
+        self._conn.send_bytes(json.dumps([str(csv_path), str(mcap_path), metadata]).encode())
 
     def write(self, block: np.ndarray) -> None:
         _check_width(block, len(ROW_LAYOUT))
@@ -207,21 +256,27 @@ class RowLogsProcess:
             raise self._failure
 
 
-def open_row_logs(csv_path: Path, mcap_path: Path, metadata: dict[str, str] | None = None, *,
-                  separate_process: bool = True):
-    """A writer process when one can be started safely, else in-process: not inside a daemonic
-    worker (it may not have children), and only from the main thread (forking a process whose
-    other threads may hold locks, as in a Dask worker, is not safe)."""
-    import sys
+def _may_fork() -> bool:
+    """Not inside a daemonic worker (it may not have children), and only from the main thread
+    (forking a process whose other threads may hold locks, as in a Dask worker, is not safe)."""
     import threading
 
-    if (separate_process and not multiprocessing.current_process().daemon
-            and threading.current_thread() is threading.main_thread()):
-        for stream in (sys.stdout, sys.stderr):  # else the child would write them out again
-            try:
-                stream.flush()
-            except Exception:
-                pass
+    return not multiprocessing.current_process().daemon and threading.current_thread() is threading.main_thread()
+
+
+def _flush_std() -> None:
+    for stream in (sys.stdout, sys.stderr):  # else the child would write them out again
+        try:
+            stream.flush()
+        except Exception:
+            pass
+
+
+def open_row_logs(csv_path: Path, mcap_path: Path, metadata: dict[str, str] | None = None, *,
+                  separate_process: bool = True):
+    """A writer process when one can be started safely (_may_fork), else in-process."""
+    if separate_process and _may_fork():
+        _flush_std()
         try:
             return RowLogsProcess(csv_path, mcap_path, metadata)
         except Exception:  # e.g. no way to start a process here: write in this one
