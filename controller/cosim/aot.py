@@ -129,7 +129,7 @@ def start(unit: Unit, say: Callable[[str], None] | None = None) -> None:
     if path.exists():
         return
     path.parent.mkdir(parents=True, exist_ok=True)
-    (say or _to_stderr)(f"compiling {unit.what} for this machine, once (about 10 s; kept in "
+    (say or _to_stderr)(f"compiling {unit.what} for this machine, once (about 15 s; kept in "
                         f"{path.parent})")
     spec = json.dumps({"name": name, "factory": unit.factory, "args": list(unit.args),
                        "path": str(path), "lock": str(path.parent / f"{unit.name}.lock")})
