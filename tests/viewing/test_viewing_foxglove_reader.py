@@ -41,7 +41,7 @@ def _decode(reader: Path, mcap: Path) -> tuple[list[dict], dict]:
 def test_foxglove_reads_every_message_of_a_run_with_the_csv_values(foxglove_reader, runs):
     folder = runs["fig19"]
     messages, totals = _decode(foxglove_reader, folder / "run.mcap")
-    csv = pd.read_csv(folder / "timeseries.csv", float_precision="round_trip")
+    csv = pd.read_csv(folder / "timeseries.csv", dtype=float)
     by_time = {round(t * 1e9): i for i, t in enumerate(csv["t"])}
     assert totals["stream_messages"] == len(messages) == len(csv) * len(TABLE.topic_fields)
     assert totals["metadata"] == ["scenario"]
