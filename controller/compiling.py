@@ -18,9 +18,11 @@ MARKED: dict[str, list] = {}
 
 
 def compiled(fn=None, *, inline: bool = True, error_model: str = "python"):
-    """Mark `fn` for compilation (returned unchanged). `inline`: compiled into its callers (a
-    call between compiled functions passes each array as seven values, more than most of the
-    arithmetic costs); `error_model`: Numba's ("numpy": no zero-division checks)."""
+    """Mark `fn` for compilation (returned unchanged). `inline`: Numba inlines it into each
+    caller before typing, so that no array is passed between them as seven values; a small
+    function called from many places is better left with inline=False, which LLVM inlines as
+    well, at a fraction of the compile time (Numba copies the callee once per call site);
+    `error_model`: Numba's ("numpy": no zero-division checks)."""
 
     def mark(f):
         f.__compiled__ = {"inline": "always" if inline else "never", "error_model": error_model}

@@ -88,19 +88,19 @@ def unpack(f) -> dict:
     return out
 
 
-@compiled
+@compiled(inline=False)
 def _f(t, a, b):
     return max(min(a, 1.0 - t), min(b, t))
 
 
-@compiled
+@compiled(inline=False)
 def _trapezoid(t1, f1, t2, f2):
     """(integral f dt, integral t f dt) of the line from (t1, f1) to (t2, f2)."""
     h = t2 - t1
     return 0.5 * h * (f1 + f2), h * (t1 * (2.0 * f1 + f2) + t2 * (f1 + 2.0 * f2)) / 6.0
 
 
-@compiled
+@compiled(inline=False)
 def _flat(x, a):
     """_trapezoid(0, a, x, a) for a > 0, x >= 0 without its zero terms (0 * y = +0, +0 + y = y)."""
     return 0.5 * x * (a + a), x * (x * (2.0 * a + a)) / 6.0
@@ -196,14 +196,14 @@ def _memberships(e, lo, width):
     return s, 1.0 - t, t
 
 
-@compiled
+@compiled(inline=False)
 def _cut(k, k0, k1, k2, k3, b0, b1, b2, b3):
     """Cut of output set k: the largest strength among the four rules that name it (0: none),
     for rules given strongest first, so the first that names k."""
     return b0 if k0 == k else b1 if k1 == k else b2 if k2 == k else b3 if k3 == k else 0.0
 
 
-@compiled
+@compiled(inline=False)
 def _ordered(x, y):
     """Two rules (strength, e1 set, e2 set), the stronger first."""
     return (x, y) if x[0] >= y[0] else (y, x)

@@ -123,7 +123,7 @@ def robust_term(w1, w2, w3, w4, w5, w6, p):
     return r * w1, r * w2, r * w3, r * w4, r * w5, r * w6
 
 
-@compiled
+@compiled(inline=False)
 def saturate(w, rho, eps):
     """-rho sgn(w) outside the boundary layer |w| <= eps, -rho w / eps inside (eq. 37)."""
     if w > eps:
