@@ -229,7 +229,7 @@ def _compile_helpers(name: str, build_dir: str) -> list[str]:
 
     folder = cache_dir() / f"pycc-helpers-{version('numba')}-{sys.implementation.cache_tag}-{which}"
     from concurrent.futures import ThreadPoolExecutor
-    with ThreadPoolExecutor(2) as pool:
+    with ThreadPoolExecutor(1) as pool:  # one: the other core is Numba's, and the FMU's build may share it
         mine = pool.submit(compile_one, os.path.realpath(own), build_dir)
         with _locked(cache_dir() / "pycc-helpers.lock"):
             done = folder / "objects.json"
