@@ -179,12 +179,16 @@ def _compile(spec: dict) -> None:
     meanwhile, every `@compiled` function becomes a Numba function where the modules hold it,
     the two stubs above their compiled forms; pycc compiles the unit into a temporary folder
     beside its place, and it is moved there."""
+    from concurrent.futures import ThreadPoolExecutor
+
     path = Path(spec["path"])
     with _locked(Path(spec["lock"])):
         if path.exists():
             return
         build_dir = tempfile.mkdtemp(dir=path.parent, prefix=f".{spec['name']}-c-")
-        mixins = _C_HELPERS.submit(_compile_helpers, spec["name"], build_dir)  # C, on the other core meanwhile
+        # C, one file at a time on the other core meanwhile (Numba needs this one; the FMU's
+        # build may share the other)
+        mixins = ThreadPoolExecutor(1).submit(_compile_helpers, spec["name"], build_dir)
         _check_numba()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # pycc's pending deprecation
@@ -213,33 +217,28 @@ def _compile(spec: dict) -> None:
 
 
 def _compile_helpers(name: str, build_dir: str) -> list[str]:
-    """pycc's own C helpers, in parallel: the glue of module `name` (its own), and Numba's runtime
-    and containers, the same for every unit, compiled once per Numba version into the cache.
+    """pycc's own C helpers: the glue of module `name` (its own), and Numba's runtime and
+    containers, the same for every unit, compiled once per Numba version into the cache.
     Their object files."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         from numba.pycc import CC
-    cc = CC(name)
-    own, *shared = cc._get_mixin_sources()
-    kwargs = dict(include_dirs=cc._toolchain.get_python_include_dirs(),
-                  macros=cc._get_mixin_defines(), extra_cflags=cc._get_extra_cflags())
-    compile_one = lambda source, folder: cc._toolchain.compile_objects([source], folder, **kwargs)  # noqa: E731
-    which = hashlib.sha256("\0".join(shared).encode()).hexdigest()[:8]
     from importlib.metadata import version
 
+    cc = CC(name)
+    own, *shared = (os.path.realpath(s) for s in cc._get_mixin_sources())  # no "..": distutils nests it
+    kwargs = dict(include_dirs=cc._toolchain.get_python_include_dirs(),
+                  macros=cc._get_mixin_defines(), extra_cflags=cc._get_extra_cflags())
+    mine = cc._toolchain.compile_objects([own], build_dir, **kwargs)
+    which = hashlib.sha256("\0".join(shared).encode()).hexdigest()[:8]
     folder = cache_dir() / f"pycc-helpers-{version('numba')}-{sys.implementation.cache_tag}-{which}"
-    from concurrent.futures import ThreadPoolExecutor
-    with ThreadPoolExecutor(1) as pool:  # one: the other core is Numba's, and the FMU's build may share it
-        mine = pool.submit(compile_one, os.path.realpath(own), build_dir)
-        with _locked(cache_dir() / "pycc-helpers.lock"):
-            done = folder / "objects.json"
-            objects = json.loads(done.read_text()) if done.exists() else []
-            if not objects or not all(Path(o).exists() for o in objects):
-                parts = pool.map(lambda i: compile_one(os.path.realpath(shared[i]), str(folder / str(i))),
-                                 range(len(shared)))  # a folder each: distutils makes its folders unlocked
-                objects = [o for part in parts for o in part]
-                done.write_text(json.dumps(objects))
-        return mine.result() + objects
+    with _locked(cache_dir() / "pycc-helpers.lock"):
+        done = folder / "objects.json"
+        objects = json.loads(done.read_text()) if done.exists() else []
+        if not objects or not all(Path(o).exists() for o in objects):
+            objects = cc._toolchain.compile_objects(shared, str(folder), **kwargs)
+            done.write_text(json.dumps(objects))
+    return mine + objects
 
 
 def _check_numba() -> None:
@@ -297,9 +296,5 @@ def _make_compiled() -> None:
     this.c_call, this.unowned = call_address, without_owner
 
 
-_C_HELPERS = None  # the building process's thread for pycc's C helpers
-
 if __name__ == "__main__":
-    from concurrent.futures import ThreadPoolExecutor
-    _C_HELPERS = ThreadPoolExecutor(1)
     _compile(json.loads(sys.argv[1]))
