@@ -304,11 +304,13 @@ def _compiled_step(law, run: RunSection, master: str):
     return None
 
 
-def start_compiling(scenario: Scenario, master: str = "compiled"):
+def start_compiling(scenario: Scenario, master: str = "compiled", law=None):
     """Start building the scenario's compiled loop if it is not built yet (run_scenario: while
     the FMU is looked up, built and loaded); its aot.Unit, which aot.load waits for, or None
-    when the scenario runs in the Python loop."""
-    step = _compiled_step(build_law(scenario), scenario.run, master) if scenario.run.engine == "master" else None
+    when the scenario runs in the Python loop. `law`: the scenario's, if it is built already."""
+    if scenario.run.engine != "master":
+        return None
+    step = _compiled_step(law if law is not None else build_law(scenario), scenario.run, master)
     if step is None:
         return None
     from controller.cosim import compiled
@@ -352,13 +354,14 @@ def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, 
     if out_dir is not None:
         with _bad_out(scenario):
             results.check_writable(Path(out_dir))
-    start_compiling(scenario, master)
+    law = build_law(scenario) if scenario.run.engine != "libcosim" else None
+    start_compiling(scenario, master, law)
     fmu = unzipped.path if unzipped is not None else _resolve_fmu(fmu_path, scenario.run.fmi, scenario.source)
     head = _summary_head(scenario, fmu, unzipped.sha256 if unzipped is not None else None)
     stop, error = _StopOnSignal(), None
     engine = _libcosim(scenario, fmu) if scenario.run.engine == "libcosim" else None
     with _open(scenario, fmu, unzipped) as plant:
-        law = build_law(scenario) if engine is None else engine
+        law = engine if engine is not None else law
         law.reset()
         if engine is None:
             loop, stepped, step = _loop(law, plant, scenario.run, master)
