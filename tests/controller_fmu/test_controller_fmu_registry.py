@@ -117,20 +117,11 @@ def test_every_registered_law_and_kind_gives_the_same_doubles_in_python_and_in_t
     fmu = Controller(controller_fmus[version], version)
     try:
         parameters = parameter_values(scenario)
-        if version == 2:
-            fmu.fmu.setupExperiment(startTime=0.0)
-            fmu.fmu.enterInitializationMode()
-        else:
-            fmu.fmu.enterInitializationMode(startTime=0.0)
-        for name, value in parameters.items():
-            if isinstance(value, str):
-                try:
-                    fmu.fmu.setString([fmu.vr[name]], [value])
-                except FMICallException:
-                    pytest.fail(f"{name} = {value!r} has no C form in fmu_src/arm_controller: {fmu.messages[-1:]}")
-        reals = {n: v for n, v in parameters.items() if not isinstance(v, str)}
-        fmu.set_real([fmu.vr[n] for n in reals], list(reals.values()))
-        fmu.fmu.exitInitializationMode()
+        try:
+            fmu.initialise(**parameters)
+        except FMICallException:  # the FMU's log names the choice it refused
+            choices = {n: v for n, v in parameters.items() if isinstance(v, str)}
+            pytest.fail(f"{choices} has no C form in fmu_src/arm_controller: {fmu.messages[-1:]}")
 
         for k in range(STEPS):
             t = k * PERIOD
