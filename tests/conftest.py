@@ -2,6 +2,7 @@
 once per pytest(-xdist) worker into that worker's own temporary folder (never into the
 repository's build/), and a terminal to run a command on."""
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -80,6 +81,8 @@ class Terminal:
         # (same process: it leads the session and the foreground group)
         take_the_terminal = ("import fcntl, os, sys, termios; fcntl.ioctl(0, termios.TIOCSCTTY, 0); "
                              "os.execvp(sys.argv[1], sys.argv[1:])")
+        # faulthandler: a command that does not end in time is aborted with its threads' stacks shown (wait)
+        popen["env"] = {**popen.get("env", os.environ), "PYTHONFAULTHANDLER": "1"}
         self.proc = subprocess.Popen([sys.executable, "-c", take_the_terminal, *map(str, argv)], stdin=slave,
                                      stdout=slave, stderr=slave, start_new_session=True, **popen)
         os.close(slave)
@@ -116,7 +119,14 @@ class Terminal:
     def wait(self, timeout: float) -> int:
         """The command's exit status, once it and every process of its group have gone."""
         try:
-            status = self.proc.wait(timeout=timeout)
+            try:
+                status = self.proc.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.send_signal(signal.SIGABRT)  # faulthandler writes every thread's stack to the pty
+                with contextlib.suppress(subprocess.TimeoutExpired):
+                    self.proc.wait(timeout=5)
+                time.sleep(0.5)
+                raise AssertionError(f"no exit within {timeout} s; the terminal showed:\n{self.shown()}") from None
             deadline = time.monotonic() + timeout
             while time.monotonic() < deadline:
                 try:
