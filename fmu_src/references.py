@@ -111,9 +111,13 @@ def _run(name: str, scenarios: Path, fmu: Path):
     from controller.cosim import logs, master
     from controller.cosim.scenario import load_scenario, override
     from controller.laws.registry import build_law
+    from fmpy import read_model_description
 
+    # in the FMI version of the FMU given, whatever the file's run.fmi: the first build may be FMI 3's
+    fmi = int(read_model_description(str(fmu), validate=False).fmiVersion.split(".")[0])
     scenario = load_scenario(scenarios / f"{name}.toml")
-    scenario = override(scenario, {"run.duration": DURATION + OUTPUT_EVERY * scenario.run.period, "run.log_every": 1})
+    scenario = override(scenario, {"run.duration": DURATION + OUTPUT_EVERY * scenario.run.period, "run.log_every": 1,
+                                   "run.fmi": fmi})
     law, kept = build_law(scenario), _Rows()
     with master._open(scenario, fmu) as plant:
         law.reset()

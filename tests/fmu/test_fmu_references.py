@@ -9,6 +9,9 @@ N ulp max|dx/dt| (dq: 2000 * 2.8e-17 * max|ddq| ~ 3e-11 for the |ddq| < 500 rad/
 so a half-width of 1e-8 in each signal's unit holds a right replay hundreds of times over, and a replay
 that feeds the inputs wrong (interpolated instead of held) falls outside it."""
 
+import os
+import subprocess
+import sys
 import xml.etree.ElementTree as ET
 import zipfile
 from importlib.resources import files
@@ -20,6 +23,7 @@ import xmlschema
 from fmpy import simulate_fmu
 from fmpy.util import read_csv, read_ref_opt_file, validate_result, validate_signal
 
+from controller.cosim import aot
 from fmu_src import references as refs
 
 BAND = 1e-8
@@ -151,6 +155,20 @@ def test_the_references_are_the_paper_runs_made_again_byte_for_byte(plant_fmus, 
     """Not a stale cache: the runs made now with the built FMU give the very bytes the FMU carries."""
     made = refs.generate(plant_fmus[2], refs.scenarios_dir())
     assert made == {n: (unpacked[2] / n).read_bytes() for n in made}
+
+
+def test_a_first_build_of_fmi_3_alone_makes_the_same_references(unpacked, tmp_path):
+    """A new user's first build may be FMI 3's alone (`run-scenario --fmi 3`), with no references in the
+    cache yet: they are made with the FMI 3 FMU, whatever the scenarios' run.fmi, and are the same bytes.
+    In a process of its own, as a user's build runs; the compiled loops stay in this run's cache."""
+    env = dict(os.environ, XDG_CACHE_HOME=str(tmp_path / "cache"), TWOLINK_COMPILED_DIR=str(aot.cache_dir()))
+    build = subprocess.run([sys.executable, "-m", "fmu_src.build", "--fmi", "3", "--out", str(tmp_path / "build")],
+                           env=env, capture_output=True, text=True, timeout=600)
+    assert build.returncode == 0, build.stderr
+    assert list((tmp_path / "cache").rglob(refs.MANIFEST)), "the references were not made afresh"
+    with zipfile.ZipFile(tmp_path / "build" / "fmi3" / "TwoLinkArm.fmu") as zf:
+        made = {n.removeprefix(FOLDER + "/"): zf.read(n) for n in zf.namelist() if n.startswith(FOLDER + "/")}
+    assert made == {p.name: p.read_bytes() for p in unpacked[2].iterdir()}
 
 
 def test_the_experiments_are_short_runs_of_the_scenarios_with_their_disturbance(replays):
