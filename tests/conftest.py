@@ -83,6 +83,9 @@ class Terminal:
                              "os.execvp(sys.argv[1], sys.argv[1:])")
         # faulthandler: a command that does not end in time is aborted with its threads' stacks shown (wait)
         popen["env"] = {**popen.get("env", os.environ), "PYTHONFAULTHANDLER": "1"}
+        # what the command inherits: the signal mask of this thread and SIGINT's disposition
+        self._inherited = (f"this thread blocks {sorted(signal.pthread_sigmask(signal.SIG_BLOCK, []))}, "
+                           f"SIGINT handler {signal.getsignal(signal.SIGINT)!r}")
         self.proc = subprocess.Popen([sys.executable, "-c", take_the_terminal, *map(str, argv)], stdin=slave,
                                      stdout=slave, stderr=slave, start_new_session=True, **popen)
         os.close(slave)
@@ -122,11 +125,13 @@ class Terminal:
             try:
                 status = self.proc.wait(timeout=timeout)
             except subprocess.TimeoutExpired:
+                signals = _signal_state(self.proc.pid)
                 self.proc.send_signal(signal.SIGABRT)  # faulthandler writes every thread's stack to the pty
                 with contextlib.suppress(subprocess.TimeoutExpired):
                     self.proc.wait(timeout=5)
                 time.sleep(0.5)
-                raise AssertionError(f"no exit within {timeout} s; the terminal showed:\n{self.shown()}") from None
+                raise AssertionError(f"no exit within {timeout} s; at its start {self._inherited}; its signals "
+                                     f"then:\n{signals}\nthe terminal showed:\n{self.shown()}") from None
             deadline = time.monotonic() + timeout
             while time.monotonic() < deadline:
                 try:
@@ -149,6 +154,17 @@ class Terminal:
             self._reader.join(5)
             os.close(self._master)
             self._master = None
+
+
+def _signal_state(pid: int) -> str:
+    """The signal lines of /proc/PID/status and each thread's mask and pending set."""
+    lines = []
+    with contextlib.suppress(OSError):
+        lines += [x for x in open(f"/proc/{pid}/status").read().splitlines() if x.startswith(("Sig", "ShdPnd"))]
+        for task in sorted(os.listdir(f"/proc/{pid}/task")):
+            status = open(f"/proc/{pid}/task/{task}/status").read().splitlines()
+            lines.append(f"thread {task}: " + ", ".join(x for x in status if x.startswith(("Name", "SigBlk", "SigPnd"))))
+    return "\n".join(lines)
 
 
 @pytest.fixture()
