@@ -78,8 +78,11 @@ class Terminal:
     def __init__(self, argv, **popen):
         self._master, slave = os.openpty()
         # A session of its own whose controlling terminal is the pty, then the command itself
-        # (same process: it leads the session and the foreground group)
-        take_the_terminal = ("import fcntl, os, sys, termios; fcntl.ioctl(0, termios.TIOCSCTTY, 0); "
+        # (same process: it leads the session and the foreground group), with the terminal's
+        # signals at their defaults, as a shell starts a foreground job: a test run in the
+        # background or under nohup ignores SIGINT, SIGQUIT and SIGHUP, and a child inherits that
+        take_the_terminal = ("import fcntl, os, signal, sys, termios; fcntl.ioctl(0, termios.TIOCSCTTY, 0); "
+                             "[signal.signal(s, signal.SIG_DFL) for s in (signal.SIGINT, signal.SIGQUIT, signal.SIGHUP)]; "
                              "os.execvp(sys.argv[1], sys.argv[1:])")
         # faulthandler: a command that does not end in time is aborted with its threads' stacks shown (wait)
         popen["env"] = {**popen.get("env", os.environ), "PYTHONFAULTHANDLER": "1"}
