@@ -11,6 +11,12 @@
 /* The model has continuous states (model.h's Model Exchange functions): both wrappers offer Model Exchange. */
 #define HAS_MODEL_EXCHANGE
 
+/* Some parameters are FMI 2 Integer / FMI 3 Int32 (model.h's model_get_integer, model_set_integer). */
+#define HAS_INTEGER_VARIABLES
+
+/* The outputs the controller reads are measured at each Co-Simulation communication point (model.h's model_measure). */
+#define HAS_MEASUREMENT
+
 /* Value references (VR_time ... VR_h_max, VR_COUNT), generated from fmu_src/variables.py. */
 #include "variables.h"
 

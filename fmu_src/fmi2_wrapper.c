@@ -169,16 +169,36 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         if (instance_set(inst, "fmi2SetReal", vr[i], value[i]) != 0) return fmi2Error;
     return fmi2OK;
 }
-/* No integer or boolean variables (nor strings, unless config.h says so): only empty requests succeed. */
+/* No boolean variables (nor integers or strings, unless config.h says so): only empty requests succeed. */
 #define NO_VARIABLES(f, T, allowed) \
     fmi2Status f(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, T value[]) { \
         ENTER(c, #f, allowed); (void)vr; (void)value; \
         CHECK(nvr == 0, inst, #f ": " MODEL_IDENTIFIER_STRING " has no variables of this type"); \
         return fmi2OK; \
     }
+#ifndef HAS_INTEGER_VARIABLES
 NO_VARIABLES(fmi2GetInteger, fmi2Integer, ANY_STATE)
-NO_VARIABLES(fmi2GetBoolean, fmi2Boolean, ANY_STATE)
 NO_VARIABLES(fmi2SetInteger, const fmi2Integer, SETTABLE)
+#else
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
+    size_t i;
+    ENTER(c, "fmi2GetInteger", ANY_STATE);
+    CHECK(nvr == 0 || (vr && value), inst, "fmi2GetInteger: vr or value is NULL");
+    for (i = 0; i < nvr; i++)
+        if (instance_get_integer(inst, "fmi2GetInteger", vr[i], &value[i]) != 0) return fmi2Error;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
+    size_t i;
+    ENTER(c, "fmi2SetInteger", SETTABLE);
+    CHECK(nvr == 0 || (vr && value), inst, "fmi2SetInteger: vr or value is NULL");
+    for (i = 0; i < nvr; i++)
+        if (instance_set_integer(inst, "fmi2SetInteger", vr[i], value[i]) != 0) return fmi2Error;
+    return fmi2OK;
+}
+#endif
+NO_VARIABLES(fmi2GetBoolean, fmi2Boolean, ANY_STATE)
 NO_VARIABLES(fmi2SetBoolean, const fmi2Boolean, SETTABLE)
 #ifndef HAS_STRING_VARIABLES
 NO_VARIABLES(fmi2GetString, fmi2String, ANY_STATE)

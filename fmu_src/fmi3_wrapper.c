@@ -191,6 +191,36 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
     return fmi3OK;
 }
 
+#ifdef HAS_INTEGER_VARIABLES
+/* The Integer parameters are Int32 (fmi3Int32 is int32_t, the model's int on every platform we build for). */
+fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                        fmi3Int32 values[], size_t nValues) {
+    size_t i;
+    ENTER(instance, "fmi3GetInt32", ANY_STATE);
+    CHECK(nValues == nValueReferences, inst, "fmi3GetInt32: nValues = %lu, expected %lu (all scalars)",
+          (unsigned long)nValues, (unsigned long)nValueReferences);
+    CHECK(nValueReferences == 0 || (valueReferences && values), inst, "fmi3GetInt32: NULL argument");
+    for (i = 0; i < nValueReferences; i++) {
+        int value;
+        if (instance_get_integer(inst, "fmi3GetInt32", valueReferences[i], &value) != 0) return fmi3Error;
+        values[i] = (fmi3Int32)value;
+    }
+    return fmi3OK;
+}
+
+fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                        const fmi3Int32 values[], size_t nValues) {
+    size_t i;
+    ENTER(instance, "fmi3SetInt32", SETTABLE);
+    CHECK(nValues == nValueReferences, inst, "fmi3SetInt32: nValues = %lu, expected %lu (all scalars)",
+          (unsigned long)nValues, (unsigned long)nValueReferences);
+    CHECK(nValueReferences == 0 || (valueReferences && values), inst, "fmi3SetInt32: NULL argument");
+    for (i = 0; i < nValueReferences; i++)
+        if (instance_set_integer(inst, "fmi3SetInt32", valueReferences[i], (int)values[i]) != 0) return fmi3Error;
+    return fmi3OK;
+}
+#endif
+
 /* No variables of the other types: only empty requests succeed. */
 #define NO_GETTER(f, T) \
     fmi3Status f(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, T values[], size_t nValues) { \
@@ -209,7 +239,9 @@ NO_GETTER(fmi3GetInt8, fmi3Int8)
 NO_GETTER(fmi3GetUInt8, fmi3UInt8)
 NO_GETTER(fmi3GetInt16, fmi3Int16)
 NO_GETTER(fmi3GetUInt16, fmi3UInt16)
+#ifndef HAS_INTEGER_VARIABLES
 NO_GETTER(fmi3GetInt32, fmi3Int32)
+#endif
 NO_GETTER(fmi3GetUInt32, fmi3UInt32)
 NO_GETTER(fmi3GetInt64, fmi3Int64)
 NO_GETTER(fmi3GetUInt64, fmi3UInt64)
@@ -222,7 +254,9 @@ NO_SETTER(fmi3SetInt8, fmi3Int8)
 NO_SETTER(fmi3SetUInt8, fmi3UInt8)
 NO_SETTER(fmi3SetInt16, fmi3Int16)
 NO_SETTER(fmi3SetUInt16, fmi3UInt16)
+#ifndef HAS_INTEGER_VARIABLES
 NO_SETTER(fmi3SetInt32, fmi3Int32)
+#endif
 NO_SETTER(fmi3SetUInt32, fmi3UInt32)
 NO_SETTER(fmi3SetInt64, fmi3Int64)
 NO_SETTER(fmi3SetUInt64, fmi3UInt64)

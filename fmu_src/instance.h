@@ -100,6 +100,11 @@ static int instance_exit_initialization(Instance *inst) {
     char msg[256];
     if (model_check_parameters(&inst->model, msg, sizeof(msg)) != 0) return instance_fail(inst, "%s", msg);
     model_initialize(&inst->model, inst->start_time);
+#ifdef HAS_MEASUREMENT
+    /* Co-Simulation measures at its communication points, this one the first; Model Exchange has none */
+    inst->model.sampled = !inst->model_exchange;
+    if (inst->model.sampled) model_measure(&inst->model, 1);
+#endif
     inst->state = inst->model_exchange ? EventMode : StepMode;
     return 0;
 }
@@ -126,6 +131,21 @@ static int instance_set(Instance *inst, const char *f, unsigned int vr, double v
     if (model_set(&inst->model, vr, value, msg, sizeof(msg)) != 0) return instance_fail(inst, "%s: %s", f, msg);
     return 0;
 }
+
+#ifdef HAS_INTEGER_VARIABLES
+static int instance_get_integer(Instance *inst, const char *f, unsigned int vr, int *value) {
+    char msg[256];
+    if (model_get_integer(&inst->model, vr, value, msg, sizeof(msg)) != 0) return instance_fail(inst, "%s: %s", f, msg);
+    return 0;
+}
+
+static int instance_set_integer(Instance *inst, const char *f, unsigned int vr, int value) {
+    char msg[256];
+    if (instance_may_set(inst, f, vr) != 0) return -1;
+    if (model_set_integer(&inst->model, vr, value, msg, sizeof(msg)) != 0) return instance_fail(inst, "%s: %s", f, msg);
+    return 0;
+}
+#endif
 
 #ifdef HAS_STRING_VARIABLES
 static int instance_get_string(Instance *inst, const char *f, unsigned int vr, const char **value) {
@@ -318,6 +338,9 @@ static StepResult instance_do_step(Instance *inst, const char *f, double t, doub
         instance_fail(inst, "%s", msg);
         return STEP_FAILED;
     }
+#ifdef HAS_MEASUREMENT
+    model_measure(&inst->model, 0);
+#endif
     return STEP_DONE;
 }
 

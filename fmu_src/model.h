@@ -13,16 +13,31 @@ typedef struct {
     double q[2], dq[2];
     /* outputs computed from the state, the inputs and the time */
     double ddq[2], tau_f[2], tau_d[2];
+    /* what the controller measures (docs/fmu.md#the-measurement): made at each Co-Simulation communication
+     * point by model_measure, the state itself in Model Exchange */
+    double q_measured[2], dq_measured[2];
     /* parameters (docs/fmu-variables.md) */
     double m1, m2, l1, l2, lc1, lc2, I1, I2, g, m_load;
     double fv[2], fc[2], fs[2], v_s, v_t;
     double d_c[2], d_a[2], d_w[2], d_b[2], d_v[2];
     double q_start[2], dq_start[2];
     double h_max;
+    double q_noise_std, dq_noise_std, q_resolution, dq_resolution;
+    int noise_seed, measurement_delay;  /* Integer parameters */
+    double tau_max[2];
     /* derived at initialisation: the parameter vector pi of docs/paper.md §1, payload folded */
     double pi[6];
     int has_stribeck;   /* some fc or fs is non-zero: the smoothed sign term must be evaluated */
     int has_sines;      /* some d_a or d_b is non-zero: the sine terms must be evaluated */
+    int saturates;      /* some tau_max is non-zero: the torque the arm feels is clipped */
+    int measures;       /* noise, quantisation or delay: the measured outputs differ from the state */
+    int sampled;        /* Co-Simulation: the measured outputs are made at communication points (model_measure);
+                         * else (Model Exchange) they are the state */
+    /* The measurement's state, saved and restored with the FMU state: the communication step's index since
+     * initialisation and the measurements of the last MAX_MEASUREMENT_DELAY + 1 steps (step k in slot k mod the
+     * length), q1, q2, dq1, dq2 each. */
+    long long measurement_step;
+    double measurements[MAX_MEASUREMENT_DELAY + 1][4];
     double time;
     int initialized;    /* model_initialize ran: pi is valid */
     int outputs_valid;  /* 0 after an input or the state changed; outputs are recomputed on demand */
@@ -35,6 +50,7 @@ typedef struct {
 } Model;
 
 typedef enum { VAR_INDEPENDENT, VAR_INPUT, VAR_OUTPUT, VAR_PARAMETER } VariableKind;
+typedef enum { TYPE_REAL, TYPE_INTEGER } VariableType;
 
 /* The start values of fmu_src/variables.py; the time is 0 and everything else 0. */
 void model_set_defaults(Model *m);
@@ -42,12 +58,17 @@ void model_set_defaults(Model *m);
 /* Name and kind of a value reference; NULL / -1 when vr is unknown. */
 const char *model_variable_name(unsigned int vr);
 int model_variable_kind(unsigned int vr);
+/* TYPE_REAL or TYPE_INTEGER; -1 when vr is unknown. */
+int model_variable_type(unsigned int vr);
 
 /* Read or write one variable; return 0, or -1 with the reason in msg for an unknown value reference or a
  * write to an output or the time. Writes do not check the value (see model_check_parameters): a non-finite
  * input ends the next step with an error (model_do_step). */
 int model_get(Model *m, unsigned int vr, double *value, char *msg, size_t msg_size);
 int model_set(Model *m, unsigned int vr, double value, char *msg, size_t msg_size);
+/* The same for an Integer variable (model_get and model_set refuse one, these refuse a Real one). */
+int model_get_integer(Model *m, unsigned int vr, int *value, char *msg, size_t msg_size);
+int model_set_integer(Model *m, unsigned int vr, int value, char *msg, size_t msg_size);
 
 /* Check every parameter; on the first bad one write "name = value: reason" into msg and return -1. */
 int model_check_parameters(const Model *m, char *msg, size_t msg_size);
@@ -67,8 +88,13 @@ void model_accelerations(Model *m, const double x[4], const double d[2], double 
  * non-finite: the state and time are left at the last finite sub-step and msg says where. */
 int model_do_step(Model *m, double t_start, double h, char *msg, size_t msg_size);
 
-/* Recompute ddq, tau_f and tau_d from the current state, inputs and time. */
+/* Recompute ddq, tau_f and tau_d from the current state, inputs and time (and, when not sampled, the measured
+ * outputs: the state). */
 void model_update_outputs(Model *m);
+
+/* Co-Simulation: the measurement of the communication point just reached (the end of initialisation: step 0;
+ * each successful step: the next one), docs/fmu.md#the-measurement. */
+void model_measure(Model *m, int first);
 
 /* Model Exchange: the importer's solver integrates the state x (NUMBER_OF_STATES values, in the order of
  * state_vrs of variable_table.h: q1, q2, dq1, dq2) with the derivatives eq. (1) gives at the time it sets. */

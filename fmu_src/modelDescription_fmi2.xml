@@ -248,6 +248,54 @@
     <ScalarVariable name="h_max" valueReference="47" description="largest internal RK4 sub-step" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" start="0.0001" min="0"/>
     </ScalarVariable>
+    <!-- index 49, value reference 48 -->
+    <ScalarVariable name="q1_measured" valueReference="48" description="angle of joint 1 as the controller measures it (Co-Simulation: noise, quantisation and delay applied at each communication point; Model Exchange: q1)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="rad"/>
+    </ScalarVariable>
+    <!-- index 50, value reference 49 -->
+    <ScalarVariable name="q2_measured" valueReference="49" description="angle of joint 2 as the controller measures it (Co-Simulation: noise, quantisation and delay applied at each communication point; Model Exchange: q2)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="rad"/>
+    </ScalarVariable>
+    <!-- index 51, value reference 50 -->
+    <ScalarVariable name="dq1_measured" valueReference="50" description="velocity of joint 1 as the controller measures it (as q1_measured)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="rad/s"/>
+    </ScalarVariable>
+    <!-- index 52, value reference 51 -->
+    <ScalarVariable name="dq2_measured" valueReference="51" description="velocity of joint 2 as the controller measures it (as q2_measured)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="rad/s"/>
+    </ScalarVariable>
+    <!-- index 53, value reference 52 -->
+    <ScalarVariable name="q_noise_std" valueReference="52" description="standard deviation of the Gaussian noise on each measured angle (0: none)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="rad" start="0" min="0"/>
+    </ScalarVariable>
+    <!-- index 54, value reference 53 -->
+    <ScalarVariable name="dq_noise_std" valueReference="53" description="standard deviation of the Gaussian noise on each measured velocity (0: none)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="rad/s" start="0" min="0"/>
+    </ScalarVariable>
+    <!-- index 55, value reference 54 -->
+    <ScalarVariable name="q_resolution" valueReference="54" description="quantisation step of the measured angles, e.g. 2 pi / N for an encoder of N counts per turn (0: none)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="rad" start="0" min="0"/>
+    </ScalarVariable>
+    <!-- index 56, value reference 55 -->
+    <ScalarVariable name="dq_resolution" valueReference="55" description="quantisation step of the measured velocities (0: none)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="rad/s" start="0" min="0"/>
+    </ScalarVariable>
+    <!-- index 57, value reference 56 -->
+    <ScalarVariable name="noise_seed" valueReference="56" description="seed of the measurement noise: the noise is a function of (seed, communication step) only" causality="parameter" variability="fixed" initial="exact">
+      <Integer start="0" min="0" max="2147483647"/>
+    </ScalarVariable>
+    <!-- index 58, value reference 57 -->
+    <ScalarVariable name="measurement_delay" valueReference="57" description="delay of the measured outputs, in communication steps: at step k they are those made at step k - d (before step 0: those of step 0)" causality="parameter" variability="fixed" initial="exact">
+      <Integer start="0" min="0" max="100"/>
+    </ScalarVariable>
+    <!-- index 59, value reference 58 -->
+    <ScalarVariable name="tau_max1" valueReference="58" description="actuator limit of joint 1: the arm feels clip(tau1, -tau_max1, tau_max1) (0: no limit)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N.m" start="0" min="0"/>
+    </ScalarVariable>
+    <!-- index 60, value reference 59 -->
+    <ScalarVariable name="tau_max2" valueReference="59" description="actuator limit of joint 2: the arm feels clip(tau2, -tau_max2, tau_max2) (0: no limit)" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="N.m" start="0" min="0"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
@@ -261,6 +309,10 @@
       <Unknown index="13" dependencies="9" dependenciesKind="dependent"/>
       <Unknown index="14" dependencies="1 4" dependenciesKind="dependent constant"/>
       <Unknown index="15" dependencies="1 5" dependenciesKind="dependent constant"/>
+      <Unknown index="49" dependencies="6" dependenciesKind="dependent"/>
+      <Unknown index="50" dependencies="7" dependenciesKind="dependent"/>
+      <Unknown index="51" dependencies="8" dependenciesKind="dependent"/>
+      <Unknown index="52" dependencies="9" dependenciesKind="dependent"/>
     </Outputs>
     <Derivatives>
       <Unknown index="8" dependencies="8" dependenciesKind="constant"/>
@@ -279,6 +331,10 @@
       <Unknown index="13"/>
       <Unknown index="14"/>
       <Unknown index="15"/>
+      <Unknown index="49"/>
+      <Unknown index="50"/>
+      <Unknown index="51"/>
+      <Unknown index="52"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -92,6 +92,18 @@
     <Float64 name="dq1_start" valueReference="45" description="initial velocity of joint 1" causality="parameter" variability="fixed" initial="exact" unit="rad/s" start="0"/>
     <Float64 name="dq2_start" valueReference="46" description="initial velocity of joint 2" causality="parameter" variability="fixed" initial="exact" unit="rad/s" start="0"/>
     <Float64 name="h_max" valueReference="47" description="largest internal RK4 sub-step" causality="parameter" variability="fixed" initial="exact" unit="s" start="0.0001" min="0"/>
+    <Float64 name="q1_measured" valueReference="48" description="angle of joint 1 as the controller measures it (Co-Simulation: noise, quantisation and delay applied at each communication point; Model Exchange: q1)" causality="output" variability="continuous" initial="calculated" unit="rad"/>
+    <Float64 name="q2_measured" valueReference="49" description="angle of joint 2 as the controller measures it (Co-Simulation: noise, quantisation and delay applied at each communication point; Model Exchange: q2)" causality="output" variability="continuous" initial="calculated" unit="rad"/>
+    <Float64 name="dq1_measured" valueReference="50" description="velocity of joint 1 as the controller measures it (as q1_measured)" causality="output" variability="continuous" initial="calculated" unit="rad/s"/>
+    <Float64 name="dq2_measured" valueReference="51" description="velocity of joint 2 as the controller measures it (as q2_measured)" causality="output" variability="continuous" initial="calculated" unit="rad/s"/>
+    <Float64 name="q_noise_std" valueReference="52" description="standard deviation of the Gaussian noise on each measured angle (0: none)" causality="parameter" variability="fixed" initial="exact" unit="rad" start="0" min="0"/>
+    <Float64 name="dq_noise_std" valueReference="53" description="standard deviation of the Gaussian noise on each measured velocity (0: none)" causality="parameter" variability="fixed" initial="exact" unit="rad/s" start="0" min="0"/>
+    <Float64 name="q_resolution" valueReference="54" description="quantisation step of the measured angles, e.g. 2 pi / N for an encoder of N counts per turn (0: none)" causality="parameter" variability="fixed" initial="exact" unit="rad" start="0" min="0"/>
+    <Float64 name="dq_resolution" valueReference="55" description="quantisation step of the measured velocities (0: none)" causality="parameter" variability="fixed" initial="exact" unit="rad/s" start="0" min="0"/>
+    <Int32 name="noise_seed" valueReference="56" description="seed of the measurement noise: the noise is a function of (seed, communication step) only" causality="parameter" variability="fixed" initial="exact" start="0" min="0" max="2147483647"/>
+    <Int32 name="measurement_delay" valueReference="57" description="delay of the measured outputs, in communication steps: at step k they are those made at step k - d (before step 0: those of step 0)" causality="parameter" variability="fixed" initial="exact" start="0" min="0" max="100"/>
+    <Float64 name="tau_max1" valueReference="58" description="actuator limit of joint 1: the arm feels clip(tau1, -tau_max1, tau_max1) (0: no limit)" causality="parameter" variability="fixed" initial="exact" unit="N.m" start="0" min="0"/>
+    <Float64 name="tau_max2" valueReference="59" description="actuator limit of joint 2: the arm feels clip(tau2, -tau_max2, tau_max2) (0: no limit)" causality="parameter" variability="fixed" initial="exact" unit="N.m" start="0" min="0"/>
   </ModelVariables>
   <ModelStructure>
     <Output valueReference="5" dependencies="5" dependenciesKind="constant"/>
@@ -104,6 +116,10 @@
     <Output valueReference="12" dependencies="8" dependenciesKind="dependent"/>
     <Output valueReference="13" dependencies="0 3" dependenciesKind="dependent constant"/>
     <Output valueReference="14" dependencies="0 4" dependenciesKind="dependent constant"/>
+    <Output valueReference="48" dependencies="5" dependenciesKind="dependent"/>
+    <Output valueReference="49" dependencies="6" dependenciesKind="dependent"/>
+    <Output valueReference="50" dependencies="7" dependenciesKind="dependent"/>
+    <Output valueReference="51" dependencies="8" dependenciesKind="dependent"/>
     <ContinuousStateDerivative valueReference="7" dependencies="7" dependenciesKind="constant"/>
     <ContinuousStateDerivative valueReference="8" dependencies="8" dependenciesKind="constant"/>
     <ContinuousStateDerivative valueReference="9" dependencies="0 1 2 3 4 5 6 7 8" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
@@ -118,5 +134,9 @@
     <InitialUnknown valueReference="12"/>
     <InitialUnknown valueReference="13"/>
     <InitialUnknown valueReference="14"/>
+    <InitialUnknown valueReference="48"/>
+    <InitialUnknown valueReference="49"/>
+    <InitialUnknown valueReference="50"/>
+    <InitialUnknown valueReference="51"/>
   </ModelStructure>
 </fmiModelDescription>

@@ -3,59 +3,74 @@
 #define TWOLINKARM_VARIABLES_H
 
 typedef enum {
-    VR_time      =  0,  /* independent, s */
-    VR_tau1      =  1,  /* input, N.m */
-    VR_tau2      =  2,  /* input, N.m */
-    VR_d_ext1    =  3,  /* input, N.m */
-    VR_d_ext2    =  4,  /* input, N.m */
-    VR_q1        =  5,  /* output, rad */
-    VR_q2        =  6,  /* output, rad */
-    VR_dq1       =  7,  /* output, rad/s */
-    VR_dq2       =  8,  /* output, rad/s */
-    VR_ddq1      =  9,  /* output, rad/s2 */
-    VR_ddq2      = 10,  /* output, rad/s2 */
-    VR_tau_f1    = 11,  /* output, N.m */
-    VR_tau_f2    = 12,  /* output, N.m */
-    VR_tau_d1    = 13,  /* output, N.m */
-    VR_tau_d2    = 14,  /* output, N.m */
-    VR_m1        = 15,  /* parameter, kg */
-    VR_m2        = 16,  /* parameter, kg */
-    VR_l1        = 17,  /* parameter, m */
-    VR_l2        = 18,  /* parameter, m */
-    VR_lc1       = 19,  /* parameter, m */
-    VR_lc2       = 20,  /* parameter, m */
-    VR_I1        = 21,  /* parameter, kg.m2 */
-    VR_I2        = 22,  /* parameter, kg.m2 */
-    VR_g         = 23,  /* parameter, m/s2 */
-    VR_m_load    = 24,  /* parameter, kg */
-    VR_fv1       = 25,  /* parameter, N.m.s/rad */
-    VR_fv2       = 26,  /* parameter, N.m.s/rad */
-    VR_fc1       = 27,  /* parameter, N.m */
-    VR_fc2       = 28,  /* parameter, N.m */
-    VR_fs1       = 29,  /* parameter, N.m */
-    VR_fs2       = 30,  /* parameter, N.m */
-    VR_v_s       = 31,  /* parameter, rad/s */
-    VR_v_t       = 32,  /* parameter, rad/s */
-    VR_d_c1      = 33,  /* parameter, N.m */
-    VR_d_a1      = 34,  /* parameter, N.m */
-    VR_d_w1      = 35,  /* parameter, rad/s */
-    VR_d_b1      = 36,  /* parameter, N.m */
-    VR_d_v1      = 37,  /* parameter, rad/s */
-    VR_d_c2      = 38,  /* parameter, N.m */
-    VR_d_a2      = 39,  /* parameter, N.m */
-    VR_d_w2      = 40,  /* parameter, rad/s */
-    VR_d_b2      = 41,  /* parameter, N.m */
-    VR_d_v2      = 42,  /* parameter, rad/s */
-    VR_q1_start  = 43,  /* parameter, rad */
-    VR_q2_start  = 44,  /* parameter, rad */
-    VR_dq1_start = 45,  /* parameter, rad/s */
-    VR_dq2_start = 46,  /* parameter, rad/s */
-    VR_h_max     = 47,  /* parameter, s */
-    VR_COUNT = 48  /* one past the last value reference */
+    VR_time              =  0,  /* independent, s */
+    VR_tau1              =  1,  /* input, N.m */
+    VR_tau2              =  2,  /* input, N.m */
+    VR_d_ext1            =  3,  /* input, N.m */
+    VR_d_ext2            =  4,  /* input, N.m */
+    VR_q1                =  5,  /* output, rad */
+    VR_q2                =  6,  /* output, rad */
+    VR_dq1               =  7,  /* output, rad/s */
+    VR_dq2               =  8,  /* output, rad/s */
+    VR_ddq1              =  9,  /* output, rad/s2 */
+    VR_ddq2              = 10,  /* output, rad/s2 */
+    VR_tau_f1            = 11,  /* output, N.m */
+    VR_tau_f2            = 12,  /* output, N.m */
+    VR_tau_d1            = 13,  /* output, N.m */
+    VR_tau_d2            = 14,  /* output, N.m */
+    VR_m1                = 15,  /* parameter, kg */
+    VR_m2                = 16,  /* parameter, kg */
+    VR_l1                = 17,  /* parameter, m */
+    VR_l2                = 18,  /* parameter, m */
+    VR_lc1               = 19,  /* parameter, m */
+    VR_lc2               = 20,  /* parameter, m */
+    VR_I1                = 21,  /* parameter, kg.m2 */
+    VR_I2                = 22,  /* parameter, kg.m2 */
+    VR_g                 = 23,  /* parameter, m/s2 */
+    VR_m_load            = 24,  /* parameter, kg */
+    VR_fv1               = 25,  /* parameter, N.m.s/rad */
+    VR_fv2               = 26,  /* parameter, N.m.s/rad */
+    VR_fc1               = 27,  /* parameter, N.m */
+    VR_fc2               = 28,  /* parameter, N.m */
+    VR_fs1               = 29,  /* parameter, N.m */
+    VR_fs2               = 30,  /* parameter, N.m */
+    VR_v_s               = 31,  /* parameter, rad/s */
+    VR_v_t               = 32,  /* parameter, rad/s */
+    VR_d_c1              = 33,  /* parameter, N.m */
+    VR_d_a1              = 34,  /* parameter, N.m */
+    VR_d_w1              = 35,  /* parameter, rad/s */
+    VR_d_b1              = 36,  /* parameter, N.m */
+    VR_d_v1              = 37,  /* parameter, rad/s */
+    VR_d_c2              = 38,  /* parameter, N.m */
+    VR_d_a2              = 39,  /* parameter, N.m */
+    VR_d_w2              = 40,  /* parameter, rad/s */
+    VR_d_b2              = 41,  /* parameter, N.m */
+    VR_d_v2              = 42,  /* parameter, rad/s */
+    VR_q1_start          = 43,  /* parameter, rad */
+    VR_q2_start          = 44,  /* parameter, rad */
+    VR_dq1_start         = 45,  /* parameter, rad/s */
+    VR_dq2_start         = 46,  /* parameter, rad/s */
+    VR_h_max             = 47,  /* parameter, s */
+    VR_q1_measured       = 48,  /* output, rad */
+    VR_q2_measured       = 49,  /* output, rad */
+    VR_dq1_measured      = 50,  /* output, rad/s */
+    VR_dq2_measured      = 51,  /* output, rad/s */
+    VR_q_noise_std       = 52,  /* parameter, rad */
+    VR_dq_noise_std      = 53,  /* parameter, rad/s */
+    VR_q_resolution      = 54,  /* parameter, rad */
+    VR_dq_resolution     = 55,  /* parameter, rad/s */
+    VR_noise_seed        = 56,  /* parameter, integer */
+    VR_measurement_delay = 57,  /* parameter, integer */
+    VR_tau_max1          = 58,  /* parameter, N.m */
+    VR_tau_max2          = 59,  /* parameter, N.m */
+    VR_COUNT = 60  /* one past the last value reference */
 } ValueReference;
 
 /* Model Exchange: the continuous states (q1, q2, dq1, dq2) and the event indicators. */
 #define NUMBER_OF_STATES 4
 #define NUMBER_OF_EVENT_INDICATORS 0
+
+/* The largest measurement_delay, in communication steps (the measurement's ring buffer holds one more). */
+#define MAX_MEASUREMENT_DELAY 100
 
 #endif

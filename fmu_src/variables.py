@@ -43,10 +43,16 @@ class Variable:
     depends_on: tuple[str, ...] = ()
     constant_in: tuple[str, ...] = ()  # entries of depends_on that enter with a constant factor (FMI "constant")
     derivative_of: str | None = None   # Model Exchange: the state whose time derivative this variable is
+    type: str = "Real"                 # "Real" (FMI 2 Real, FMI 3 Float64) or "Integer" (FMI 2 Integer, FMI 3 Int32)
+    maximum: float | None = None       # parameters: the largest value allowed (FMI ``max``, inclusive)
 
     @property
     def variability(self) -> str:
         return "fixed" if self.causality == "parameter" else "continuous"
+
+    @property
+    def is_integer(self) -> bool:
+        return self.type == "Integer"
 
 
 # Base-unit exponents of every unit the table uses (FMI UnitDefinitions).
@@ -64,6 +70,11 @@ UNITS: dict[str, dict[str, int]] = {
 }
 
 _ALL_INPUTS = ("tau1", "tau2", "d_ext1", "d_ext2")
+# The largest measurement_delay, in communication steps: the length of the FMU's ring buffer less one
+# (model.h's MAX_MEASUREMENT_DELAY, generated from here).
+MAX_MEASUREMENT_DELAY = 100
+# The largest noise_seed: FMI 2's Integer and FMI 3's Int32 are 32-bit signed.
+MAX_NOISE_SEED = 2**31 - 1
 _ALL_STATES = ("q1", "q2", "dq1", "dq2")
 
 
@@ -137,6 +148,29 @@ VARIABLES: tuple[Variable, ...] = (
     *_joint_pair("q{i}_start", "q_start[{j}]", "rad", "initial angle of joint {i}"),
     *_joint_pair("dq{i}_start", "dq_start[{j}]", "rad/s", "initial velocity of joint {i}"),
     Variable("h_max", _P, "h_max", "s", "largest internal RK4 sub-step", 1e-4, _POS),
+    # What a real loop has (docs/fmu.md#the-measurement): the controller reads the measured outputs, made at each
+    # Co-Simulation communication point from the true state (noise, then quantisation, then delay); the torque the
+    # arm feels is clipped. All off by default: the measured outputs are then the state itself, bit for bit.
+    *_output_pair("q{i}_measured", "q_measured[{j}]", "rad", "angle of joint {i} as the controller measures it "
+                  "(Co-Simulation: noise, quantisation and delay applied at each communication point; Model "
+                  "Exchange: q{i})", depends_on=("q{i}",)),
+    *_output_pair("dq{i}_measured", "dq_measured[{j}]", "rad/s", "velocity of joint {i} as the controller measures "
+                  "it (as q{i}_measured)", depends_on=("dq{i}",)),
+    Variable("q_noise_std", _P, "q_noise_std", "rad", "standard deviation of the Gaussian noise on each measured "
+             "angle (0: none)", 0.0, _NONNEG),
+    Variable("dq_noise_std", _P, "dq_noise_std", "rad/s", "standard deviation of the Gaussian noise on each "
+             "measured velocity (0: none)", 0.0, _NONNEG),
+    Variable("q_resolution", _P, "q_resolution", "rad", "quantisation step of the measured angles, e.g. 2 pi / N "
+             "for an encoder of N counts per turn (0: none)", 0.0, _NONNEG),
+    Variable("dq_resolution", _P, "dq_resolution", "rad/s", "quantisation step of the measured velocities "
+             "(0: none)", 0.0, _NONNEG),
+    Variable("noise_seed", _P, "noise_seed", "", "seed of the measurement noise: the noise is a function of "
+             "(seed, communication step) only", 0, _NONNEG, type="Integer", maximum=MAX_NOISE_SEED),
+    Variable("measurement_delay", _P, "measurement_delay", "", "delay of the measured outputs, in communication "
+             "steps: at step k they are those made at step k - d (before step 0: those of step 0)", 0, _NONNEG,
+             type="Integer", maximum=MAX_MEASUREMENT_DELAY),
+    *_joint_pair("tau_max{i}", "tau_max[{j}]", "N.m", "actuator limit of joint {i}: the arm feels "
+                 "clip(tau{i}, -tau_max{i}, tau_max{i}) (0: no limit)", bound=_NONNEG),
 )
 
 VALUE_REFERENCE: dict[str, int] = {v.name: vr for vr, v in enumerate(VARIABLES)}
@@ -149,5 +183,9 @@ STATES: tuple[Variable, ...] = tuple(v for v in VARIABLES if any(d.derivative_of
 DERIVATIVES: tuple[Variable, ...] = tuple(next(d for d in VARIABLES if d.derivative_of == s.name) for s in STATES)
 # The friction's sign is a tanh, so no right-hand side switches: Model Exchange needs no event indicator.
 NUMBER_OF_EVENT_INDICATORS = 0
-# The FMU's parameter defaults, by name.
-DEFAULTS: dict[str, float] = {v.name: v.start for v in PARAMETERS}
+# The FMU's parameter defaults, by name (an int for an Integer parameter).
+DEFAULTS: dict[str, float | int] = {v.name: v.start for v in PARAMETERS}
+# The realism parameters (docs/fmu.md#the-measurement); the measured outputs, by the state they measure.
+MEASUREMENT_PARAMETERS: tuple[str, ...] = ("q_noise_std", "dq_noise_std", "q_resolution", "dq_resolution",
+                                           "measurement_delay")
+MEASURED: dict[str, str] = {"q1": "q1_measured", "q2": "q2_measured", "dq1": "dq1_measured", "dq2": "dq2_measured"}

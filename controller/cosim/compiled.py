@@ -22,7 +22,8 @@ import numpy as np
 from controller.compiling import compiled
 from controller.cosim import aot
 from controller.cosim.master import STAT_BLOCK, Outcome, _divergence_reason, _stopped_by
-from controller.laws._common import S_E1, S_E2
+from controller.cosim.plant import MEASURED_AT
+from controller.laws._common import S_E1, S_E2, S_QD1, S_QD2
 from controller.laws.base import CompiledStep
 
 # How a block ended.
@@ -32,16 +33,17 @@ _WARNING = 1
 SIGNATURE = ("Tuple((int64, int64, int64, int64, int32, int64))("
              "int64, int64[:], int64, uint32[:], uint32[:], float64[:], int64, int64, float64, "
              "float64, int64, int64, int64, float64[:], float64[:], float64[:], float64[:], "
-             "float64[:, :], float64[:, :])")
+             "float64[:, :], float64[:, :], int64)")
 
 
 def loop(kernel, desired):
     """run_block for a law's kernel and a trajectory kind's desired (both `@compiled`)."""
 
     def run_block(fmi, functions, instance, vr_in, vr_out, y, k0, k_end, h, bound, log_every,
-                  next_log, index, p, pt, state, sig, rows, stats):
+                  next_log, index, p, pt, state, sig, rows, stats, measured):
         """Steps k0 .. k_end - 1 from the plant's outputs `y` at t_k0 (updated in place); the
-        law's step count is `index` + k.
+        law's step count is `index` + k. `measured` (0 or 1): as master.simulate's, the law fed
+        the measured outputs and its errors in `sig` replaced by the true ones.
 
         Row r of `rows` is (t, y[10], sig, tau1, tau2) of a logged step, row i of `stats`
         (e1, e2, tau1, tau2) of step k0 + i. Returns (steps done, rows filled, next logged step,
@@ -59,12 +61,16 @@ def loop(kernel, desired):
         pflags, plast = flags.ctypes.data, last.ctypes.data
         n_sig = len(sig)
         n_rows = 0
+        a = MEASURED_AT if measured else 0  # where the law's inputs are in y
         kk = k0
         while kk < k_end:
             t = kk * h
             qd1, qd2, dqd1, dqd2, ddqd1, ddqd2 = desired(t, pt)
-            tau1, tau2 = kernel(index + kk, t, y[0], y[1], y[2], y[3], qd1, qd2, dqd1, dqd2,
+            tau1, tau2 = kernel(index + kk, t, y[a], y[a + 1], y[a + 2], y[a + 3], qd1, qd2, dqd1, dqd2,
                                 ddqd1, ddqd2, p, state, sig)
+            if measured:
+                sig[S_E1] = y[0] - sig[S_QD1]
+                sig[S_E2] = y[1] - sig[S_QD2]
             e1 = sig[S_E1]
             e2 = sig[S_E2]
             i = kk - k0
@@ -222,14 +228,15 @@ def compiled_step(law) -> CompiledStep | None:
     return method(law) if method is not None else None
 
 
-def simulate(step: CompiledStep, plant, y, run, recorder, stop, block: int = STAT_BLOCK) -> Outcome:
+def simulate(step: CompiledStep, plant, y, run, recorder, stop, block: int = STAT_BLOCK,
+             measured: bool = False) -> Outcome:
     """`controller.cosim.master.simulate` for a law's CompiledStep on an FmuPlant: the same
     rows, statistics (in the same blocks of STAT_BLOCK steps), divergence reasons and Outcome.
     The loop runs `block` steps per call at most (a live view asks for fewer), never across a
     multiple of STAT_BLOCK, and fills the statistics' block over as many calls as it takes:
     the statistics are reduced over the same blocks, so the numbers do not depend on `block`
     (tests/cosim/test_live.py). Between calls: the rows, the pace (`recorder.pace`), the stop
-    flag; the progress at each multiple of STAT_BLOCK."""
+    flag; the progress at each multiple of STAT_BLOCK. `measured`: as master.simulate's."""
     module = aot.load(unit(step))
     run_block = module.run_block
     recorder.stats.figures = module.block_figures
@@ -250,7 +257,7 @@ def simulate(step: CompiledStep, plant, y, run, recorder, stop, block: int = STA
             end = min(k + block, (k // STAT_BLOCK + 1) * STAT_BLOCK, steps)
             done, n_rows, next_log, code, fmu_status, which = run_block(
                 fmi, functions, instance, vr_in, vr_out, y, k, end, h, bound,
-                log_every, next_log, step.index, p, pt, state, sig, block_rows, block_stats[filled:])
+                log_every, next_log, step.index, p, pt, state, sig, block_rows, block_stats[filled:], int(measured))
             last_step = filled + done  # the row of block_stats of the step that stopped a block
             filled += done + (code != BLOCK_DONE)
             if code != BLOCK_DONE or (k + done) % STAT_BLOCK == 0 or k + done == steps:

@@ -27,9 +27,10 @@ import numpy as np
 from fmpy.fmi1 import FMICallException
 
 from controller.cosim import aot, results
-from controller.cosim.plant import FmuPlant, PlantError, sha256
+from controller.cosim.plant import MEASURED_AT, FmuPlant, PlantError, sha256
 from controller.cosim.recorder import RunRecorder
 from controller.cosim.scenario import RunSection, Scenario, ScenarioError, load_scenario, override
+from controller.laws._common import S_E1, S_E2, S_QD1, S_QD2
 from controller.laws.registry import build_law
 
 ROW_BLOCK = 2000      # logged rows kept in memory before they are written
@@ -84,7 +85,7 @@ def _stopped_by(exc: BaseException, t: float) -> str:
 
 
 def simulate(law, step_plant, y, run: RunSection, recorder: RunRecorder, stop: _StopOnSignal,
-             figures=None, block: int = STAT_BLOCK) -> Outcome:
+             figures=None, block: int = STAT_BLOCK, measured: bool = False) -> Outcome:
     """The loop, from the plant's outputs `y` at t = 0; returns how it ended. An exception
     (a second signal, a bug in a law) leaves it with the Outcome as its `outcome` attribute.
     Either way every row and statistic made so far has reached `recorder`.
@@ -95,10 +96,18 @@ def simulate(law, step_plant, y, run: RunSection, recorder: RunRecorder, stop: _
     `block`: steps between looks at the progress and the pace (`recorder.pace`); below
     STAT_BLOCK (a live view) the rows are handed over there too. The statistics are reduced
     every STAT_BLOCK steps whatever `block` is.
+
+    `measured`: the plant measures (docs/fmu.md#the-measurement): the law is fed its measured outputs,
+    and the errors logged, checked and summed are the true ones, q - qd with the law's qd, in place
+    of the law's (measured - qd). Without it the law is fed the state (the measured outputs are the
+    state then, bit for bit) and its errors are the true ones already.
     """
     if figures is not None:
         recorder.stats.figures = figures
     law_step, signals = law.step_errors, law.signals
+    if measured:
+        signals = _TrueErrors(signals)
+    a = MEASURED_AT if measured else 0  # where the law's inputs are in y
     steps, h, bound, log_every = run.steps, run.period, run.error_bound, run.log_every
     rows, stats = [], []
     rows_append, stats_append = rows.append, stats.append
@@ -110,7 +119,9 @@ def simulate(law, step_plant, y, run: RunSection, recorder: RunRecorder, stop: _
     try:
         while k < steps:
             t = k * h
-            tau1, tau2, e1, e2 = law_step(t, y[0], y[1], y[2], y[3])
+            tau1, tau2, e1, e2 = law_step(t, y[a], y[a + 1], y[a + 2], y[a + 3])
+            if measured:
+                e1, e2 = signals.true_errors(y)
             stats_append((e1, e2, tau1, tau2))
             logged = k == next_log
             if logged:
@@ -155,6 +166,26 @@ def simulate(law, step_plant, y, run: RunSection, recorder: RunRecorder, stop: _
         recorder.statistics(stats)
         _hand_over(rows, recorder)
     return Outcome(status, reason, k)
+
+
+class _TrueErrors:
+    """A law's signals with its errors e1, e2 replaced by the true ones, q - qd (the plant's true q, the law's
+    qd): what `simulate` logs of a law fed measured outputs."""
+
+    def __init__(self, signals):
+        self._signals = signals
+        self._last = None
+
+    def true_errors(self, y) -> tuple[float, float]:
+        """The true (e1, e2) at the plant's outputs `y`, kept for the step's signals."""
+        sig = list(self._signals())
+        sig[S_E1] = e1 = y[0] - sig[S_QD1]
+        sig[S_E2] = e2 = y[1] - sig[S_QD2]
+        self._last = sig
+        return e1, e2
+
+    def __call__(self):
+        return self._last
 
 
 def _hand_over(rows: list, recorder: RunRecorder) -> None:
@@ -315,18 +346,19 @@ def _say_what_was_replaced(folder: results.ResultFolder | None, summary: dict, s
 MASTERS = ("compiled", "python")
 
 
-def _loop(law, plant: FmuPlant, run: RunSection, master: str):
+def _loop(law, plant: FmuPlant, run: RunSection, master: str, measured: bool = False):
     """The loop that runs: (simulate, its first argument, its second). The compiled one
     (controller.cosim.compiled) where the law has a compiled form and the plant is stepped
-    as it stands (gauss-seidel, float clock, our master), else the Python loop above."""
+    as it stands (gauss-seidel, float clock, our master), else the Python loop above.
+    `measured`: the plant measures (simulate's)."""
     step = _compiled_step(law, run, master)
     if step is not None:
         from controller.cosim import compiled
 
         aot.load(compiled.unit(step))  # built, if it must be, before the run's clock starts
-        return compiled.simulate, step, plant
+        return functools.partial(compiled.simulate, measured=measured), step, plant
     law, figures = _python_caller(law)
-    return functools.partial(simulate, figures=figures), law, _stepper(plant, run)
+    return functools.partial(simulate, figures=figures, measured=measured), law, _stepper(plant, run)
 
 
 def _python_caller(law):
@@ -418,10 +450,11 @@ def run_scenario(scenario, out_dir=None, *, fmu_path=None, fmi=None, logs=True, 
     with _open(scenario, fmu, unzipped) as plant:
         law = engine if engine is not None else law
         law.reset()
+        measured = scenario.plant.measures()
         if engine is None:
-            loop, stepped, step = _loop(law, plant, scenario.run, master)
+            loop, stepped, step = _loop(law, plant, scenario.run, master, measured)
         else:
-            loop, stepped, step = simulate, law, engine.step_plant
+            loop, stepped, step = functools.partial(simulate, measured=measured), law, engine.step_plant
         with _bad_out(scenario, out_dir):
             folder = results.ResultFolder(Path(out_dir), index=bool(index)) if out_dir is not None else None
             recorder = RunRecorder(scenario, folder, head, logs=logs, log_process=log_process,

@@ -24,9 +24,13 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 
 INPUTS: tuple[str, ...] = ("tau1", "tau2")
+# What the controller is fed (docs/fmu.md#the-measurement), after the true state and the rest: the law reads
+# OUTPUTS[MEASURED_AT:MEASURED_AT + 4], the logs and the error figures the true q, dq of OUTPUTS[:4].
+MEASURED_OUTPUTS: tuple[str, ...] = ("q1_measured", "q2_measured", "dq1_measured", "dq2_measured")
 OUTPUTS: tuple[str, ...] = (
-    "q1", "q2", "dq1", "dq2", "ddq1", "ddq2", "tau_f1", "tau_f2", "tau_d1", "tau_d2",
+    "q1", "q2", "dq1", "dq2", "ddq1", "ddq2", "tau_f1", "tau_f2", "tau_d1", "tau_d2", *MEASURED_OUTPUTS,
 )
+MEASURED_AT = OUTPUTS.index("q1_measured")
 _WARNING = 1
 _UNZIP_PREFIX = "twolinkarm-plant-"  # + pid + "-": the process that unzipped the FMU there
 
@@ -148,9 +152,12 @@ class _Fmi2:
         return callbacks
 
     @staticmethod
-    def initialise(fmu, refs: list[int], values: list[float], stop_time: float) -> None:
-        if refs:
-            fmu.setReal(refs, values)
+    def initialise(fmu, reals: tuple[list, list], integers: tuple[list, list], stop_time: float) -> None:
+        """Set the parameters, (value references, values) of the Real and the Integer ones, and initialise."""
+        if reals[0]:
+            fmu.setReal(*reals)
+        if integers[0]:
+            fmu.setInteger(*integers)
         fmu.setupExperiment(startTime=0.0, stopTime=stop_time)
         fmu.enterInitializationMode()
         fmu.exitInitializationMode()
@@ -179,9 +186,11 @@ class _Fmi3:
                         logMessage=lambda env, status, category, message: log(status, category, message))
 
     @staticmethod
-    def initialise(fmu, refs: list[int], values: list[float], stop_time: float) -> None:
-        if refs:
-            fmu.setFloat64(refs, values)
+    def initialise(fmu, reals: tuple[list, list], integers: tuple[list, list], stop_time: float) -> None:
+        if reals[0]:
+            fmu.setFloat64(*reals)
+        if integers[0]:
+            fmu.setInt32(*integers)
         fmu.enterInitializationMode(startTime=0.0, stopTime=stop_time)
         fmu.exitInitializationMode()
 
@@ -218,12 +227,18 @@ class FmuPlant:
         if md.coSimulation is None:
             raise PlantError("fmu", f"{self.path} has no Co-Simulation interface")
         refs = {v.name: v.valueReference for v in md.modelVariables}
+        integers = {v.name for v in md.modelVariables if v.type in ("Integer", "Int32")}
+        for measured, true in zip(MEASURED_OUTPUTS, OUTPUTS):
+            # an FMU of the contract's first version measures nothing: its controller reads the state
+            refs.setdefault(measured, refs.get(true))
         for name in INPUTS + OUTPUTS:
-            if name not in refs:
+            if refs.get(name) is None:
                 raise PlantError("fmu", f"{self.path} has no variable {name!r} (docs/fmu.md)")
         for name in parameters:
             if name not in refs:
                 raise PlantError(f"plant.{name}", f"the FMU has no parameter {name!r}")
+        reals = {n: v for n, v in parameters.items() if n not in integers}
+        ints = {n: int(v) for n, v in parameters.items() if n in integers}
 
         n_in, n_out = len(INPUTS), len(OUTPUTS)
         self._in = (ctypes.c_double * n_in)()
@@ -239,7 +254,8 @@ class FmuPlant:
             self._fmu = version.slave(args)
             self._callbacks = version.instantiate(self._fmu, self._log)
             self._instantiated = True
-            version.initialise(self._fmu, [refs[n] for n in parameters], list(parameters.values()), stop_time)
+            version.initialise(self._fmu, ([refs[n] for n in reals], list(reals.values())),
+                               ([refs[n] for n in ints], list(ints.values())), stop_time)
             c = self._c = self._fmu.component
             self._names = version.step_functions
             self._functions = tuple(_holding_the_gil(self._fmu._functions[n]) for n in self._names)

@@ -52,7 +52,7 @@ from pydantic import Field, ValidationError, create_model, field_validator
 
 from controller.errors import InputError
 from controller.laws.registry import controller_config, laws
-from controller.schema import (NonNegative, Positive, Real, Section, dotted, first_error, problem, table_keys,
+from controller.schema import (NonNegative, Positive, Section, dotted, first_error, problem, table_keys,
                                unknown_key)
 from controller.trajectories import KINDS, CosineTrajectory, TrajectoryConfig
 from fmu_src import variables as plant_variables
@@ -115,17 +115,32 @@ class RunSection(_Section):
 # Only keys a scenario sets are sent to the FMU.
 PLANT_DEFAULTS: dict[str, float] = dict(plant_variables.DEFAULTS)
 
-_PLANT_BOUND = {
-    plant_variables.Bound.FINITE: Real,
-    plant_variables.Bound.POSITIVE: Positive,
-    plant_variables.Bound.NON_NEGATIVE: NonNegative,
-}
+_PLANT_BOUND = {plant_variables.Bound.FINITE: {}, plant_variables.Bound.POSITIVE: {"gt": 0},
+                plant_variables.Bound.NON_NEGATIVE: {"ge": 0}}
+
+
+def _plant_type(v: plant_variables.Variable):
+    """A parameter's field type: a finite real, or an integer (TOML's, not 1.0 nor a bool), within its bounds."""
+    bounds = dict(_PLANT_BOUND[v.bound])
+    if v.maximum is not None:
+        bounds["le"] = v.maximum
+    if v.is_integer:
+        return Annotated[int, Field(strict=True, **bounds)]
+    return Annotated[float, Field(strict=True, allow_inf_nan=False, **bounds)]
+
+
+_INTEGER_PARAMETERS = frozenset(v.name for v in plant_variables.PARAMETERS if v.is_integer)
 
 
 class _PlantParameters(_Section):
-    def overrides(self) -> dict[str, float]:
-        """The parameters this scenario sets (the rest keep the FMU's defaults)."""
-        return {k: float(v) for k, v in self.model_dump(exclude_none=True).items()}
+    def overrides(self) -> dict[str, float | int]:
+        """The parameters this scenario sets (the rest keep the FMU's defaults); an Integer one as an int."""
+        return {k: int(v) if k in _INTEGER_PARAMETERS else float(v)
+                for k, v in self.model_dump(exclude_none=True).items()}
+
+    def measures(self) -> bool:
+        """The plant's measured outputs differ from its state (noise, quantisation or delay set)."""
+        return any(self.resolved()[k] != 0 for k in plant_variables.MEASUREMENT_PARAMETERS)
 
     def resolved(self) -> dict[str, float]:
         return {**PLANT_DEFAULTS, **self.overrides()}
@@ -134,7 +149,7 @@ class _PlantParameters(_Section):
 PlantSection = create_model(
     "PlantSection", __base__=_PlantParameters, __module__=__name__,
     __doc__="[plant]: FMU parameter overrides, each optional, bounded as the FMU bounds it.",
-    **{v.name: (_PLANT_BOUND[v.bound] | None, None) for v in plant_variables.PARAMETERS},
+    **{v.name: (_plant_type(v) | None, None) for v in plant_variables.PARAMETERS},
 )
 
 
