@@ -27,6 +27,16 @@ def _unpacked(path):
     return _extracted[key][:2]
 
 
+def _set(arm, values: dict) -> None:
+    """Set Real (FMI 3 Float64) and Integer (FMI 3 Int32) variables of either handle, each with its own call."""
+    reals = {n: float(x) for n, x in values.items() if n not in arm.integers}
+    ints = {n: int(x) for n, x in values.items() if n in arm.integers}
+    if reals:
+        (arm.fmu.setReal if arm.version == 2 else arm.fmu.setFloat64)([arm.vr[n] for n in reals], list(reals.values()))
+    if ints:
+        (arm.fmu.setInteger if arm.version == 2 else arm.fmu.setInt32)([arm.vr[n] for n in ints], list(ints.values()))
+
+
 class Arm:
     """One instance, instantiated and (unless ``initialize=False``) initialised with ``parameters``."""
 
@@ -35,6 +45,7 @@ class Arm:
         unzipdir, md = _unpacked(path)
         self.model_description = md
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.integers = {v.name for v in md.modelVariables if v.type in ("Integer", "Int32")}
         self.messages: list[tuple[int, str]] = []
         self.time = start_time
         name = f"arm{next(_counter)}"
@@ -68,12 +79,14 @@ class Arm:
         self.fmu.exitInitializationMode()
 
     def set(self, **values):
-        refs = [self.vr[n] for n in values]
-        (self.fmu.setReal if self.version == 2 else self.fmu.setFloat64)(refs, [float(x) for x in values.values()])
+        _set(self, values)
 
     def get(self, *names) -> list[float]:
-        refs = [self.vr[n] for n in names]
-        return list((self.fmu.getReal if self.version == 2 else self.fmu.getFloat64)(refs))
+        """The values of `names`, in their order (an Integer variable's as a float)."""
+        if not self.integers.intersection(names):
+            return list((self.fmu.getReal if self.version == 2 else self.fmu.getFloat64)([self.vr[n] for n in names]))
+        get_int = self.fmu.getInteger if self.version == 2 else self.fmu.getInt32
+        return [float(get_int([self.vr[n]])[0]) if n in self.integers else self.get(n)[0] for n in names]
 
     def step(self, h: float):
         self.fmu.doStep(self.time, h)
@@ -106,6 +119,7 @@ class ModelExchangeArm:
     def __init__(self, path, version, **parameters):
         unzipdir, md = _unpacked(path)
         self.version, self.vr = version, {v.name: v.valueReference for v in md.modelVariables}
+        self.integers = {v.name for v in md.modelVariables if v.type in ("Integer", "Int32")}
         cls = FMU2Model if version == 2 else FMU3Model
         self.fmu = cls(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier="TwoLinkArm",
                        instanceName=f"me{next(_counter)}")
@@ -126,8 +140,7 @@ class ModelExchangeArm:
         self.fmu.enterContinuousTimeMode()
 
     def set(self, **values):
-        refs, xs = [self.vr[n] for n in values], [float(x) for x in values.values()]
-        (self.fmu.setReal if self.version == 2 else self.fmu.setFloat64)(refs, xs)
+        _set(self, values)
 
     def get(self, *names):
         return list((self.fmu.getReal if self.version == 2 else self.fmu.getFloat64)([self.vr[n] for n in names]))

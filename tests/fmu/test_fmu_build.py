@@ -19,9 +19,12 @@ from fmu_src import build
 
 CONTRACT_VARIABLES = {
     "input": {"tau1", "tau2", "d_ext1", "d_ext2"},
-    "output": {"q1", "q2", "dq1", "dq2", "ddq1", "ddq2", "tau_f1", "tau_f2", "tau_d1", "tau_d2"},
+    "output": {"q1", "q2", "dq1", "dq2", "ddq1", "ddq2", "tau_f1", "tau_f2", "tau_d1", "tau_d2",
+               "q1_measured", "q2_measured", "dq1_measured", "dq2_measured"},
     "parameter": {"m1", "m2", "l1", "l2", "lc1", "lc2", "I1", "I2", "g", "m_load", "fv1", "fv2", "fc1", "fc2",
-                  "fs1", "fs2", "v_s", "v_t", "q1_start", "q2_start", "dq1_start", "dq2_start", "h_max"}
+                  "fs1", "fs2", "v_s", "v_t", "q1_start", "q2_start", "dq1_start", "dq2_start", "h_max",
+                  "q_noise_std", "dq_noise_std", "q_resolution", "dq_resolution", "noise_seed", "measurement_delay",
+                  "tau_max1", "tau_max2"}
                  | {f"{k}{i}" for k in ("d_c", "d_a", "d_w", "d_b", "d_v") for i in (1, 2)},
     "independent": {"time"},
 }
@@ -47,9 +50,10 @@ def test_model_description_declares_exactly_the_contract_variables(fmu_of, versi
         declared.setdefault(v.causality, set()).add(v.name)
     assert declared == CONTRACT_VARIABLES
     units = {u.name for u in md.unitDefinitions}
-    assert all(v.unit in units for v in md.modelVariables)
+    assert all(v.unit in units for v in md.modelVariables if v.unit is not None)
     assert [o.variable.name for o in md.outputs] == ["q1", "q2", "dq1", "dq2", "ddq1", "ddq2",
-                                                     "tau_f1", "tau_f2", "tau_d1", "tau_d2"]
+                                                     "tau_f1", "tau_f2", "tau_d1", "tau_d2",
+                                                     "q1_measured", "q2_measured", "dq1_measured", "dq2_measured"]
 
 
 @pytest.mark.parametrize("version,platform", [(2, "linux64"), (3, "x86_64-linux")])
@@ -202,8 +206,8 @@ def test_build_refuses_generated_files_that_disagree_with_the_table(tmp_path):
     _copy_sources(site)
     header = site / "fmu_src" / "variable_table.h"
     text = header.read_text()
-    assert "{ VR_m1, POSITIVE }" in text
-    header.write_text(text.replace("{ VR_m1, POSITIVE }", "{ VR_m1, ANY_FINITE }"))
+    assert "{ VR_m1, POSITIVE, HUGE_VAL }" in text
+    header.write_text(text.replace("{ VR_m1, POSITIVE, HUGE_VAL }", "{ VR_m1, ANY_FINITE, HUGE_VAL }"))
     done = subprocess.run([*BUILD_FMU, "--out", str(tmp_path / "out")], env=dict(os.environ, PYTHONPATH=str(site)),
                           cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert done.returncode == 1

@@ -34,7 +34,7 @@ def _schema_bounds():
     """{name: (minimum, exclusive)} of the scenario schema's [plant] section, from its JSON schema."""
     bounds = {}
     for name, prop in PlantSection.model_json_schema()["properties"].items():
-        (number,) = [s for s in prop["anyOf"] if s.get("type") == "number"]
+        (number,) = [s for s in prop["anyOf"] if s.get("type") in ("number", "integer")]
         if "exclusiveMinimum" in number:
             bounds[name] = (number["exclusiveMinimum"], True)
         elif "minimum" in number:
@@ -53,7 +53,12 @@ def test_scenario_defaults_and_bounds_are_those_of_the_model_description(fmu_of,
         declared = parameters[name]
         assert float(declared.start) == PLANT_DEFAULTS[name], name
         assert (None if declared.min is None else float(declared.min)) == minimum, name
-        assert declared.max is None
+        schema = PlantSection.model_json_schema()["properties"][name]["anyOf"][0]
+        assert (None if declared.max is None else float(declared.max)) == schema.get("maximum"), name
+        # an integer parameter is an integer everywhere: FMI 2 Integer, FMI 3 Int32, the schema's integer
+        assert (declared.type in ("Integer", "Int32")) == (schema["type"] == "integer"), name
+    assert {n for n, v in parameters.items() if v.type in ("Integer", "Int32")} == set(INTEGER_MAXIMUM)
+    assert {n: int(parameters[n].max) for n in INTEGER_MAXIMUM} == INTEGER_MAXIMUM
 
 
 @pytest.mark.parametrize("version", [2, 3])
@@ -99,11 +104,18 @@ def _fmu_accepts(arm, name, value):
 
 # By hand, from the physics (docs/fmu-variables.md): what each kind of parameter admits.
 POSITIVE = {"m1", "m2", "l1", "l2", "I1", "I2", "v_s", "v_t", "h_max"}
-NON_NEGATIVE = {"lc1", "lc2", "m_load", "fv1", "fv2", "fc1", "fc2", "fs1", "fs2"}
+NON_NEGATIVE = {"lc1", "lc2", "m_load", "fv1", "fv2", "fc1", "fc2", "fs1", "fs2",
+                "q_noise_std", "dq_noise_std", "q_resolution", "dq_resolution", "tau_max1", "tau_max2"}
+# The integer ones and their largest values: a seed of FMI's 32-bit integers, a delay of at most 100 steps
+# (the ring buffer, docs/fmu.md#the-measurement).
+INTEGER_MAXIMUM = {"noise_seed": 2**31 - 1, "measurement_delay": 100}
 PROBES = (-1.0, -1e-300, -0.0, 0.0, 5e-324, 1e-300, 1.0, 1e300, math.inf, -math.inf, math.nan)
+INTEGER_PROBES = (-(2**31), -1, 0, 1, 2, 99, 100, 101, 2**31 - 1)
 
 
 def _expected(name, value):
+    if name in INTEGER_MAXIMUM:
+        return 0 <= value <= INTEGER_MAXIMUM[name]
     if not math.isfinite(value):
         return False
     if name in POSITIVE:
@@ -117,7 +129,7 @@ def _expected(name, value):
 @pytest.mark.parametrize("name", PARAMETER_NAMES)
 def test_the_fmu_refuses_exactly_the_parameter_values_the_scenario_schema_refuses(fmu_of, version, name):
     with Arm(fmu_of[version], version, initialize=False) as arm:
-        for value in PROBES:
+        for value in INTEGER_PROBES if name in INTEGER_MAXIMUM else PROBES:
             expected = _expected(name, value)
             assert _schema_accepts(name, value) == expected, (name, value)
             assert _fmu_accepts(arm, name, value) == expected, (name, value)
@@ -170,6 +182,8 @@ INPUTS = ("tau1", "tau2", "d_ext1", "d_ext2")
 DEPENDS_ON = {  # by hand from eq. (1): ddq = M^-1 (tau - C dq - G - f - d), d_i = ... + d_ext_i
     "q1": set(), "q2": set(), "dq1": set(), "dq2": set(), "tau_f1": set(), "tau_f2": set(),
     "ddq1": set(INPUTS), "ddq2": set(INPUTS), "tau_d1": {"d_ext1"}, "tau_d2": {"d_ext2"},
+    # a measurement is made from the state at a communication point: no input reaches it before the next step
+    "q1_measured": set(), "q2_measured": set(), "dq1_measured": set(), "dq2_measured": set(),
 }
 STATES = ("q1", "q2", "dq1", "dq2")
 # The same for the other knowns of FMI's ModelStructure, the states and the time (the disturbance's sines);
@@ -177,6 +191,8 @@ STATES = ("q1", "q2", "dq1", "dq2")
 DEPENDS_ON_STATES_AND_TIME = {
     "q1": {"q1"}, "q2": {"q2"}, "dq1": {"dq1"}, "dq2": {"dq2"}, "tau_f1": {"dq1"}, "tau_f2": {"dq2"},
     "ddq1": {*STATES, "time"}, "ddq2": {*STATES, "time"}, "tau_d1": {"time"}, "tau_d2": {"time"},
+    # Model Exchange has no communication points: a measured output is its state (docs/fmu.md)
+    "q1_measured": {"q1"}, "q2_measured": {"q2"}, "dq1_measured": {"dq1"}, "dq2_measured": {"dq2"},
 }
 
 

@@ -92,7 +92,9 @@ def test_model_description_start_values_are_the_fmu_defaults(fmu2_path, fmu3_pat
         assert {v.name for v in with_start} >= {"m1", "I2", "v_s", "v_t", "h_max", "tau1", "d_ext2"}
         got = arm.get(*(v.name for v in with_start))
         assert got == [float(v.start) for v in with_start]
-        assert all(v.unit for v in variables), [v.name for v in variables if not v.unit]
+        # FMI gives integers no unit: every Real has one
+        assert all(v.unit for v in variables if v.type in ("Real", "Float64")), [v.name for v in variables if not v.unit]
+        assert {v.name for v in variables if v.type not in ("Real", "Float64")} == {"noise_seed", "measurement_delay"}
         assert all(v.description for v in variables)
         de = arm.model_description.defaultExperiment
         assert (de.startTime, de.stopTime, de.stepSize) == ("0", "10", "0.0001") or \
