@@ -109,9 +109,31 @@ static int instance_exit_initialization(Instance *inst) {
     return 0;
 }
 
+#ifdef HAS_MEASUREMENT
+/* In Initialization Mode an output is what initialisation will make it (FMI's initial="calculated"): an importer
+ * that exchanges values before it leaves that mode (libcosim) hands the controller the initial state and
+ * measurement, as one that reads them after it does. The model of `vr` to read: a copy of the model initialised
+ * there, or the model itself (any other variable or mode, or parameters that initialisation would refuse). */
+static Model *instance_model_to_read(Instance *inst, unsigned int vr, Model *scratch) {
+    char msg[256];
+    if (inst->state != InitializationMode || model_variable_kind(vr) != VAR_OUTPUT) return &inst->model;
+    if (model_check_parameters(&inst->model, msg, sizeof(msg)) != 0) return &inst->model;
+    *scratch = inst->model;
+    model_initialize(scratch, inst->start_time);
+    scratch->sampled = !inst->model_exchange;
+    if (scratch->sampled) model_measure(scratch, 1);
+    return scratch;
+}
+#endif
+
 static int instance_get(Instance *inst, const char *f, unsigned int vr, double *value) {
     char msg[256];
-    if (model_get(&inst->model, vr, value, msg, sizeof(msg)) != 0) return instance_fail(inst, "%s: %s", f, msg);
+    Model *m = &inst->model;
+#ifdef HAS_MEASUREMENT
+    Model scratch;
+    m = instance_model_to_read(inst, vr, &scratch);
+#endif
+    if (model_get(m, vr, value, msg, sizeof(msg)) != 0) return instance_fail(inst, "%s: %s", f, msg);
     return 0;
 }
 

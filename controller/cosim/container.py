@@ -38,6 +38,8 @@ def model_identifier(scenario) -> str:
 
 
 def _start(value) -> str:
+    if isinstance(value, int) and not isinstance(value, bool):  # an Integer parameter
+        return str(value)
     return value if isinstance(value, str) else repr(float(value))
 
 

@@ -4,7 +4,8 @@
 in ``resources/``. Every parameter the scenario resolves is bound inline on its component, in a
 parameter set named after the scenario on both components (so an engine that applies one named
 set for the whole system, ecos's ``--parameterSet fig19``, applies them all), the
-plant's outputs q, dq feed the controller's inputs and its torques the plant's, the default
+plant's measured outputs (q1_measured ..., docs/fmu.md#the-measurement) feed the controller's inputs q, dq
+and its torques the plant's, the default
 experiment runs the scenario's duration with its control period as the fixed step, and the
 annotations that libcosim (``osp:FixedStepAlgorithm``) and OMSimulator (``oms:FixedStepMaster``)
 need to pick that step are there. Engines that step every FMU before they exchange values (SSP
@@ -30,8 +31,8 @@ NAMESPACES = {
     "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd",
 }
 PLANT, CONTROLLER = "arm", "controller"
-# plant output -> controller input, controller output -> plant input
-WIRES = [(PLANT, n, CONTROLLER, n) for n in ("q1", "q2", "dq1", "dq2")] + \
+# plant output -> controller input, controller output -> plant input: the controller sees what the plant measures
+WIRES = [(PLANT, f"{n}_measured", CONTROLLER, n) for n in ("q1", "q2", "dq1", "dq2")] + \
         [(CONTROLLER, n, PLANT, n) for n in ("tau1", "tau2")]
 
 
@@ -62,6 +63,8 @@ def _parameters(values: dict) -> list[str]:
     for name, value in values.items():
         if isinstance(value, str):
             typed = f"<ssv:String value={quoteattr(value)}/>"
+        elif isinstance(value, int) and not isinstance(value, bool):  # the plant's Integer parameters
+            typed = f'<ssv:Integer value="{value}"/>'
         else:
             typed = f'<ssv:Real value="{_number(value)}"/>'
         rows.append(f"                <ssv:Parameter name={quoteattr(name)}>{typed}</ssv:Parameter>")

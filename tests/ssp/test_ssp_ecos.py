@@ -12,7 +12,7 @@ import pandas as pd
 import pytest
 
 from controller.cosim import run_scenario
-from engine_runs import assert_same_run
+from engine_runs import REALISM, assert_same_run
 from controller.cosim.master import summed_clock
 from controller.cosim.scenario import ScenarioError, load_scenario, override
 from controller.cosim.ssp import export_ssp
@@ -37,6 +37,17 @@ def test_ecos_runs_the_ssp_exactly_as_our_master_in_its_order_and_on_its_clock(n
     ours = _run(tmp_path, name, fmi, "--set", "run.exchange=jacobi", "--set", "run.clock=summed")
     theirs = _run(tmp_path, name, fmi, "--engine", "ecos")
     assert_same_run(ours, theirs, "ecos")
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_ecos_runs_a_measuring_saturated_plant_exactly_as_our_master(fmi, tmp_path):
+    """The Integer parameters (noise_seed, measurement_delay) reach ecos's FMI 3 Int32 as its FMI 2 Integer."""
+    args = (*REALISM, "--set", "run.duration=0.3")
+    ours = _run(tmp_path, "fig19", fmi, "--set", "run.exchange=jacobi", "--set", "run.clock=summed", *args)
+    theirs = _run(tmp_path, "fig19", fmi, "--engine", "ecos", *args)
+    assert_same_run(ours, theirs, "ecos")
+    rows = pd.read_csv(theirs / "timeseries.csv")
+    assert np.array_equal(rows.e1, rows.q1 - rows.qd1) and np.array_equal(rows.e2, rows.q2 - rows.qd2)
 
 
 def test_the_summed_clock_steps_the_plant_from_the_running_sum_of_its_steps():

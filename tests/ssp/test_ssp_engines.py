@@ -7,11 +7,12 @@ import zipfile
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 from lxml import etree
 
 from controller.cosim import run_scenario
-from engine_runs import assert_same_run
+from engine_runs import REALISM, assert_same_run
 from controller.cosim.master import jacobi, nanosecond_clock
 from controller.cosim.plant import FmuPlant
 from controller.cosim.scenario import ScenarioError, load_scenario, override
@@ -38,6 +39,18 @@ def test_libcosim_runs_the_ssp_exactly_as_our_master_in_its_order_and_on_its_clo
     ours = _run(tmp_path, f"{name}-jacobi", "--set", "run.exchange=jacobi", "--set", "run.clock=nanoseconds")
     theirs = _run(tmp_path, f"{name}-libcosim", "--engine", "libcosim")
     assert_same_run(ours, theirs, "libcosim")
+
+
+def test_libcosim_runs_a_measuring_saturated_plant_exactly_as_our_master(tmp_path):
+    """Noise (a function of seed and step), quantisation, a delay and saturation live in the plant FMU, so
+    libcosim's run is our master's in its order and clock again; the logged errors are the true ones in both."""
+    args = (*REALISM, "--set", "run.duration=0.3")
+    ours = _run(tmp_path, "fig11-jacobi", "--set", "run.exchange=jacobi", "--set", "run.clock=nanoseconds", *args)
+    theirs = _run(tmp_path, "fig11-libcosim", "--engine", "libcosim", *args)
+    assert_same_run(ours, theirs, "libcosim")
+    rows = pd.read_csv(theirs / "timeseries.csv")
+    assert np.array_equal(rows.e1, rows.q1 - rows.qd1) and np.array_equal(rows.e2, rows.q2 - rows.qd2)
+    assert rows.tau1.abs().max() > 150.0  # the law asks for more than the arm gets
 
 
 def test_the_jacobi_order_applies_each_torque_one_control_period_late(plant_fmus, tmp_path):

@@ -47,6 +47,7 @@ def test_the_exported_ssp_is_valid_ssp_1_0_with_every_parameter_bound(name, vers
 
     plant = bound("arm")
     assert {k: float(v) for k, (v, _) in plant.items()} == scenario.plant.resolved()
+    assert {k for k, (_, kind) in plant.items() if kind == "Integer"} == {"noise_seed", "measurement_delay"}
     controller = bound("controller")
     expected = parameter_values(scenario)
     assert set(controller) == set(expected)
@@ -55,7 +56,8 @@ def test_the_exported_ssp_is_valid_ssp_1_0_with_every_parameter_bound(name, vers
         assert (text, kind) == (value, "String") if isinstance(value, str) else float(text) == value
     wires = {(c.get("startElement"), c.get("startConnector"), c.get("endElement"), c.get("endConnector"))
              for c in root.findall(".//ssd:Connection", NS)}
-    assert wires == {("arm", n, "controller", n) for n in ("q1", "q2", "dq1", "dq2")} | \
+    # the controller sees what the plant measures (docs/fmu.md#the-measurement)
+    assert wires == {("arm", f"{n}_measured", "controller", n) for n in ("q1", "q2", "dq1", "dq2")} | \
                     {("controller", n, "arm", n) for n in ("tau1", "tau2")}
     experiment = root.find("ssd:DefaultExperiment", NS)
     assert float(experiment.get("stopTime")) == scenario.run.duration
