@@ -55,6 +55,13 @@ BAD_FILES = {
     "string_in_list": (GOOD + "[trajectory]\nfrequency = [1.0, \"one\"]\n", "trajectory.frequency[1]", "number"),
     "negative_mass": (GOOD + "[plant]\nm2 = -5.0\n", "plant.m2", "greater than 0"),
     "unknown_plant_parameter": (GOOD + "[plant]\nm3 = 1.0\n", "plant.m3", "unknown key"),
+    # what a real loop has (docs/fmu.md#the-measurement): bounded as the FMU bounds it
+    "negative_noise_std": (GOOD + "[plant]\nq_noise_std = -1e-4\n", "plant.q_noise_std", "greater than or equal to 0"),
+    "delay_above_its_bound": (GOOD + "[plant]\nmeasurement_delay = 101\n", "plant.measurement_delay",
+                              "less than or equal to 100"),
+    "fractional_delay": (GOOD + "[plant]\nmeasurement_delay = 1.5\n", "plant.measurement_delay", "integer"),
+    "negative_seed": (GOOD + "[plant]\nnoise_seed = -1\n", "plant.noise_seed", "greater than or equal to 0"),
+    "negative_torque_limit": (GOOD + "[plant]\ntau_max1 = -10.0\n", "plant.tau_max1", "greater than or equal to 0"),
     "schedule_period_not_a_multiple": (
         GOOD.replace('"robust"', '"fuzzy"\nschedule_period = 1.5e-3'), "controller.schedule_period", "whole number"),
     "missing_scheduler_file": (
