@@ -353,6 +353,18 @@ on <code>d_ext1</code> only (and <code>tau_d2</code> on <code>d_ext2</code>), an
 <code>ddq2</code> on all four inputs. A controller fed with the angles and velocities therefore closes no
 algebraic loop.</p>
 
+<h2>Measurement and actuator limits</h2>
+<p>At each Co-Simulation communication point k (the end of initialisation is 0, the end of the k-th step k) the
+FMU measures the state x = (q1, q2, dq1, dq2): y_k = Q(x_k + s z_k; r), noise of standard deviation s
+(<code>q_noise_std</code>, <code>dq_noise_std</code>) then rounding to the nearest multiple of r
+(<code>q_resolution</code>, <code>dq_resolution</code>; 0: none). The outputs <code>q1_measured</code> ...
+<code>dq2_measured</code> at step k are y_(k-d), d = <code>measurement_delay</code> (before step 0: y_0), kept in a
+ring buffer of {MAX_MEASUREMENT_DELAY + 1} measurements that the FMU state carries. z_k are four standard normal
+numbers from splitmix64 outputs 4k ... 4k + 3 of the key mix(<code>noise_seed</code>), each as
+((bits &gt;&gt; 11) + 1) 2^-53, by two Box-Muller transforms: a pure function of (seed, k). Model Exchange has no
+communication points: there the measured outputs are the state. Over a step the arm feels
+clip(tau_i, -tau_max_i, tau_max_i) (<code>tau_max_i</code> = 0: no limit), in both interfaces.</p>
+
 <h2>Errors</h2>
 <p>At the end of initialisation every parameter is checked: it must be a finite number, and
 {_names_with(Bound.POSITIVE)} must be &gt; 0, and {_names_with(Bound.NON_NEGATIVE)} must be &ge; 0 (the model
