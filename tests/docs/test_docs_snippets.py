@@ -234,6 +234,8 @@ NOT_RUNNABLE = {
     "docs/fmu.md: M(q) q'' + C(q, q') q' + G(q) + f(q') + d(t) = tau": "an equation",
     "docs/fmu.md: f_i = fv_i dq_i + (fc_i + (fs_i - fc_i) exp(-(dq_i / v_s)^2)) tanh(dq_i / v_t)": "an equation",
     "docs/fmu.md: d_i = d_c_i + d_a_i sin(d_w_i t) + d_b_i sin(d_v_i t) + d_ext_i": "an equation",
+    "docs/fmu.md: y_k,i = Q(x_k,i + s_i z_k,i ; r_i)            s = (q_noise_std, q_noise_std, dq_noise_std, "
+    "dq_noise_std)": "the measurement's equations",
     "docs/fmu.md: |x_ME - x_CS| <= 2 S(t) rtol (1 + max |x_i|) + e_RK4(t)": "an inequality, the error budget of "
                                                                            "tests/fmu/test_fmu_model_exchange.py",
     "docs/formats.md: description = \"...\"": "an outline of a scheduler file (`...` elides centres and rows; "
