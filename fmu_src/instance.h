@@ -112,28 +112,33 @@ static int instance_exit_initialization(Instance *inst) {
 #ifdef HAS_MEASUREMENT
 /* In Initialization Mode an output is what initialisation will make it (FMI's initial="calculated"): an importer
  * that exchanges values before it leaves that mode (libcosim) hands the controller the initial state and
- * measurement, as one that reads them after it does. The model of `vr` to read: a copy of the model initialised
- * there, or the model itself (any other variable or mode, or parameters that initialisation would refuse). */
-static Model *instance_model_to_read(Instance *inst, unsigned int vr, Model *scratch) {
-    char msg[256];
-    if (inst->state != InitializationMode || model_variable_kind(vr) != VAR_OUTPUT) return &inst->model;
-    if (model_check_parameters(&inst->model, msg, sizeof(msg)) != 0) return &inst->model;
-    *scratch = inst->model;
-    model_initialize(scratch, inst->start_time);
-    scratch->sampled = !inst->model_exchange;
-    if (scratch->sampled) model_measure(scratch, 1);
-    return scratch;
+ * measurement, as one that reads them after it does. Read from a copy of the model initialised there (unless
+ * initialisation would refuse the parameters: then the model as it is). Kept out of instance_get, which the
+ * masters call every step. */
+#if defined(__GNUC__)
+__attribute__((noinline))
+#endif
+static int instance_get_initial_output(Instance *inst, unsigned int vr, double *value, char *msg, size_t msg_size) {
+    Model scratch;
+    if (model_check_parameters(&inst->model, msg, msg_size) != 0) return model_get(&inst->model, vr, value, msg, msg_size);
+    scratch = inst->model;
+    model_initialize(&scratch, inst->start_time);
+    scratch.sampled = !inst->model_exchange;
+    if (scratch.sampled) model_measure(&scratch, 1);
+    return model_get(&scratch, vr, value, msg, msg_size);
 }
 #endif
 
 static int instance_get(Instance *inst, const char *f, unsigned int vr, double *value) {
     char msg[256];
-    Model *m = &inst->model;
+    int failed;
 #ifdef HAS_MEASUREMENT
-    Model scratch;
-    m = instance_model_to_read(inst, vr, &scratch);
+    if (inst->state == InitializationMode && model_variable_kind(vr) == VAR_OUTPUT)
+        failed = instance_get_initial_output(inst, vr, value, msg, sizeof(msg));
+    else
 #endif
-    if (model_get(m, vr, value, msg, sizeof(msg)) != 0) return instance_fail(inst, "%s: %s", f, msg);
+        failed = model_get(&inst->model, vr, value, msg, sizeof(msg));
+    if (failed != 0) return instance_fail(inst, "%s: %s", f, msg);
     return 0;
 }
 

@@ -83,8 +83,11 @@ int model_set_integer(Model *m, unsigned int vr, int value, char *msg, size_t ms
 }
 
 int model_get(Model *m, unsigned int vr, double *value, char *msg, size_t msg_size) {
-    const Variable *v = typed(vr, TYPE_REAL, msg, msg_size);
-    if (!v) return -1;
+    const Variable *v = lookup(vr);
+    if (!v || v->type != TYPE_REAL) {  /* typed() says why */
+        typed(vr, TYPE_REAL, msg, msg_size);
+        return -1;
+    }
     if (!m->outputs_valid && v->kind == VAR_OUTPUT && m->initialized) model_update_outputs(m);
     *value = *field(m, v);
     return 0;
@@ -92,7 +95,10 @@ int model_get(Model *m, unsigned int vr, double *value, char *msg, size_t msg_si
 
 int model_set(Model *m, unsigned int vr, double value, char *msg, size_t msg_size) {
     const Variable *v = lookup(vr);
-    if (v && v->type != TYPE_REAL) return typed(vr, TYPE_REAL, msg, msg_size) ? 0 : -1;
+    if (v && v->type != TYPE_REAL) {
+        typed(vr, TYPE_REAL, msg, msg_size);
+        return -1;
+    }
     if (!v || v->kind == VAR_OUTPUT || v->kind == VAR_INDEPENDENT) {
         snprintf(msg, msg_size, "value reference %u is not an input or a parameter", vr);
         return -1;

@@ -45,7 +45,7 @@ def loop(kernel, desired):
         law's step count is `index` + k. `measured` (0 or 1): as master.simulate's, the law fed
         the measured outputs and its errors in `sig` replaced by the true ones.
 
-        Row r of `rows` is (t, y[10], sig, tau1, tau2) of a logged step, row i of `stats`
+        Row r of `rows` is (t, y[:10], sig, tau1, tau2) of a logged step, row i of `stats`
         (e1, e2, tau1, tau2) of step k0 + i. Returns (steps done, rows filled, next logged step,
         BLOCK_*, the FMU's status, which function: 0 set, 1 doStep, 2 get).
         """
@@ -62,6 +62,7 @@ def loop(kernel, desired):
         n_sig = len(sig)
         n_rows = 0
         a = MEASURED_AT if measured else 0  # where the law's inputs are in y
+        n_log = MEASURED_AT if measured else len(y)  # the outputs a row holds: not the measured ones
         kk = k0
         while kk < k_end:
             t = kk * h
@@ -80,13 +81,13 @@ def loop(kernel, desired):
             stats[i, 3] = tau2
             logged = kk == next_log
             if logged:
-                _row(rows, n_rows, t, y, sig, n_sig, tau1, tau2)
+                _row(rows, n_rows, t, y, n_log, sig, n_sig, tau1, tau2)
                 n_rows += 1
                 next_log += log_every
             check = y[0] + y[1] + y[2] + y[3] + tau1 + tau2
             if check - check != 0.0 or not (abs(e1) <= bound and abs(e2) <= bound):
                 if not logged:
-                    _row(rows, n_rows, t, y, sig, n_sig, tau1, tau2)
+                    _row(rows, n_rows, t, y, n_log, sig, n_sig, tau1, tau2)
                     n_rows += 1
                 return kk - k0, n_rows, next_log, BLOCK_DIVERGED, np.int32(0), 0
             tau[0] = tau1
@@ -112,7 +113,7 @@ def loop(kernel, desired):
                     which = 2
             if s > _WARNING:
                 if not logged:
-                    _row(rows, n_rows, t, y, sig, n_sig, tau1, tau2)
+                    _row(rows, n_rows, t, y, n_log, sig, n_sig, tau1, tau2)
                     n_rows += 1
                 return kk - k0, n_rows, next_log, BLOCK_FMU_ERROR, s, which
             for j in range(len(out)):  # not y[:] = out, whose shape check costs seconds to compile
@@ -124,9 +125,9 @@ def loop(kernel, desired):
 
 
 @compiled
-def _row(rows, r, t, y, sig, n_sig, tau1, tau2):
+def _row(rows, r, t, y, n_y, sig, n_sig, tau1, tau2):
+    """Row r: t, the first n_y outputs of y, the signals, the torques."""
     rows[r, 0] = t
-    n_y = len(y)
     for j in range(n_y):
         rows[r, 1 + j] = y[j]
     for j in range(n_sig):
@@ -242,7 +243,7 @@ def simulate(step: CompiledStep, plant, y, run, recorder, stop, block: int = STA
     recorder.stats.figures = module.block_figures
     fmi, instance, functions, vr_in, vr_out = plant.compiled_interface()
     y = np.array(y, dtype=float)
-    n_y, n_sig = len(y), len(step.sig)
+    n_y, n_sig = (MEASURED_AT if measured else len(y)), len(step.sig)  # a row's outputs: not the measured ones
     steps, h, bound, log_every = run.steps, run.period, run.error_bound, run.log_every
     p, pt, state, sig = step.p, step.pt, step.state, step.sig
     block = max(1, min(int(block), STAT_BLOCK))

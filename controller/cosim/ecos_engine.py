@@ -21,7 +21,7 @@ from pathlib import Path
 from fmpy.fmi1 import FMICallException
 
 from controller.cosim.engines import CONTROLLER_OUTPUTS, ControllerOutputs
-from controller.cosim.plant import OUTPUTS
+from controller.cosim.plant import MEASURED_OUTPUTS, OUTPUTS
 
 
 @contextmanager
@@ -46,7 +46,7 @@ def _stdout_to_devnull():
 class EcosLoop(ControllerOutputs):
     """ecos's execution of one SSP, as the (law, step_plant) pair `simulate` drives."""
 
-    def __init__(self, ssp_path: Path, period: float, parameter_set: str):
+    def __init__(self, ssp_path: Path, period: float, parameter_set: str, measured: bool = False):
         from ecospy import EcosLib, EcosSimulation
 
         EcosLib.set_log_level("warn")
@@ -55,7 +55,8 @@ class EcosLoop(ControllerOutputs):
             if not self._sim.init(0.0, parameter_set):
                 raise RuntimeError(f"ecos could not initialise {ssp_path}: {EcosLib.get_last_error()}")
         get = self._sim.get_real
-        self._plant = [(get, f"arm::{n}") for n in OUTPUTS]
+        # the plant's outputs as FmuPlant reads them: the measured ones too where the plant measures
+        self._plant = [(get, f"arm::{n}") for n in OUTPUTS + (MEASURED_OUTPUTS if measured else ())]
         self._controller = [f"controller::{n}" for n in CONTROLLER_OUTPUTS]
 
     # --- the law: the controller FMU's outputs ecos holds, the response to y_k ---------------

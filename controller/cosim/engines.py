@@ -58,7 +58,7 @@ def _libcosim(ssp: Path, scenario):
     _import("libcosim", "libcosimpy", scenario.source)
     from controller.cosim.libcosim_engine import LibcosimLoop
 
-    return LibcosimLoop(ssp)
+    return LibcosimLoop(ssp, scenario.plant.measures())
 
 
 def _ecos(ssp: Path, scenario):
@@ -66,7 +66,7 @@ def _ecos(ssp: Path, scenario):
     from controller.cosim.ecos_engine import EcosLoop
     from controller.cosim.ssp import parameter_set_name
 
-    return EcosLoop(ssp, scenario.run.period, parameter_set_name(scenario))
+    return EcosLoop(ssp, scenario.run.period, parameter_set_name(scenario), scenario.plant.measures())
 
 
 # run.engine -> the loop of that engine over an exported SSP (its run keys: scenario.ENGINES)

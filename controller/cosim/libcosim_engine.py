@@ -16,7 +16,7 @@ from pathlib import Path
 from fmpy.fmi1 import FMICallException
 
 from controller.cosim.engines import CONTROLLER_OUTPUTS, ControllerOutputs
-from controller.cosim.plant import OUTPUTS
+from controller.cosim.plant import MEASURED_OUTPUTS, OUTPUTS
 
 
 def _text(value) -> str:
@@ -26,7 +26,7 @@ def _text(value) -> str:
 class LibcosimLoop(ControllerOutputs):
     """libcosim's execution of one SSP, as the (law, step_plant) pair `simulate` drives."""
 
-    def __init__(self, ssp_path: Path):
+    def __init__(self, ssp_path: Path, measured: bool = False):
         from libcosimpy.CosimExecution import CosimExecution
         from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
         from libcosimpy.CosimObserver import CosimObserver
@@ -40,7 +40,8 @@ class LibcosimLoop(ControllerOutputs):
         plant_vr, controller_vr = (
             {_text(v.name): v.reference for v in self._execution.slave_variables(i)}
             for i in (self._plant, self._controller))
-        self._y_refs = [plant_vr[n] for n in OUTPUTS]
+        # the plant's outputs as FmuPlant reads them: the measured ones too where the plant measures
+        self._y_refs = [plant_vr[n] for n in OUTPUTS + (MEASURED_OUTPUTS if measured else ())]
         self._out_refs = [controller_vr[n] for n in CONTROLLER_OUTPUTS]
         self._observer = CosimObserver.create_last_value()
         self._execution.add_observer(observer=self._observer)

@@ -105,7 +105,7 @@ def simulate(law, step_plant, y, run: RunSection, recorder: RunRecorder, stop: _
     if figures is not None:
         recorder.stats.figures = figures
     law_step, signals = law.step_errors, law.signals
-    if measured:
+    if measured:  # y is the logged outputs, then the measured ones
         signals = _TrueErrors(signals)
     a = MEASURED_AT if measured else 0  # where the law's inputs are in y
     steps, h, bound, log_every = run.steps, run.period, run.error_bound, run.log_every
@@ -125,7 +125,7 @@ def simulate(law, step_plant, y, run: RunSection, recorder: RunRecorder, stop: _
             stats_append((e1, e2, tau1, tau2))
             logged = k == next_log
             if logged:
-                rows_append((t, *y, *signals(), tau1, tau2))
+                rows_append((t, *(y[:MEASURED_AT] if measured else y), *signals(), tau1, tau2))
                 next_log += log_every
                 if len(rows) >= ROW_BLOCK:
                     _hand_over(rows, recorder)
@@ -133,7 +133,7 @@ def simulate(law, step_plant, y, run: RunSection, recorder: RunRecorder, stop: _
             if check - check != 0.0 or not (abs(e1) <= bound and abs(e2) <= bound):
                 status, reason = "diverged", _divergence_reason(t, y, tau1, tau2, e1, e2, bound)
                 if not logged:
-                    rows_append((t, *y, *signals(), tau1, tau2))
+                    rows_append((t, *(y[:MEASURED_AT] if measured else y), *signals(), tau1, tau2))
                 break
             try:
                 y = step_plant(t, h, tau1, tau2)
@@ -141,7 +141,7 @@ def simulate(law, step_plant, y, run: RunSection, recorder: RunRecorder, stop: _
                 message = getattr(exc, "fmu_message", "")
                 status, reason = "diverged", f"fmu_error: {exc} at t = {t:.6g} s ({message})"
                 if not logged:
-                    rows_append((t, *y, *signals(), tau1, tau2))
+                    rows_append((t, *(y[:MEASURED_AT] if measured else y), *signals(), tau1, tau2))
                 break
             k += 1
             if k == 1:  # us_per_step starts after the first step (its first calls, imports)
@@ -297,7 +297,7 @@ def _resolve_fmu(fmu_path, fmi: int, source: str) -> Path:
 def _open(scenario: Scenario, fmu: Path, unzipped=None) -> FmuPlant:
     try:
         return FmuPlant(fmu, scenario.plant.overrides(), stop_time=scenario.run.duration, fmi=scenario.run.fmi,
-                        unzipped=unzipped)
+                        unzipped=unzipped, measured=scenario.plant.measures())
     except PlantError as exc:
         raise ScenarioError(scenario.source, exc.key, exc.problem) from None
 

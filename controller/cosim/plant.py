@@ -24,13 +24,13 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 
 INPUTS: tuple[str, ...] = ("tau1", "tau2")
-# What the controller is fed (docs/fmu.md#the-measurement), after the true state and the rest: the law reads
-# OUTPUTS[MEASURED_AT:MEASURED_AT + 4], the logs and the error figures the true q, dq of OUTPUTS[:4].
-MEASURED_OUTPUTS: tuple[str, ...] = ("q1_measured", "q2_measured", "dq1_measured", "dq2_measured")
 OUTPUTS: tuple[str, ...] = (
-    "q1", "q2", "dq1", "dq2", "ddq1", "ddq2", "tau_f1", "tau_f2", "tau_d1", "tau_d2", *MEASURED_OUTPUTS,
+    "q1", "q2", "dq1", "dq2", "ddq1", "ddq2", "tau_f1", "tau_f2", "tau_d1", "tau_d2",
 )
-MEASURED_AT = OUTPUTS.index("q1_measured")
+# What the controller is fed of a plant that measures (docs/fmu.md#the-measurement): read after OUTPUTS, at
+# MEASURED_AT, only by a plant made with measured=True; the logs and the error figures take the true q, dq.
+MEASURED_OUTPUTS: tuple[str, ...] = ("q1_measured", "q2_measured", "dq1_measured", "dq2_measured")
+MEASURED_AT = len(OUTPUTS)
 _WARNING = 1
 _UNZIP_PREFIX = "twolinkarm-plant-"  # + pid + "-": the process that unzipped the FMU there
 
@@ -210,11 +210,13 @@ class FmuPlant:
     """One instance of the plant FMU for one run, from t = 0.
 
     `parameters` are set before initialisation (names of docs/fmu.md). `fmi` (2 or 3)
-    checks that the file is of that version. Use as a context manager, or call `close()`.
+    checks that the file is of that version. `measured`: the outputs read are OUTPUTS and then
+    MEASURED_OUTPUTS (else OUTPUTS alone, which is all a plant that measures nothing needs).
+    Use as a context manager, or call `close()`.
     """
 
     def __init__(self, fmu_path: str | Path, parameters: dict[str, float], stop_time: float, fmi: int | None = None,
-                 unzipped: UnzippedFmu | None = None):
+                 unzipped: UnzippedFmu | None = None, measured: bool = False):
         self.path = Path(fmu_path)
         self.messages: list[str] = []
         self._unzip_dir = None
@@ -228,11 +230,9 @@ class FmuPlant:
             raise PlantError("fmu", f"{self.path} has no Co-Simulation interface")
         refs = {v.name: v.valueReference for v in md.modelVariables}
         integers = {v.name for v in md.modelVariables if v.type in ("Integer", "Int32")}
-        for measured, true in zip(MEASURED_OUTPUTS, OUTPUTS):
-            # an FMU of the contract's first version measures nothing: its controller reads the state
-            refs.setdefault(measured, refs.get(true))
-        for name in INPUTS + OUTPUTS:
-            if refs.get(name) is None:
+        outputs = OUTPUTS + (MEASURED_OUTPUTS if measured else ())
+        for name in INPUTS + outputs:
+            if name not in refs:
                 raise PlantError("fmu", f"{self.path} has no variable {name!r} (docs/fmu.md)")
         for name in parameters:
             if name not in refs:
@@ -240,11 +240,11 @@ class FmuPlant:
         reals = {n: v for n, v in parameters.items() if n not in integers}
         ints = {n: int(v) for n, v in parameters.items() if n in integers}
 
-        n_in, n_out = len(INPUTS), len(OUTPUTS)
+        n_in, n_out = len(INPUTS), len(outputs)
         self._in = (ctypes.c_double * n_in)()
         self._out = (ctypes.c_double * n_out)()
         vr_in = (ctypes.c_uint32 * n_in)(*[refs[n] for n in INPUTS])
-        vr_out = (ctypes.c_uint32 * n_out)(*[refs[n] for n in OUTPUTS])
+        vr_out = (ctypes.c_uint32 * n_out)(*[refs[n] for n in outputs])
         if unzipped is None:  # this plant's own folder, removed by close()
             self._unzip_dir = _unzip(self.path)
         args = dict(guid=md.guid, unzipDirectory=unzipped.directory if unzipped else self._unzip_dir,
@@ -295,7 +295,7 @@ class FmuPlant:
         return exc
 
     def read_outputs(self) -> list[float]:
-        """The outputs (OUTPUTS order) at the current communication point."""
+        """The outputs (OUTPUTS order, then MEASURED_OUTPUTS if measured) at the current communication point."""
         status = self._functions[2](*self._get_args)
         if status > _WARNING:
             raise self._failure(self._names[2], status)
@@ -318,7 +318,7 @@ class FmuPlant:
         return self._failure(self._names[which], status)
 
     def stepper(self):
-        """A function step(t, h, tau1, tau2) -> outputs at t + h (OUTPUTS order).
+        """A function step(t, h, tau1, tau2) -> outputs at t + h (as read_outputs).
 
         It holds (tau1, tau2) over [t, t + h]: one set call, one doStep, one get call, with
         everything bound locally for the master's hot loop.

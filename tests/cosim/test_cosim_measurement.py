@@ -59,7 +59,7 @@ def test_the_law_is_fed_the_measured_outputs(runs, fmu2_path):
     law = build_law(scenario)
     law.reset()
     h, measured_error = scenario.run.period, 0.0
-    with FmuPlant(fmu2_path, scenario.plant.overrides(), stop_time=1.0, fmi=2) as plant:
+    with FmuPlant(fmu2_path, scenario.plant.overrides(), stop_time=1.0, fmi=2, measured=True) as plant:
         step, y = plant.stepper(), plant.read_outputs()
         for k in range(scenario.run.steps):
             tau = law.step(k * h, *y[MEASURED_AT:MEASURED_AT + 4])
