@@ -103,7 +103,7 @@ static int instance_exit_initialization(Instance *inst) {
 #ifdef HAS_MEASUREMENT
     /* Co-Simulation measures at its communication points, this one the first; Model Exchange has none */
     inst->model.sampled = !inst->model_exchange;
-    if (inst->model.sampled) model_measure(&inst->model, 1);
+    if (inst->model.sampled && model_measure(&inst->model, 1, msg, sizeof(msg)) != 0) return instance_fail(inst, "%s", msg);
 #endif
     inst->state = inst->model_exchange ? EventMode : StepMode;
     return 0;
@@ -124,7 +124,7 @@ static int instance_get_initial_output(Instance *inst, unsigned int vr, double *
     scratch = inst->model;
     model_initialize(&scratch, inst->start_time);
     scratch.sampled = !inst->model_exchange;
-    if (scratch.sampled) model_measure(&scratch, 1);
+    if (scratch.sampled) model_measure(&scratch, 1, msg, msg_size);  /* a value that is not finite is reported as it is */
     return model_get(&scratch, vr, value, msg, msg_size);
 }
 #endif
@@ -366,7 +366,10 @@ static StepResult instance_do_step(Instance *inst, const char *f, double t, doub
         return STEP_FAILED;
     }
 #ifdef HAS_MEASUREMENT
-    model_measure(&inst->model, 0);
+    if (model_measure(&inst->model, 0, msg, sizeof(msg)) != 0) {
+        instance_fail(inst, "%s: %s", f, msg);
+        return STEP_FAILED;
+    }
 #endif
     return STEP_DONE;
 }

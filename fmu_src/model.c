@@ -302,12 +302,17 @@ static void box_muller(double u1, double u2, double z[2]) {
     z[1] = r * sin(a);
 }
 
-/* x rounded to the nearest multiple of `step` (0: x itself). */
+/* x rounded to the nearest multiple of `step` (0: x itself). A step so small that x / step overflows is finer than
+ * x's own precision: x is then its own nearest multiple. */
 static double quantised(double x, double step) {
-    return step == 0 ? x : step * round(x / step);
+    double n;
+    if (step == 0) return x;
+    n = round(x / step);
+    return isfinite(n) ? step * n : x;
 }
 
-void model_measure(Model *m, int first) {
+int model_measure(Model *m, int first, char *msg, size_t msg_size) {
+    static const char *const names[4] = { "q1_measured", "q2_measured", "dq1_measured", "dq2_measured" };
     static const int L = MAX_MEASUREMENT_DELAY + 1;
     const double x[4] = { m->q[0], m->q[1], m->dq[0], m->dq[1] };
     double *slot, y[4], z[4] = { 0, 0, 0, 0 };
@@ -318,7 +323,7 @@ void model_measure(Model *m, int first) {
     if (!m->measures) {  /* the state itself, bit for bit */
         m->q_measured[0] = x[0]; m->q_measured[1] = x[1];
         m->dq_measured[0] = x[2]; m->dq_measured[1] = x[3];
-        return;
+        return 0;
     }
     k = m->measurement_step;
     if (m->q_noise_std != 0 || m->dq_noise_std != 0) {
@@ -330,6 +335,11 @@ void model_measure(Model *m, int first) {
     for (i = 0; i < 4; i++) {
         const double std = i < 2 ? m->q_noise_std : m->dq_noise_std;
         y[i] = quantised(std != 0 ? x[i] + std * z[i] : x[i], i < 2 ? m->q_resolution : m->dq_resolution);
+        if (!isfinite(y[i])) {
+            snprintf(msg, msg_size, "%s = %g at step %lld is not finite (the state is; q_noise_std = %g, "
+                     "dq_noise_std = %g)", names[i], y[i], k, m->q_noise_std, m->dq_noise_std);
+            return -1;
+        }
     }
     slot = m->measurements[k % L];
     for (i = 0; i < 4; i++) slot[i] = y[i];
@@ -339,6 +349,7 @@ void model_measure(Model *m, int first) {
     slot = m->measurements[(source < 0 ? 0 : source) % L];
     m->q_measured[0] = slot[0]; m->q_measured[1] = slot[1];
     m->dq_measured[0] = slot[2]; m->dq_measured[1] = slot[3];
+    return 0;
 }
 
 void model_get_states(Model *m, double x[]) {

@@ -93,8 +93,9 @@ int model_do_step(Model *m, double t_start, double h, char *msg, size_t msg_size
 void model_update_outputs(Model *m);
 
 /* Co-Simulation: the measurement of the communication point just reached (the end of initialisation: step 0;
- * each successful step: the next one), docs/fmu.md#the-measurement. */
-void model_measure(Model *m, int first);
+ * each successful step: the next one), docs/fmu.md#the-measurement. Returns 0; or -1 when a measured value is
+ * not finite (noise too large for a double), msg saying which. */
+int model_measure(Model *m, int first, char *msg, size_t msg_size);
 
 /* Model Exchange: the importer's solver integrates the state x (NUMBER_OF_STATES values, in the order of
  * state_vrs of variable_table.h: q1, q2, dq1, dq2) with the derivatives eq. (1) gives at the time it sets. */

@@ -210,3 +210,23 @@ def test_model_exchange_measures_nothing_the_measured_outputs_are_the_states(fmu
         for x in ([0.3, -0.2, 0.02, -0.01], [1.0, 2.0, -3.0, 0.25]):
             arm.set_states(x)
             assert arm.get(*MEASURED) == x
+
+
+# --- values at the edge of a double ---------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_a_resolution_finer_than_the_value_s_precision_leaves_it_as_it_is(fmu_of, version):
+    true, measured = _run(fmu_of[version], version, 20, q_resolution=5e-324, dq_resolution=5e-324, q1_start=0.3)
+    assert np.array_equal(measured[:, 0], true[:, 0])  # 0.3 / 5e-324 overflows: 0.3 is its own nearest multiple
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_noise_beyond_a_double_ends_the_step_with_an_error_naming_it(fmu_of, version):
+    """1.7e308 z overflows for |z| > 1.06, about one draw in three: within a few steps."""
+    with Arm(fmu_of[version], version, initialize=False, q_noise_std=1.7e308) as arm:
+        with pytest.raises(Exception):
+            arm.initialize()
+            for _ in range(50):
+                arm.step(H)
+        status, message = arm.messages[-1]
+    assert status == 3 and "_measured = " in message and "is not finite (the state is; q_noise_std = 1.7e+308" in message
