@@ -1,6 +1,6 @@
 """Benchmark: the compiled master against the Python loop and the bare FMPy loop, per control step.
 
-    python benchmarks/bench_compiled.py [--repeats 5] [--fmi 2|3] [--duration 10]
+    python benchmarks/bench_compiled.py [--repeats 5] [--fmi 2|3] [--duration 10] [--set KEY=VALUE]...
 
 For Fig. 19 and Fig. 11 (10 s at 10 kHz: 1e5 steps), without logs (`logs=False`: nothing is
 written), in the same process, each repeat alternating:
@@ -10,7 +10,8 @@ written), in the same process, each repeat alternating:
   2. the bare FMPy loop: the plant's own stepper (set the two torques, doStep, get the outputs)
      for as many steps, replaying the run's torques (every logged row's, held over log_every
      steps), with nothing else.
-The compiled code is loaded from Numba's cache by a first run before the repeats (its time,
+`--set` changes both scenarios as run-scenario's does (a plant that measures: `--set plant.q_noise_std=1e-5
+--set plant.measurement_delay=1`). The compiled code is loaded from Numba's cache by a first run before the repeats (its time,
 the once-per-process cost, is printed too). Prints medians; the target is <= 0.6 us per step
 for the compiled loop without start-up. Also the compiled loop's process CPU time per step
 (start-up taken out): on a shared machine wall time counts the time other processes hold the
@@ -45,17 +46,22 @@ def main(argv=None) -> None:
     p.add_argument("--fmi", type=int, choices=(2, 3), default=2)
     p.add_argument("--duration", type=float, default=10.0)
     p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a scenario key for both runs")
     args = p.parse_args(argv)
+    from controller.cosim.cli import parse_set
+
+    changes = parse_set(args.set, "--set")
     from fmu_src.build import ensure_fmu
 
     fmu = Path(ensure_fmu(args.fmi, build_dir=REPO / "build"))
-    print(f"FMI {args.fmi}, {args.duration:g} s, no logs, median of {args.repeats}")
+    print(f"FMI {args.fmi}, {args.duration:g} s, no logs, median of {args.repeats}"
+          + (f", {' '.join(args.set)}" if args.set else ""))
     print(f"| {'scenario':<8} | {'compiled':>9} | {'- start-up':>10} | {'CPU':>6} | {'python':>9} | {'- start-up':>10} | "
           f"{'bare FMPy':>9} | {'first compiled run':>18} |")
     print(f"|{'-' * 10}|{'-' * 11}|{'-' * 12}|{'-' * 8}|{'-' * 11}|{'-' * 12}|{'-' * 11}|{'-' * 20}|")
     for name in ("fig19", "fig11"):
         scenario = override(load_scenario(REPO / "scenarios" / f"{name}.toml"),
-                            {"run.duration": args.duration, "run.fmi": args.fmi})
+                            {"run.duration": args.duration, "run.fmi": args.fmi, **changes})
         one_step = override(scenario, {"run.duration": scenario.run.period})
         steps, log_every = scenario.run.steps, scenario.run.log_every
         first, _, _ = timed_run(scenario, fmu, "compiled")  # loads the compiled code once per process

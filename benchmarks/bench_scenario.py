@@ -41,7 +41,8 @@ MASTER = "python"  # the loop whose time is taken apart below (see the docstring
 
 def bare_fmu_loop(fmu: Path, scenario, tau: np.ndarray, steps: int, log_every: int) -> float:
     """Seconds for `steps` FMU steps with the given torques, nothing else."""
-    plant = FmuPlant(fmu, scenario.plant.overrides(), stop_time=scenario.run.duration, fmi=scenario.run.fmi)
+    plant = FmuPlant(fmu, scenario.plant.overrides(), stop_time=scenario.run.duration, fmi=scenario.run.fmi,
+                     measured=scenario.plant.measures())
     try:
         step, h = plant.stepper(), scenario.run.period
         taus = [tuple(row) for row in tau.tolist()]
