@@ -102,7 +102,7 @@ def test_an_engine_that_cannot_run_the_scenario_is_refused_naming_the_key(change
 
 def test_fmpy_s_ssp_runner_runs_the_exported_ssp_close_to_our_jacobi_master(plant_fmus, controller_fmus, tmp_path):
     """FMPy's runner (FMI 2, Jacobi) ignores the SSD's parameter bindings and cannot set strings: it
-    gets the SSP's own real parameters as a parameter set (ssp.fmpy_parameter_set; Fig. 19's strings
+    gets the SSP's own real and integer parameters as a parameter set (ssp.fmpy_parameter_set; Fig. 19's strings
     are the FMU's defaults). Its connectors start at 0 (no torque over the first step) and it sums its time, so
     it agrees with our master only in the figures: the transient's peaks move by up to 10 % with
     that first torque (Fig. 19, 1 s: 2.83e-5 / 2.52e-5 against 2.87e-5 / 2.77e-5 rad), the RMS
@@ -118,7 +118,7 @@ def test_fmpy_s_ssp_runner_runs_the_exported_ssp_close_to_our_jacobi_master(plan
     assert [(p.name, float(p.value)) for p in parameter_set.parameters] == [
         (f"{c.get('name')}.{p.get('name')}", float(p[0].get("value")))
         for c in root.findall(".//ssd:Component", NS) for p in c.findall(".//ssv:Parameter", NS)
-        if etree.QName(p[0]).localname == "Real"]
+        if etree.QName(p[0]).localname in ("Real", "Integer")]
     rows = simulate_ssp(str(ssp), stop_time=1.0, step_size=scenario.run.period, parameter_set=parameter_set)
     ours = run_scenario(scenario, tmp_path / "ours", fmu_path=plant_fmus[2], logs=False)
     e = np.stack([rows["controller.e1"], rows["controller.e2"]])
