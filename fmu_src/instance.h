@@ -100,13 +100,45 @@ static int instance_exit_initialization(Instance *inst) {
     char msg[256];
     if (model_check_parameters(&inst->model, msg, sizeof(msg)) != 0) return instance_fail(inst, "%s", msg);
     model_initialize(&inst->model, inst->start_time);
+#ifdef HAS_MEASUREMENT
+    /* Co-Simulation measures at its communication points, this one the first; Model Exchange has none */
+    inst->model.sampled = !inst->model_exchange;
+    if (inst->model.sampled && model_measure(&inst->model, 1, msg, sizeof(msg)) != 0) return instance_fail(inst, "%s", msg);
+#endif
     inst->state = inst->model_exchange ? EventMode : StepMode;
     return 0;
 }
 
+#ifdef HAS_MEASUREMENT
+/* In Initialization Mode an output is what initialisation will make it (FMI's initial="calculated"): an importer
+ * that exchanges values before it leaves that mode (libcosim) hands the controller the initial state and
+ * measurement, as one that reads them after it does. Read from a copy of the model initialised there (unless
+ * initialisation would refuse the parameters: then the model as it is). Kept out of instance_get, which the
+ * masters call every step. */
+#if defined(__GNUC__)
+__attribute__((noinline))
+#endif
+static int instance_get_initial_output(Instance *inst, unsigned int vr, double *value, char *msg, size_t msg_size) {
+    Model scratch;
+    if (model_check_parameters(&inst->model, msg, msg_size) != 0) return model_get(&inst->model, vr, value, msg, msg_size);
+    scratch = inst->model;
+    model_initialize(&scratch, inst->start_time);
+    scratch.sampled = !inst->model_exchange;
+    if (scratch.sampled) model_measure(&scratch, 1, msg, msg_size);  /* a value that is not finite is reported as it is */
+    return model_get(&scratch, vr, value, msg, msg_size);
+}
+#endif
+
 static int instance_get(Instance *inst, const char *f, unsigned int vr, double *value) {
     char msg[256];
-    if (model_get(&inst->model, vr, value, msg, sizeof(msg)) != 0) return instance_fail(inst, "%s: %s", f, msg);
+    int failed;
+#ifdef HAS_MEASUREMENT
+    if (inst->state == InitializationMode && model_variable_kind(vr) == VAR_OUTPUT)
+        failed = instance_get_initial_output(inst, vr, value, msg, sizeof(msg));
+    else
+#endif
+        failed = model_get(&inst->model, vr, value, msg, sizeof(msg));
+    if (failed != 0) return instance_fail(inst, "%s: %s", f, msg);
     return 0;
 }
 
@@ -126,6 +158,21 @@ static int instance_set(Instance *inst, const char *f, unsigned int vr, double v
     if (model_set(&inst->model, vr, value, msg, sizeof(msg)) != 0) return instance_fail(inst, "%s: %s", f, msg);
     return 0;
 }
+
+#ifdef HAS_INTEGER_VARIABLES
+static int instance_get_integer(Instance *inst, const char *f, unsigned int vr, int *value) {
+    char msg[256];
+    if (model_get_integer(&inst->model, vr, value, msg, sizeof(msg)) != 0) return instance_fail(inst, "%s: %s", f, msg);
+    return 0;
+}
+
+static int instance_set_integer(Instance *inst, const char *f, unsigned int vr, int value) {
+    char msg[256];
+    if (instance_may_set(inst, f, vr) != 0) return -1;
+    if (model_set_integer(&inst->model, vr, value, msg, sizeof(msg)) != 0) return instance_fail(inst, "%s: %s", f, msg);
+    return 0;
+}
+#endif
 
 #ifdef HAS_STRING_VARIABLES
 static int instance_get_string(Instance *inst, const char *f, unsigned int vr, const char **value) {
@@ -318,6 +365,12 @@ static StepResult instance_do_step(Instance *inst, const char *f, double t, doub
         instance_fail(inst, "%s", msg);
         return STEP_FAILED;
     }
+#ifdef HAS_MEASUREMENT
+    if (model_measure(&inst->model, 0, msg, sizeof(msg)) != 0) {
+        instance_fail(inst, "%s: %s", f, msg);
+        return STEP_FAILED;
+    }
+#endif
     return STEP_DONE;
 }
 

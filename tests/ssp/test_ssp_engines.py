@@ -7,11 +7,12 @@ import zipfile
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 from lxml import etree
 
 from controller.cosim import run_scenario
-from engine_runs import assert_same_run
+from engine_runs import REALISM, assert_same_run
 from controller.cosim.master import jacobi, nanosecond_clock
 from controller.cosim.plant import FmuPlant
 from controller.cosim.scenario import ScenarioError, load_scenario, override
@@ -38,6 +39,18 @@ def test_libcosim_runs_the_ssp_exactly_as_our_master_in_its_order_and_on_its_clo
     ours = _run(tmp_path, f"{name}-jacobi", "--set", "run.exchange=jacobi", "--set", "run.clock=nanoseconds")
     theirs = _run(tmp_path, f"{name}-libcosim", "--engine", "libcosim")
     assert_same_run(ours, theirs, "libcosim")
+
+
+def test_libcosim_runs_a_measuring_saturated_plant_exactly_as_our_master(tmp_path):
+    """Noise (a function of seed and step), quantisation, a delay and saturation live in the plant FMU, so
+    libcosim's run is our master's in its order and clock again; the logged errors are the true ones in both."""
+    args = (*REALISM, "--set", "run.duration=0.3")
+    ours = _run(tmp_path, "fig11-jacobi", "--set", "run.exchange=jacobi", "--set", "run.clock=nanoseconds", *args)
+    theirs = _run(tmp_path, "fig11-libcosim", "--engine", "libcosim", *args)
+    assert_same_run(ours, theirs, "libcosim")
+    rows = pd.read_csv(theirs / "timeseries.csv")
+    assert np.array_equal(rows.e1, rows.q1 - rows.qd1) and np.array_equal(rows.e2, rows.q2 - rows.qd2)
+    assert rows.tau1.abs().max() > 150.0  # the law asks for more than the arm gets
 
 
 def test_the_jacobi_order_applies_each_torque_one_control_period_late(plant_fmus, tmp_path):
@@ -89,7 +102,7 @@ def test_an_engine_that_cannot_run_the_scenario_is_refused_naming_the_key(change
 
 def test_fmpy_s_ssp_runner_runs_the_exported_ssp_close_to_our_jacobi_master(plant_fmus, controller_fmus, tmp_path):
     """FMPy's runner (FMI 2, Jacobi) ignores the SSD's parameter bindings and cannot set strings: it
-    gets the SSP's own real parameters as a parameter set (ssp.fmpy_parameter_set; Fig. 19's strings
+    gets the SSP's own real and integer parameters as a parameter set (ssp.fmpy_parameter_set; Fig. 19's strings
     are the FMU's defaults). Its connectors start at 0 (no torque over the first step) and it sums its time, so
     it agrees with our master only in the figures: the transient's peaks move by up to 10 % with
     that first torque (Fig. 19, 1 s: 2.83e-5 / 2.52e-5 against 2.87e-5 / 2.77e-5 rad), the RMS
@@ -105,7 +118,7 @@ def test_fmpy_s_ssp_runner_runs_the_exported_ssp_close_to_our_jacobi_master(plan
     assert [(p.name, float(p.value)) for p in parameter_set.parameters] == [
         (f"{c.get('name')}.{p.get('name')}", float(p[0].get("value")))
         for c in root.findall(".//ssd:Component", NS) for p in c.findall(".//ssv:Parameter", NS)
-        if etree.QName(p[0]).localname == "Real"]
+        if etree.QName(p[0]).localname in ("Real", "Integer")]
     rows = simulate_ssp(str(ssp), stop_time=1.0, step_size=scenario.run.period, parameter_set=parameter_set)
     ours = run_scenario(scenario, tmp_path / "ours", fmu_path=plant_fmus[2], logs=False)
     e = np.stack([rows["controller.e1"], rows["controller.e2"]])
