@@ -1,6 +1,7 @@
 """Candidates evaluated on Dask: one task per (candidate, tuning scenario), each the real
-``run_scenario`` without logs, with ``controller.scheduler`` set to the candidate's scheduler
-file, written into a temp folder of the worker (workers need no shared disk). The FMU travels
+``run_scenario`` without logs, with the candidate's scenario keys set and ``controller.scheduler``
+set to the candidate's scheduler file, written into a temp folder of the worker (workers need
+no shared disk). The FMU travels
 as run-sweep's does (:mod:`controller.sweep.task`)."""
 
 from __future__ import annotations
@@ -9,7 +10,7 @@ import copy
 import tempfile
 import time
 import uuid
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
@@ -18,22 +19,43 @@ from distributed import Client, as_completed
 from controller.sweep.task import run_point
 
 
-def run_candidate(spec, scenario: dict, source: str, fmu: bytes, fmu_sha256: str,
+@dataclass(frozen=True)
+class Candidate:
+    """What one evaluation runs: the scheduler of the fuzzy scenarios (None when nothing of it
+    is tuned and the scenarios keep theirs) and the dotted scenario keys set on every scenario."""
+
+    scheduler: object | None
+    keys: dict = field(default_factory=dict)
+
+
+def _set_keys(scenario: dict, keys: dict) -> None:
+    for dotted_key, value in keys.items():
+        *parents, leaf = dotted_key.split(".")
+        table = scenario
+        for part in parents:
+            table = table.setdefault(part, {})
+        table[leaf] = value
+
+
+def run_candidate(candidate: Candidate, scenario: dict, source: str, fmu: bytes, fmu_sha256: str,
                   fmu_client_path: str) -> dict:
-    """What a worker runs: ``spec`` written as a scheduler file, then the scenario with it
+    """What a worker runs: the candidate's keys set on the scenario, its scheduler (if any)
+    written as a scheduler file for a fuzzy scenario, then the scenario
     (:func:`controller.sweep.task.run_point`: status, reason, summary, worker, task_time_s)."""
     from controller.fuzzy.scheduler_file import write_scheduler
 
     start = time.perf_counter()
+    run = copy.deepcopy(scenario)
+    _set_keys(run, candidate.keys)
     with tempfile.TemporaryDirectory(prefix="tune-candidate-") as tmp:
-        path = Path(tmp) / "scheduler.toml"
-        try:
-            write_scheduler(spec, path)
-        except Exception as err:  # a candidate that cannot be written is a failed evaluation
-            return {"status": "failed", "reason": f"{type(err).__name__}: {err}", "summary": {},
-                    "files": {}, "worker": "", "task_time_s": time.perf_counter() - start}
-        run = copy.deepcopy(scenario)
-        run["controller"]["scheduler"] = str(path)
+        if candidate.scheduler is not None and run["controller"].get("law") == "fuzzy":
+            path = Path(tmp) / "scheduler.toml"
+            try:
+                write_scheduler(candidate.scheduler, path)
+            except Exception as err:  # a candidate that cannot be written is a failed evaluation
+                return {"status": "failed", "reason": f"{type(err).__name__}: {err}", "summary": {},
+                        "files": {}, "worker": "", "task_time_s": time.perf_counter() - start}
+            run["controller"]["scheduler"] = str(path)
         result = run_point(run, source, fmu, fmu_sha256, fmu_client_path, logs=False)
     result.pop("files", None)
     return result
@@ -60,26 +82,31 @@ def fmus_of(scenarios, source, fmu_path=None) -> dict[int, tuple[bytes, str, str
 
 
 class Evaluator:
-    """Runs batches of candidates on ``client``."""
+    """Runs batches of candidates on ``client``: ``task(candidate, scenario, source, fmu,
+    fmu_sha256, fmu_client_path)`` on a worker for each (candidate, scenario), by default
+    :func:`run_candidate` (the candidate a :class:`Candidate`)."""
 
-    def __init__(self, client: Client, scenarios, fmus: dict[int, tuple[bytes, str, str]]):
+    def __init__(self, client: Client, scenarios, fmus: dict[int, tuple[bytes, str, str]],
+                 task: Callable[..., dict] = run_candidate, prefix: str = "tune"):
         self.client = client
         self.scenarios = scenarios
+        self.task = task
+        self.prefix = prefix
         self.shipped = {v: (client.scatter(content, broadcast=True, hash=True), sha, path)
                         for v, (content, sha, path) in fmus.items()}
         self.run = uuid.uuid4().hex[:12]  # this run's task keys are its own
 
     def evaluate(self, candidates: list[tuple[int, object]],
                  on_done: Callable[[int, dict[str, dict]], None]) -> None:
-        """Run every tuning scenario of every (evaluation number, spec); call ``on_done(number,
+        """Run every tuning scenario of every (evaluation number, candidate); call ``on_done(number,
         {scenario name: result})`` as each candidate's last scenario finishes."""
         pending: dict[int, dict[str, dict]] = {n: {} for n, _ in candidates}
         futures = {}
         for n, spec in candidates:
             for s in self.scenarios:
                 fmu, sha, path = self.shipped[int(s.scenario["run"]["fmi"])]
-                future = self.client.submit(run_candidate, spec, s.scenario, s.source, fmu, sha, path,
-                                            key=f"tune-{self.run}-{n}-{s.name}", retries=0, pure=False)
+                future = self.client.submit(self.task, spec, s.scenario, s.source, fmu, sha, path,
+                                            key=f"{self.prefix}-{self.run}-{n}-{s.name}", retries=0, pure=False)
                 futures[future] = (n, s.name)
         done = as_completed(futures)
         try:

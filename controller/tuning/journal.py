@@ -21,12 +21,20 @@ JOURNAL = "journal.jsonl"
 
 
 class Journal:
-    def __init__(self, out_dir: str | Path, problem: str, dimension: int):
-        from controller.tuning.outputs import BEST, HISTORY, SUMMARY
+    """``command`` (default tune-fuzzy) owns the folder; ``outputs``: the other files it writes
+    there (default tune-fuzzy's); ``other``: what a journal of another problem is called."""
+
+    def __init__(self, out_dir: str | Path, problem: str, dimension: int, *, command: str = "tune-fuzzy",
+                 outputs: tuple[str, ...] | None = None,
+                 other: str = "another tuning problem (the tuning file or its scenarios changed)"):
+        if outputs is None:
+            from controller.tuning.outputs import BEST, HISTORY, SUMMARY
+            outputs = (BEST, HISTORY, SUMMARY)
 
         self.out_dir = Path(out_dir)
-        # Never into a folder of the user's, nor over a file tune-fuzzy did not write.
-        written.claim_folder(self.out_dir, "tune-fuzzy", (JOURNAL, ".lock", BEST, HISTORY, SUMMARY),
+        self.command = command
+        # Never into a folder of the user's, nor over a file the command did not write.
+        written.claim_folder(self.out_dir, command, (JOURNAL, ".lock", *outputs),
                              earlier=lambda folder: (folder / JOURNAL).is_file())
         try:
             self._lock = open(self.out_dir / ".lock", "w")
@@ -36,7 +44,7 @@ class Journal:
             fcntl.flock(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             self._lock.close()
-            raise InputError(self.out_dir, "--out", "another tune-fuzzy is writing this folder") from None
+            raise InputError(self.out_dir, "--out", f"another {command} is writing this folder") from None
         self.path = self.out_dir / JOURNAL
         header = {"kind": "header", "problem_sha256": problem, "dimension": dimension}
         self.records: dict[int, dict] = {}
@@ -45,8 +53,7 @@ class Journal:
             if lines[0].get("problem_sha256") != problem or lines[0].get("dimension") != dimension:
                 self.close()
                 raise InputError(self.path, "problem_sha256",
-                                 "this folder holds the journal of another tuning problem (the tuning "
-                                 "file or its scenarios changed): give another --out")
+                                 f"this folder holds the journal of {other}: give another --out")
             for record in lines[1:]:
                 self.records[record["evaluation"]] = record
         self._file = open(self.path, "a", encoding="utf-8")

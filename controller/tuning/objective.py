@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import math
+import statistics
 
 
 def _max_abs_e(s: dict) -> float:
@@ -37,11 +38,15 @@ def scenario_score(objective, status: str, summary: dict) -> float:
 def combine(objective, scores: dict[str, float], weights: dict[str, float]) -> float:
     """``geometric_mean``: exp(sum w log s / sum w), a weighted sum of logs that keeps the
     metric's unit, so a scenario with errors ten times smaller counts as much; ``worst``: the
-    largest w s."""
+    largest w s; ``median``: the median of the scores (the mean of the middle two for an even
+    count), weights unused: a training sample's typical run, divergences counted at their
+    score."""
     if len(scores) == 1 and objective.combine == "geometric_mean":
         return next(iter(scores.values()))  # exactly, not through exp(log(s))
     if objective.combine == "worst":
         return max(weights[name] * s for name, s in scores.items())
+    if objective.combine == "median":
+        return float(statistics.median(scores.values()))
     total = sum(weights[name] for name in scores)
     logs = sum(weights[name] * math.log(max(s, 1e-300)) for name, s in scores.items())
     return math.exp(logs / total)

@@ -27,6 +27,13 @@ def spec_of(record: dict, parametrisation):
     return parametrisation.spec(record["x"], description=f"tune-fuzzy evaluation {record['evaluation']}")
 
 
+def keys_of(record: dict, parametrisation) -> dict:
+    """The varied scenario keys of an evaluation: the scenarios' own for evaluation 0."""
+    if record["evaluation"] == 0:
+        return dict(parametrisation.start_keys)
+    return parametrisation.keys(record["x"])
+
+
 def best_record(records: dict[int, dict]) -> dict | None:
     """The lowest total score; the earliest evaluation among equals."""
     if not records:
@@ -47,6 +54,7 @@ class History:
     def row(self, r: dict) -> dict:
         row = {"evaluation": r["evaluation"], "batch": r["batch"]}
         row.update(self.parametrisation.parameters(spec_of(r, self.parametrisation)))
+        row.update({f"keys.{k}": v for k, v in keys_of(r, self.parametrisation).items()})
         for name in self.names:
             row[f"score.{name}"] = r["scores"][name]
             row[f"status.{name}"] = r["statuses"][name]
@@ -67,6 +75,8 @@ class History:
 def write_best(out_dir: Path, record: dict, parametrisation, stem: str) -> None:
     from controller.fuzzy.scheduler_file import write_scheduler
 
+    if not parametrisation.tunes_scheduler:  # only scenario keys vary: summary.json names them
+        return
     spec = spec_of(record, parametrisation)
     spec = type(spec)(description=f"{stem}: the best of tune-fuzzy's evaluations (evaluation "
                                   f"{record['evaluation']}, score {record['total']:.6g})",
@@ -98,7 +108,10 @@ def write_outputs(out_dir: Path, tuning, parametrisation, records: dict[int, dic
         "objective": tuning.file.objective.model_dump(),
         "start": None if start is None else {"score": start["total"], "scores": start["scores"]},
         "best": None if best is None else {"evaluation": best["evaluation"], "batch": best["batch"],
-                                           "score": best["total"], "scores": best["scores"], "file": BEST},
+                                           "score": best["total"], "scores": best["scores"],
+                                           **({"file": BEST} if parametrisation.tunes_scheduler else {}),
+                                           **({"keys": keys_of(best, parametrisation)}
+                                              if parametrisation.key_bounds else {})},
         "improvement": (start["total"] / best["total"]
                         if start and best and best["total"] > 0 else None),
         "optimiser": {"name": opt.name, "seed": opt.seed, "sigma0": opt.sigma0,

@@ -13,6 +13,7 @@ Every coordinate has a box (CMA-ES's bounds) and a range that sets its share of 
 - ``rules.<output>.<i>.<j>``: the consequent (output set 1..8) of rule (e1 set i, e2 set j) as a
   real in [0.5, 8.5] rounded to the nearest set; CMA-ES knows these coordinates are integers
   (its ``integer_variables``), so their step size never shrinks below the grid.
+- ``keys.<dotted key>``: a scenario key (a fixed law's gain) in its own [lo, hi], linearly.
 Parts the tuning file does not vary keep the start's values exactly.
 """
 
@@ -40,8 +41,10 @@ class Coordinate:
 class Parametrisation:
     """Built from the tuning file's ``[vary]`` and the start; ``vector(spec)`` and ``spec(x)``."""
 
-    def __init__(self, vary, start):
+    def __init__(self, vary, start, start_keys: dict | None = None):
         self.start = start
+        self.key_bounds = dict(getattr(vary, "keys", {}) or {})
+        self.start_keys = dict(start_keys or {})
         self.scale_bounds = {name: tuple(math.log10(b) for b in vary.input_scale[name])
                              for name in INPUTS if name in vary.input_scale}
         self.centre_bounds = {name: tuple(vary.centres[name]) for name in OUTPUTS if name in vary.centres}
@@ -52,11 +55,17 @@ class Parametrisation:
         for name in self.consequents:
             coords += [Coordinate(f"rules.{name}.{i + 1}.{j + 1}", 0.5, N_SETS + 0.5, integer=True)
                        for i in range(N_SETS) for j in range(N_SETS)]
+        coords += [Coordinate(f"keys.{key}", float(lo), float(hi)) for key, (lo, hi) in self.key_bounds.items()]
         self.coordinates = tuple(coords)
         self.names = tuple(c.name for c in coords)
         self.lower = np.array([c.lower for c in coords])
         self.upper = np.array([c.upper for c in coords])
         self.integer = [k for k, c in enumerate(coords) if c.integer]
+
+    @property
+    def tunes_scheduler(self) -> bool:
+        """Whether any coordinate is the scheduler's (else only scenario keys vary)."""
+        return bool(self.scale_bounds or self.centre_bounds or self.consequents)
 
     @property
     def dimension(self) -> int:
@@ -87,9 +96,19 @@ class Parametrisation:
                 k += N_SETS * N_SETS
         return SchedulerSpec(description=description, inputs=inputs, centres=centres, rules=rules)
 
+    def keys(self, x) -> dict[str, float]:
+        """The scenario keys of vector ``x`` (clipped into their bounds), by dotted name."""
+        n = len(self.key_bounds)
+        if not n:
+            return {}
+        x = np.clip(np.asarray(x, dtype=float), self.lower, self.upper)[-n:]
+        return {key: float(v) for key, v in zip(self.key_bounds, x)}
+
     # -- scheduler -> vector ------------------------------------------------------------------
-    def vector(self, spec) -> np.ndarray:
-        """The coordinates of ``spec`` (a value outside the box is clipped into it)."""
+    def vector(self, spec, keys: dict | None = None) -> np.ndarray:
+        """The coordinates of ``spec`` and ``keys`` (default the start's keys; a value outside
+        the box is clipped into it)."""
+        keys = self.start_keys if keys is None else keys
         x = []
         for name, (a, b) in self.scale_bounds.items():
             ratio = spec.inputs[name][1] / self.start.inputs[name][1]
@@ -99,6 +118,7 @@ class Parametrisation:
         for o, name in enumerate(OUTPUTS):
             if name in self.consequents:
                 x += list((np.asarray(spec.rules)[:, :, o] + 1).astype(float).ravel())
+        x += [float(keys[key]) for key in self.key_bounds]
         return np.clip(np.array(x, dtype=float), self.lower, self.upper)
 
     def parameters(self, spec) -> dict[str, float | int]:

@@ -10,21 +10,26 @@ from controller.sweep.progress import SweepProgress
 
 
 class TuneProgress:
-    def __init__(self, total: int, initial: int, progress: bool | None):
+    """``label`` starts each line (``bar_label`` the bar); ``shown(record)`` is the score shown of a record (its total:
+    a search that maximises shows it negated)."""
+
+    def __init__(self, total: int, initial: int, progress: bool | None, *, label: str = "tune-fuzzy",
+                 bar_label: str = "tune", shown=lambda record: record["total"]):
+        self.label, self.shown = label, shown
         self.bar = None
         self.lines = False
         self._t0, self._n0, self.n = None, initial, initial
         if progress is None:
             progress = True
         if progress and sys.stderr.isatty():
-            self.bar = SweepProgress(total=total, initial=initial, unit="eval", file=sys.stderr, desc="tune")
+            self.bar = SweepProgress(total=total, initial=initial, unit="eval", file=sys.stderr, desc=bar_label)
         else:
             self.lines = progress
         self.total = total
 
     def best(self, record: dict | None) -> None:
         if self.bar is not None and record is not None:
-            self.bar.set_postfix({"best": f"{record['total']:.4g}", "of evaluation": record["evaluation"]},
+            self.bar.set_postfix({"best": f"{self.shown(record):.4g}", "of evaluation": record["evaluation"]},
                                 refresh=False)
 
     def advance(self, best: dict | None) -> None:
@@ -46,8 +51,8 @@ class TuneProgress:
         if not self.lines or best is None:
             return
         rate = self.rate()
-        print(f"tune-fuzzy: batch {b}/{batches}: {self.n}/{self.total} evaluations, best "
-              f"{best['total']:.6g} (evaluation {best['evaluation']}), "
+        print(f"{self.label}: batch {b}/{batches}: {self.n}/{self.total} evaluations, best "
+              f"{self.shown(best):.6g} (evaluation {best['evaluation']}), "
               + (f"{rate:.2f} evaluations/s" if rate else "rate ?"), file=sys.stderr, flush=True)
 
     def close(self) -> None:

@@ -70,14 +70,19 @@ def tune(tuning: TuningSpec | str | Path, out_dir: str | Path | None = None, *,
     plant FMU (default: built when stale, as run-sweep does). Raises InputError
     for a bad tuning file, FMU or folder before anything is written."""
     from controller.sweep.cluster import scheduler_address, sweep_client
-    from controller.tuning.evaluation import Evaluator, fmus_of
+    from controller.tuning.evaluation import Candidate, Evaluator, fmus_of
 
     began = time.monotonic()
     with StopOnSignals() as stop:
         tuning = tuning if isinstance(tuning, TuningSpec) else load_tuning_file(tuning)
         start = start_scheduler(tuning)
-        par = Parametrisation(tuning.file.vary, start)
+        par = Parametrisation(tuning.file.vary, start, tuning.start_keys)
         optimiser = make_optimiser(tuning.file, par.vector(start), par)
+        tuned = tuning.file.vary.scheduler  # else each fuzzy scenario keeps its own scheduler
+
+        def candidate(x, n):
+            return Candidate(par.spec(x, description=f"tune-fuzzy evaluation {n}") if tuned else None, par.keys(x))
+
         batch = optimiser.batch
         batches = math.ceil((tuning.file.budget.evaluations - 1) / batch)
         out = Path(out_dir) if out_dir is not None else default_out_dir(tuning)
@@ -152,7 +157,7 @@ def tune(tuning: TuningSpec | str | Path, out_dir: str | Path | None = None, *,
 
             try:
                 if 0 not in journal.records:
-                    run([(0, 0, par.vector(start).tolist(), start)])
+                    run([(0, 0, par.vector(start).tolist(), Candidate(start if tuned else None))])
                 for b in range(1, batches + 1):
                     xs = optimiser.ask()
                     numbers = range(1 + (b - 1) * batch, 1 + b * batch)
@@ -161,7 +166,7 @@ def tune(tuning: TuningSpec | str | Path, out_dir: str | Path | None = None, *,
                         x = x.tolist()
                         record = journal.records.get(n)
                         if record is None:
-                            todo.append((n, b, x, par.spec(x, description=f"tune-fuzzy evaluation {n}")))
+                            todo.append((n, b, x, candidate(x, n)))
                         elif record["x"] != x:
                             raise InputError(journal.path, f"evaluation {n}",
                                              "the optimiser does not replay this journal (another version "

@@ -1,7 +1,9 @@
 """The tuning file of ``tune-fuzzy`` (docs/formats.md, "Tuning files"): the scenarios to tune
-on, the objective, what may change and within which bounds, the start, the optimiser and the
-budget. Its shape is checked here (pydantic); each scenario is loaded, checked for the fuzzy
-law and resolved with its ``set`` overrides, so a bad file stops before anything runs.
+on (listed, or a training sample of a box, controller/robustness/box.py), the objective, what
+may change and within which bounds, the start, the optimiser and the budget. Its shape is
+checked here (pydantic); each scenario is loaded, checked for the fuzzy law (unless only
+scenario keys vary) and resolved with its ``set`` overrides, so a bad file stops before
+anything runs.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from controller.fuzzy.rules import INPUTS, OUTPUTS
 from controller.schema import Positive, Real, Section, dotted, first_error, problem, table_keys
 
 METRICS = ("max_abs_e", "ss_max_abs_e", "ise")
-COMBINES = ("geometric_mean", "worst")
+COMBINES = ("geometric_mean", "worst", "median")
 
 
 class ScenarioEntry(Section):
@@ -28,6 +30,17 @@ class ScenarioEntry(Section):
     name: str | None = None                      # default: the file's stem
     weight: Positive = 1.0
     set: dict[str, Any] = Field(default_factory=dict)  # dotted scenario key -> value
+
+
+class Sample(Section):
+    """A training sample of a box: ``n`` scrambled-Sobol points drawn with ``seed``, each the
+    box's scenario for ``case`` (Box.sample, Box.scenario)."""
+
+    box: str                                     # relative to the tuning file
+    n: Annotated[int, Field(strict=True, ge=1)]
+    seed: Annotated[int, Field(strict=True, ge=0)]
+    case: str
+    set: dict[str, Any] = Field(default_factory=dict)  # dotted keys set on every sample scenario
 
 
 class Objective(Section):
@@ -61,9 +74,17 @@ class Vary(Section):
     centres: dict[Output, Bounds] = Field(default_factory=dict)
     # outputs whose 64 rule consequents (set numbers 1..8) may change
     consequents: list[Output] = Field(default_factory=list)
+    # dotted scenario keys (e.g. a fixed law's gains, "controller.alpha") searched in [lo, hi]
+    keys: dict[str, Bounds] = Field(default_factory=dict)
 
     _check_scale = field_validator("input_scale")(_increasing)
     _check_centres = field_validator("centres")(_increasing)
+    _check_keys = field_validator("keys")(_increasing)
+
+    @property
+    def scheduler(self) -> bool:
+        """Whether any part of the fuzzy scheduler varies."""
+        return bool(self.input_scale or self.centres or self.consequents)
 
     @field_validator("consequents")
     @classmethod
@@ -74,8 +95,8 @@ class Vary(Section):
 
     @model_validator(mode="after")
     def _something_varies(self) -> "Vary":
-        if not (self.input_scale or self.centres or self.consequents):
-            raise ValueError("nothing may change: give input_scale, centres or consequents")
+        if not (self.scheduler or self.keys):
+            raise ValueError("nothing may change: give input_scale, centres, consequents or keys")
         return self
 
 
@@ -92,7 +113,8 @@ class Budget(Section):
 
 class TuningFile(Section):
     description: str = ""
-    scenarios: Annotated[list[ScenarioEntry], Field(min_length=1)]
+    scenarios: Annotated[list[ScenarioEntry], Field(min_length=1)] | None = None
+    sample: Sample | None = None
     objective: Objective = Field(default_factory=Objective)
     start: Start = Field(default_factory=Start)
     vary: Vary
@@ -115,6 +137,7 @@ class TuningSpec:
     file: TuningFile
     scenarios: tuple[TuningScenario, ...]
     start_path: Path | None        # None: Table 1
+    start_keys: dict               # the varied keys' values in the scenarios as given (evaluation 0)
 
     @property
     def stem(self) -> str:
@@ -124,9 +147,16 @@ class TuningSpec:
     def problem_sha256(self) -> str:
         """What the results of a journal depend on: the tuning file and its resolved scenarios,
         except the number of evaluations (a larger one goes on where a finished run stopped)."""
-        blob = json.dumps({"tuning": self.file.model_dump(mode="json", exclude={"budget": {"evaluations"}}),
+        tuning = self.file.model_dump(mode="json", exclude={"budget": {"evaluations"}})
+        # keys added later hashed only when used, so earlier files keep their journals
+        if tuning["sample"] is None:
+            del tuning["sample"]
+        if not tuning["vary"]["keys"]:
+            del tuning["vary"]["keys"]
+        blob = json.dumps({"tuning": tuning,
                            "scenarios": [[s.name, s.weight, s.scenario] for s in self.scenarios],
-                           "start": self.start_path and self.start_path.read_text()},
+                           "start": self.start_path and self.start_path.read_text(),
+                           **({"start_keys": self.start_keys} if self.start_keys else {})},
                           sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(blob.encode()).hexdigest()
 
@@ -147,6 +177,9 @@ def load_tuning_file(path: str | Path) -> TuningSpec:
         raise InputError(path, "(file)", f"not valid TOML: {exc}") from None
     except OSError as exc:
         raise InputError(path, "(file)", exc.strerror or str(exc)) from None
+    if isinstance(raw, dict) and "scenarios" not in raw and "sample" not in raw:
+        raise InputError(path, "scenarios", "required key is missing (give [[scenarios]], a [sample] of a box, "
+                                            "or both)")
     try:
         file = TuningFile.model_validate(raw)
     except ValidationError as exc:
@@ -154,12 +187,15 @@ def load_tuning_file(path: str | Path) -> TuningSpec:
                   for e in exc.errors()]
         error, match = first_error(errors, lambda loc: table_keys(TuningFile, loc))
         raise InputError(path, dotted(error["loc"]), problem(error, match)) from None
-    scenarios = tuple(_resolve(path, i, entry, file.objective.metric)
-                      for i, entry in enumerate(file.scenarios))
+    scenarios = tuple(_resolve(path, i, entry, file) for i, entry in enumerate(file.scenarios or ()))
+    if file.sample is not None:
+        scenarios += _resolve_sample(path, file)
     names = [s.name for s in scenarios]
     for i, name in enumerate(names):
         if name in names[:i]:
-            raise InputError(path, f"scenarios[{i}].name", f"{name!r} names two scenarios (give each a name)")
+            key = f"scenarios[{i}].name" if i < len(file.scenarios or ()) else "sample"
+            raise InputError(path, key, f"{name!r} names two scenarios (give each a name)")
+    start_keys = _start_keys(path, file, scenarios)
     start = None
     if file.start.scheduler != "table1":
         start = (path.parent / file.start.scheduler)
@@ -168,11 +204,22 @@ def load_tuning_file(path: str | Path) -> TuningSpec:
             load_scheduler(start)
         except InputError as err:
             raise InputError(path, "start.scheduler", str(err)) from None
-    return TuningSpec(path, text, file, scenarios, start)
+    return TuningSpec(path, text, file, scenarios, start, start_keys)
 
 
-def _resolve(path: Path, i: int, entry: ScenarioEntry, metric: str) -> TuningScenario:
-    from controller.cosim.scenario import load_scenario, override
+def _with_set(path: Path, key: str, scenario, changes: dict):
+    from controller.cosim.scenario import override
+
+    for dotted_key, value in changes.items():
+        try:
+            scenario = override(scenario, {dotted_key: value})
+        except (InputError, KeyError, TypeError, ValueError) as err:
+            raise InputError(path, f"{key}.set.{dotted_key}", str(err)) from None
+    return scenario
+
+
+def _resolve(path: Path, i: int, entry: ScenarioEntry, tuning: TuningFile) -> TuningScenario:
+    from controller.cosim.scenario import load_scenario
 
     key = f"scenarios[{i}]"
     file = path.parent / entry.file
@@ -180,22 +227,74 @@ def _resolve(path: Path, i: int, entry: ScenarioEntry, metric: str) -> TuningSce
         scenario = load_scenario(file)
     except InputError as err:
         raise InputError(path, f"{key}.file", str(err)) from None
-    for dotted_key, value in entry.set.items():
-        try:
-            scenario = override(scenario, {dotted_key: value})
-        except (InputError, KeyError, TypeError, ValueError) as err:
-            raise InputError(path, f"{key}.set.{dotted_key}", str(err)) from None
+    scenario = _with_set(path, key, scenario, entry.set)
+    name = entry.name or Path(entry.file).stem
+    return _checked(path, f"{key}.file", str(file), name, float(entry.weight), scenario, tuning)
+
+
+def _checked(path: Path, key: str, label: str, name: str, weight: float, scenario,
+             tuning: TuningFile) -> TuningScenario:
+    """A resolved tuning scenario: the fuzzy law where its scheduler is tuned (its own
+    scheduler dropped: the tuner sets each candidate's), a run longer than its settling time
+    where the metric needs one."""
     raw = scenario.to_dict()
     law = raw.get("controller", {}).get("law")
-    if law != "fuzzy":
-        raise InputError(path, f"{key}.file", f"{file}: law {law!r} has no fuzzy scheduler to tune "
-                                              "(controller.law must be 'fuzzy')")
-    raw["controller"].pop("scheduler", None)  # the tuner sets it for every candidate
+    if tuning.vary.scheduler:
+        if law != "fuzzy":
+            raise InputError(path, key, f"{label}: law {law!r} has no fuzzy scheduler to tune "
+                                        "(controller.law must be 'fuzzy', or vary only keys)")
+        raw["controller"].pop("scheduler", None)  # the tuner sets it for every candidate
     run = raw["run"]
-    if metric == "ss_max_abs_e" and not run["duration"] > run["settling_time"]:
+    if tuning.objective.metric == "ss_max_abs_e" and not run["duration"] > run["settling_time"]:
         raise InputError(path, "objective.metric", f"ss_max_abs_e needs run.duration > run.settling_time "
-                                                   f"in every scenario ({entry.file}: {run['duration']:g} s "
+                                                   f"in every scenario ({label}: {run['duration']:g} s "
                                                    f"<= {run['settling_time']:g} s)")
-    name = entry.name or Path(entry.file).stem
-    return TuningScenario(name, float(entry.weight), raw, str(file))
+    return TuningScenario(name, weight, raw, str(scenario.source))
+
+
+def _resolve_sample(path: Path, tuning: TuningFile) -> tuple[TuningScenario, ...]:
+    """The ``[sample]``'s scenarios, ``<case>-<i>`` for i = 0 .. n - 1, in the sample's order."""
+    from controller.robustness.box import load_box
+
+    sample = tuning.sample
+    try:
+        box = load_box(path.parent / sample.box)
+    except InputError as err:
+        raise InputError(path, "sample.box", str(err)) from None
+    if sample.case not in box.cases:
+        raise InputError(path, "sample.case", f"no case {sample.case!r} in {sample.box} (its cases: "
+                                              f"{', '.join(box.cases)})")
+    out = []
+    for i, unit in enumerate(box.sample(sample.n, sample.seed)):
+        label = f"{sample.box} point {i} of seed {sample.seed}"
+        try:
+            scenario = box.scenario(unit, sample.case)
+        except InputError as err:
+            raise InputError(path, "sample", f"{label}: {err}") from None
+        scenario = _with_set(path, "sample", scenario, sample.set)
+        out.append(_checked(path, "sample.case", label, f"{sample.case}-{i}", 1.0, scenario, tuning))
+    return tuple(out)
+
+
+def _start_keys(path: Path, tuning: TuningFile, scenarios) -> dict:
+    """The varied keys' values in the first scenario (the start, evaluation 0), each key checked
+    on every scenario with both its bounds (one line naming the key when one is refused)."""
+    from controller.cosim.scenario import override, scenario_from_dict
+
+    start = {}
+    for dotted_key, bounds in tuning.vary.keys.items():
+        for s in scenarios:
+            for value in bounds:
+                try:
+                    override(scenario_from_dict(s.scenario, s.source), {dotted_key: value})
+                except (InputError, KeyError, TypeError, ValueError) as err:
+                    raise InputError(path, f"vary.keys.{dotted_key}", f"{s.name}: {err}") from None
+        table = scenarios[0].scenario
+        for part in dotted_key.split("."):
+            table = table.get(part) if isinstance(table, dict) else None
+        if not isinstance(table, (int, float)) or isinstance(table, bool):
+            raise InputError(path, f"vary.keys.{dotted_key}", f"{scenarios[0].name} does not set it to a number "
+                                                              f"(got {table!r}): set it in the scenario")
+        start[dotted_key] = float(table)
+    return start
 
