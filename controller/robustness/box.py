@@ -99,6 +99,7 @@ class Box:
     fixed: dict[str, Any]
     factors: tuple[Factor, ...]
     cases: dict[str, dict[str, Any]]
+    raw: dict = field(default_factory=dict, compare=False, repr=False)  # the file's content
     _base_scenario: Any = field(default=None, compare=False, repr=False)
 
     @property
@@ -309,7 +310,7 @@ def load_box(path: str | Path) -> Box:
                 fail(f"cases.{name}.{key}", f"is set by factor {set_by[key]}")
         cases[name] = keys
 
-    box = Box(path, base, description, fixed, tuple(factors), cases, base_scenario)
+    box = Box(path, base, description, fixed, tuple(factors), cases, raw, base_scenario)
     # Every key's bound is monotone in its factor's coordinate: both corners of the cube
     # validate iff every point does.
     for name in cases:

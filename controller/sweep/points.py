@@ -113,6 +113,8 @@ def resolve_points(spec: SweepSpec) -> list[Point]:
     """Every point of the sweep, checked and resolved; raises SweepError on the first problem."""
     from controller.cosim.scenario import PLANT_DEFAULTS, ScenarioError, load_scenario, override
 
+    if spec.mode == "box":
+        return box_points(spec)
     try:
         base = load_scenario(spec.base)
     except ScenarioError as err:  # the base file's own one-line message
@@ -165,4 +167,52 @@ def resolve_points(spec: SweepSpec) -> list[Point]:
         seen[digest] = index
         logs = spec.logs == "all" or index in spec.logs
         points.append(Point(index, values, resolved, digest, logs))
+    return points
+
+
+def box_points(spec: SweepSpec) -> list[Point]:
+    """A box sweep's points: sample 0 in every case (in the sweep's order of cases), then
+    sample 1, ...; ``values`` are the case, the sample's index and the factors' values.
+
+    Every case validates at both corners of the box (:func:`controller.robustness.box.load_box`),
+    and every key's bound is an interval, so each point is the case's resolved scenario at
+    sample 0 with the sample's keys written in, typed as there: what ``Box.scenario`` gives
+    (checked here on the first and the last sample) at a hundredth of its cost. Two samples may
+    make the same scenario (an integer factor of Saltelli's design): both rows share one run.
+    """
+    from controller.cosim.scenario import ScenarioError
+
+    box = spec.box.with_fixed(spec.fixed)
+    unit = box.sample(spec.box_n, spec.box_seed, spec.box_method)
+    if isinstance(spec.logs, tuple) and spec.logs and spec.logs[-1] >= len(unit) * len(spec.box_cases):
+        total = len(unit) * len(spec.box_cases)
+        raise SweepError(spec.source, "logs.points", f"index {spec.logs[-1]} beyond the {total} points (0..{total - 1})")
+    try:
+        templates = {case: box.scenario(unit[0], case).to_dict() for case in spec.box_cases}
+    except ScenarioError as err:
+        raise SweepError(spec.source, "fixed", f"refused by the scenario: {err.key}: {err.problem}") from None
+
+    def resolved(u, case: str) -> dict:
+        scenario = dict(templates[case])
+        for key, value in box.keys(u).items():
+            section, leaf = key.split(".", 1)
+            if scenario[section] is templates[case][section]:
+                scenario[section] = dict(scenario[section])
+            like = templates[case][section][leaf]
+            scenario[section][leaf] = coerce(value, like, lambda problem: None)
+        return scenario
+
+    for i in {0, len(unit) - 1}:
+        for case in spec.box_cases:
+            if resolved(unit[i], case) != box.scenario(unit[i], case).to_dict():
+                raise RuntimeError(f"sample {i} of case {case}: the resolved scenario differs from Box.scenario's")
+    points = []
+    for sample, u in enumerate(unit):
+        factor_values = box.values(u)
+        for case in spec.box_cases:
+            index = len(points)
+            scenario = resolved(u, case)
+            logs = spec.logs == "all" or index in spec.logs
+            points.append(Point(index, {"case": case, "sample": sample, **factor_values}, scenario,
+                                scenario_hash(scenario), logs))
     return points

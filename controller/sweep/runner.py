@@ -94,12 +94,19 @@ def run_sweep(sweep: SweepSpec | str | Path, out_dir: str | Path | None = None, 
             outcome = SweepOutcome(out, len(points), 0)
             try:
                 # the sweep as run (it may have been built in code rather than read from this file)
-                text = tomli_w.dumps({**spec.raw, "base": str(spec.base.resolve())})
+                text = tomli_w.dumps(spec.as_run())
                 write_atomically(out / "sweep.toml", lambda p: p.write_text(text))
+                if spec.mode == "box":  # the box as run, its base absolute: what sweep.toml names
+                    box_text = tomli_w.dumps({**spec.box.raw, "base": str(spec.base.resolve())})
+                    write_atomically(out / "box.toml", lambda p: p.write_text(box_text))
                 if retry_failed:
                     store.forget("failed")
-                todo = [p for p in points if not store.has(p.hash)]
-                outcome.skipped = len(points) - len(todo)
+                todo, queued = [], set()  # a box's two samples of one scenario share a run
+                for p in points:
+                    if not store.has(p.hash) and p.hash not in queued:
+                        queued.add(p.hash)
+                        todo.append(p)
+                outcome.skipped = sum(store.has(p.hash) for p in points)
                 if todo:
                     for unit in loops:  # built here, once, rather than by each worker
                         aot.load(unit)

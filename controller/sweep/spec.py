@@ -23,11 +23,20 @@ A sweep file is TOML::
     seed = 1
     ranges = { "controller.alpha" = [0.0, 250.0] }
 
+    # or: every case of a box file on the same samples of its unit cube (docs/robustness.md);
+    # the box names the base scenario, so the sweep file has no `base`
+    [box]
+    file = "box.toml"               # relative to the sweep file
+    n = 1024                        # sobol: n samples; saltelli: n base samples, n (D + 2) in all
+    seed = 1
+    method = "saltelli"             # or "sobol"
+    cases = ["robust", "table1"]    # optional: these cases only (default: all, in the box's order)
+
     [logs]                          # full per-point logs, off by default
     points = [0, 3]                 # indexes of points in generation order, or "all"
 
 Keys are the scenario's dotted names; a TOML table (``[grid.controller] alpha = ...``) means
-the same as the quoted dotted key. Exactly one of ``grid``, ``points`` or ``random``.
+the same as the quoted dotted key. Exactly one of ``grid``, ``points``, ``random`` or ``box``.
 This module checks the file's own shape; whether the keys exist in the base scenario and the
 values suit them is checked against that scenario in :mod:`controller.sweep.points`.
 """
@@ -42,8 +51,11 @@ from typing import Any
 
 from controller.errors import InputError, unknown_among
 
-TOP_LEVEL_KEYS = ("description", "base", "fixed", "grid", "points", "random", "logs")
-MODES = ("grid", "points", "random")
+TOP_LEVEL_KEYS = ("description", "base", "fixed", "grid", "points", "random", "box", "logs")
+MODES = ("grid", "points", "random", "box")
+BOX_KEYS = ("file", "n", "seed", "method", "cases")
+# The columns a box sweep's points vary before the factors' own (by their names in the box file).
+BOX_COLUMNS = ("case", "sample")
 RANGE_KEYS = ("start", "stop", "num", "step")
 
 
@@ -89,6 +101,11 @@ class SweepSpec:
     random_ranges: dict[str, tuple[float, float]] = field(default_factory=dict)
     logs: tuple[int, ...] | str = ()
     raw: dict = field(default_factory=dict, compare=False, repr=False)  # the file's content
+    box: Any = None                    # mode "box": the controller.robustness.box.Box
+    box_n: int = 0
+    box_seed: int = 0
+    box_method: str = "sobol"
+    box_cases: tuple[str, ...] = ()
 
     @property
     def stem(self) -> str:
@@ -101,10 +118,19 @@ class SweepSpec:
             return list(self.grid)
         if self.mode == "random":
             return list(self.random_ranges)
+        if self.mode == "box":
+            return [*BOX_COLUMNS, *self.box.names]
         keys: list[str] = []
         for point in self.points:
             keys += [k for k in point if k not in keys]
         return keys
+
+    def as_run(self) -> dict:
+        """The file's content with its paths absolute, as ``sweep.toml`` of the results keeps it:
+        readable again from anywhere (a box sweep's box file is copied beside it as box.toml)."""
+        if self.mode == "box":
+            return {**self.raw, "box": {**self.raw["box"], "file": "box.toml"}}
+        return {**self.raw, "base": str(self.base.resolve())}
 
 
 def load_sweep_file(path: str | Path) -> SweepSpec:
@@ -133,6 +159,11 @@ def parse_sweep(raw: dict, source: str | Path) -> SweepSpec:
     for key in raw:
         if key not in TOP_LEVEL_KEYS:
             fail(key, unknown_among(key, TOP_LEVEL_KEYS))
+    if "box" in raw:
+        if "base" in raw:
+            fail("base", "a box sweep takes its base scenario from the box file: leave base out")
+        box_spec = _parse_box(raw["box"], source, fail)
+        raw = {**raw, "base": str(box_spec["box"].base)}
     if "base" not in raw:
         fail("base", "missing: the path of the base scenario file")
     if not isinstance(raw["base"], str) or not raw["base"]:
@@ -148,7 +179,7 @@ def parse_sweep(raw: dict, source: str | Path) -> SweepSpec:
 
     modes = [m for m in MODES if m in raw]
     if len(modes) != 1:
-        fail("(file)", "needs exactly one of [grid], [[points]] or [random]"
+        fail("(file)", "needs exactly one of [grid], [[points]], [random] or [box]"
              + (f", found {', '.join(modes)}" if modes else ""))
     mode = modes[0]
 
@@ -160,12 +191,17 @@ def parse_sweep(raw: dict, source: str | Path) -> SweepSpec:
     elif mode == "points":
         spec["points"] = _parse_points(raw["points"], fail)
         clash = sorted({k for p in spec["points"] for k in p} & set(fixed))
-    else:
+    elif mode == "random":
         spec.update(_parse_random(raw["random"], fail))
         clash = sorted(set(spec["random_ranges"]) & set(fixed))
+    else:
+        spec.update(box_spec)
+        clash = sorted({k for f in box_spec["box"].factors for k in f.keys} & set(fixed))
     if clash:
         fail(f"fixed.{clash[0]}", f"is also varied in [{mode}]")
     logs = _parse_logs(raw.get("logs", {}), fail)
+    if mode == "box":
+        raw = {k: v for k, v in raw.items() if k != "base"}
     return SweepSpec(source=source, base=base, description=description, fixed=fixed,
                      mode=mode, logs=logs, raw=raw, **spec)
 
@@ -277,6 +313,40 @@ def _parse_random(table: Any, fail) -> dict[str, Any]:
             fail(where, "high is below low")
         parsed[key] = (value[0], value[1])
     return {"random_n": n, "random_seed": seed, "random_ranges": parsed}
+
+
+def _parse_box(table: Any, source: Path, fail) -> dict[str, Any]:
+    from controller.robustness.box import METHODS, BoxError, load_box
+
+    if not isinstance(table, dict):
+        fail("box", "must be a table: file, n, seed, method")
+    for key in table:
+        if key not in BOX_KEYS:
+            fail(f"box.{key}", unknown_among(f"box.{key}", BOX_KEYS))
+    if not isinstance(table.get("file"), str) or not table["file"]:
+        fail("box.file", "missing: the path of the box file, relative to the sweep file")
+    path = Path(table["file"]) if Path(table["file"]).is_absolute() else source.parent / table["file"]
+    try:
+        box = load_box(path)
+    except BoxError as err:
+        fail("box.file", f"bad box file: {err}")
+    n, seed = table.get("n"), table.get("seed")
+    if not isinstance(n, int) or isinstance(n, bool) or n < 1:
+        fail("box.n", "must be a positive integer (the number of samples)")
+    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+        fail("box.seed", "must be a non-negative integer (so that the samples can be drawn again)")
+    method = table.get("method", "sobol")
+    if method not in METHODS:
+        fail("box.method", f"must be one of {', '.join(map(repr, METHODS))}, not {method!r}")
+    cases = table.get("cases", list(box.cases))
+    if not isinstance(cases, list) or not cases or not all(isinstance(c, str) for c in cases):
+        fail("box.cases", "must be a non-empty list of the box's case names")
+    for i, case in enumerate(cases):
+        if case not in box.cases:
+            fail(f"box.cases[{i}]", unknown_among(case, box.cases).replace("unknown key", f"no case {case!r} in the box"))
+        if case in cases[:i]:
+            fail(f"box.cases[{i}]", f"case {case!r} appears twice")
+    return {"box": box, "box_n": n, "box_seed": seed, "box_method": method, "box_cases": tuple(cases)}
 
 
 def _parse_logs(table: Any, fail) -> tuple[int, ...] | str:

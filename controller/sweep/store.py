@@ -23,7 +23,7 @@ from controller import written
 from controller.sweep.points import Point
 
 JOURNAL = "journal.jsonl"
-FILES = (JOURNAL, ".lock", "sweep.toml", "sweep.parquet", "sweep.csv", "points")  # what a sweep writes in its folder
+FILES = (JOURNAL, ".lock", "sweep.toml", "box.toml", "sweep.parquet", "sweep.csv", "points")  # what a sweep writes in its folder
 # Row columns before the varied keys and after them (then every other key of summary.json).
 # OWN_COLUMNS are the sweep's own: its description of the point replaces the summary's, which
 # is the base scenario's on every row.
