@@ -86,6 +86,7 @@ EXTRAS = {
     "compare-runs": ("plots", ("pandas",), ()),
     "run-sweep": ("sweep", ("pandas", "dask", "distributed"), ()),
     "tune-fuzzy": ("tuning", ("pandas", "dask", "distributed", "cma"), ()),
+    "search-worst-case": ("tuning", ("pandas", "dask", "distributed", "cma"), ()),
     "check-compatibility": ("engines", ("libcosimpy", "ecospy", "fmu_manipulation_toolbox"), ()),
     "run-scenario --live": ("live", ("foxglove",), ()),
     "run-notebooks": ("notebooks", ("nbformat", "nbclient", "nbconvert"),

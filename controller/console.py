@@ -84,6 +84,10 @@ def tune_fuzzy() -> None:
     _run("controller.tuning.cli:main")
 
 
+def search_worst_case() -> None:
+    _run("controller.robustness.search_cli:main")
+
+
 def run_notebooks() -> None:
     _run("controller.analysis.notebooks:main")
 
