@@ -1,5 +1,5 @@
-"""``search-worst-case BOX.toml --case NAME [--evaluations N] [--batch N] [--seed S] [--sigma0 F]
-[--out DIR] [--scheduler ADDRESS] [--workers N]``: a thin layer over
+"""``search-worst-case BOX.toml --case NAME [--evaluations N] [--batch N] [--metric M] [--seed S]
+[--sigma0 F] [--out DIR] [--scheduler ADDRESS] [--workers N]``: a thin layer over
 :func:`controller.robustness.worst_case.search_worst_case`; its exit codes are :data:`EXIT_CODES`."""
 
 from __future__ import annotations
@@ -41,12 +41,14 @@ def build_parser():
                              "(default 200)")
     parser.add_argument("--batch", action=Once, type=positive_int, metavar="N",
                         help="candidates per batch, CMA-ES's population (default 4 + 3 ln D)")
+    parser.add_argument("--metric", action=Once, choices=("max_abs_e", "ss_max_abs_e"),
+                        help="what is maximised: max |e| over the run (default), or over t >= run.settling_time")
     parser.add_argument("--seed", action=Once, type=positive_int, metavar="S", help="CMA-ES's seed (default 1)")
     parser.add_argument("--sigma0", action=Once, type=positive_float, metavar="F",
                         help="CMA-ES's initial step in units of the cube's side, in (0, 1] (default 0.3)")
     add_dask_options(parser)
     parser.add_argument("--out", action=Once, metavar="DIR",
-                        help="output folder (default: results/worst-<box file stem>-<case>/)")
+                        help="output folder (default: results/worst-<box file stem>-<case>[-<metric>]/)")
     return parser
 
 
@@ -59,7 +61,8 @@ def main(argv: list[str] | None = None, *, fmu_path=None) -> int:
             from controller.robustness.worst_case import WorstCaseSearch, search_worst_case
 
             search = WorstCaseSearch(args.box, args.case, evaluations=args.evaluations or 200,
-                                     seed=args.seed or 1, sigma0=args.sigma0 or 0.3, batch=args.batch)
+                                     seed=args.seed or 1, sigma0=args.sigma0 or 0.3, batch=args.batch,
+                                     metric=args.metric or "max_abs_e")
             outcome = search_worst_case(search, args.out, scheduler=args.scheduler, workers=args.workers,
                                         fmu_path=fmu_path)
     except InputError as err:

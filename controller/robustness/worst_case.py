@@ -6,7 +6,9 @@ killed search goes on from its journal as ``tune-fuzzy`` does.
 
 How bad a run is, its *badness* (:func:`badness`):
 
-- a run that finished: max(max_abs_e1, max_abs_e2), below its ``run.error_bound``;
+- a run that finished: its metric, by default max(max_abs_e1, max_abs_e2) (``metric``, as a
+  tuning file's: ``ss_max_abs_e`` the same over t >= run.settling_time), below its
+  ``run.error_bound``;
 - a run that diverged at ``t_end`` of a run of length T: ``error_bound * (2 - t_end / T)``,
   above every run that finished, and the larger the earlier it diverged, so the search still
   has a slope to climb among divergences;
@@ -39,14 +41,20 @@ SUMMARY = "summary.json"
 OUTPUTS = (WORST, HISTORY, SUMMARY)
 OUTPUTS_EVERY_S = 10.0
 # what the journal keeps of each run's summary.json
-KEPT = ("t_end", "max_abs_e1", "max_abs_e2", "rms_e1", "rms_e2", "max_abs_tau1", "max_abs_tau2")
+KEPT = ("t_end", "max_abs_e1", "max_abs_e2", "ss_max_abs_e1", "ss_max_abs_e2", "rms_e1", "rms_e2",
+        "max_abs_tau1", "max_abs_tau2")
 
 
-def badness(status: str, summary: dict, error_bound: float, duration: float) -> float:
+METRICS = ("max_abs_e", "ss_max_abs_e")
+
+
+def badness(status: str, summary: dict, error_bound: float, duration: float, metric: str = "max_abs_e") -> float:
     """How bad one run is (the module's docstring): the search's figure, larger is worse."""
+    from controller.tuning.objective import METRIC_OF
+
     if status == "ok":
-        value = max(summary["max_abs_e1"], summary["max_abs_e2"])
-        return float(value) if math.isfinite(value) else 2.0 * error_bound
+        value = float(METRIC_OF[metric](summary))
+        return value if math.isfinite(value) else 2.0 * error_bound
     if status == "diverged":
         t_end = summary.get("t_end")
         early = 1.0 if t_end is None or not math.isfinite(t_end) else 1.0 - min(max(t_end / duration, 0.0), 1.0)
@@ -95,6 +103,7 @@ class WorstCaseSearch:
     seed: int = 1
     sigma0: float = 0.3
     batch: int | None = None
+    metric: str = "max_abs_e"
     box: object = field(init=False)
     box_text: str = field(init=False)
 
@@ -111,11 +120,17 @@ class WorstCaseSearch:
             raise InputError("search-worst-case", "--evaluations", f"must be at least 2, got {self.evaluations}")
         if not 0.0 < self.sigma0 <= 1.0:
             raise InputError("search-worst-case", "--sigma0", f"must be in (0, 1], got {self.sigma0:g}")
+        if self.metric not in METRICS:
+            raise InputError("search-worst-case", "--metric", f"must be one of {', '.join(METRICS)}, got {self.metric!r}")
         if self.batch is not None and self.batch < 2:
             raise InputError("search-worst-case", "--batch", f"must be at least 2, got {self.batch}")
         self.names = tuple(f.name for f in self.box.factors)
         self.centre = np.full(len(self.names), 0.5)
         self.template = self.scenario(self.centre)
+        run = self.template["run"]
+        if self.metric == "ss_max_abs_e" and not run["duration"] > run["settling_time"]:
+            raise InputError(self.box_path, "--metric", f"ss_max_abs_e needs run.duration > run.settling_time "
+                                                        f"({run['duration']:g} s <= {run['settling_time']:g} s)")
 
     @property
     def dimension(self) -> int:
@@ -139,13 +154,14 @@ class WorstCaseSearch:
         (base and case files resolved), the optimiser's settings; not the budget, so a larger
         one goes on where a finished search stopped."""
         blob = json.dumps({"box": self.box_text, "case": self.case, "centre": self.template,
-                           "seed": self.seed, "sigma0": self.sigma0, "batch": self.batch},
+                           "seed": self.seed, "sigma0": self.sigma0, "batch": self.batch, "metric": self.metric},
                           sort_keys=True, separators=(",", ":"), default=str)
         return hashlib.sha256(blob.encode()).hexdigest()
 
     def badness(self, result: dict, scenario: dict) -> float:
         run = scenario["run"]
-        return badness(result["status"], result["summary"], float(run["error_bound"]), float(run["duration"]))
+        return badness(result["status"], result["summary"], float(run["error_bound"]), float(run["duration"]),
+                       self.metric)
 
     def varied_keys(self, unit) -> dict:
         """The dotted keys the factors set at ``unit`` (the box's fixed keys left out)."""
@@ -154,7 +170,8 @@ class WorstCaseSearch:
 
 def default_out_dir(search: WorstCaseSearch) -> Path:
     stem = search.box_path.name.removesuffix(".toml")
-    return Path("results") / f"worst-{stem}-{search.case}"
+    metric = "" if search.metric == "max_abs_e" else f"-{search.metric}"
+    return Path("results") / f"worst-{stem}-{search.case}{metric}"
 
 
 def search_worst_case(search: WorstCaseSearch, out_dir: str | Path | None = None, *,
@@ -297,7 +314,7 @@ def worst_text(search: WorstCaseSearch, record: dict, folder: Path) -> str:
                                f"search-worst-case (evaluation {record['evaluation']}, {record['status']}"
                                + (f", max |e| {figure:.6g} rad)" if record["status"] == "ok" else
                                   f" at t = {record['summary']['t_end']:.6g} s)"))
-    head = [f"# {COMMAND} {search.box_path} --case {search.case} (seed {search.seed}): "
+    head = [f"# {COMMAND} {search.box_path} --case {search.case} (metric {search.metric}, seed {search.seed}): "
             f"evaluation {record['evaluation']}, badness {record['badness']:.6g}",
             "# the box's point, each factor in [0, 1]:"]
     head += [f"#   {name} = {u!r}" for name, u in zip(search.names, record["x"])]
@@ -346,6 +363,7 @@ def write_outputs(out_dir: Path, search: WorstCaseSearch, records: dict[int, dic
         return {"evaluation": r["evaluation"], "badness": r["badness"], "status": r["status"],
                 "reason": r["reason"], **r["summary"],
                 "max_abs_e": max(r["summary"]["max_abs_e1"] or 0.0, r["summary"]["max_abs_e2"] or 0.0),
+                "ss_max_abs_e": max(r["summary"]["ss_max_abs_e1"] or 0.0, r["summary"]["ss_max_abs_e2"] or 0.0),
                 "unit": dict(zip(search.names, r["x"])), "keys": search.varied_keys(r["x"])}
 
     summary = {
@@ -359,6 +377,7 @@ def write_outputs(out_dir: Path, search: WorstCaseSearch, records: dict[int, dic
         "batch": batch,
         "dimension": search.dimension,
         "factors": list(search.names),
+        "metric": search.metric,
         "counts": {s: statuses.count(s) for s in ("ok", "diverged", "failed")},
         "start": None if start is None else described(start),
         "worst": None if worst is None else {**described(worst), "file": WORST},
