@@ -85,6 +85,8 @@ EXTRAS = {
     "plot-run --rerun": ("viewing", ("rerun",), ()),
     "compare-runs": ("plots", ("pandas",), ()),
     "run-sweep": ("sweep", ("pandas", "dask", "distributed"), ()),
+    "run-sweep [box]": ("study", ("scipy", "SALib"), ()),
+    "analyse-study": ("study", ("pandas", "scipy", "SALib"), ()),
     "tune-fuzzy": ("tuning", ("pandas", "dask", "distributed", "cma"), ()),
     "check-compatibility": ("engines", ("libcosimpy", "ecospy", "fmu_manipulation_toolbox"), ()),
     "run-scenario --live": ("live", ("foxglove",), ()),

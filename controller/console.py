@@ -94,3 +94,7 @@ def plot_run() -> None:
 
 def compare_runs() -> None:
     _run("controller.viewing.cli:compare_main")
+
+
+def analyse_study() -> None:
+    _run("controller.robustness.cli:main")

@@ -83,6 +83,8 @@ def main(argv: list[str] | None = None) -> int:
             from controller.sweep.runner import run_sweep  # after argument errors, which need no Dask
 
             spec = load_sweep_file(args.sweep)
+            if spec.mode == "box":  # its samples: scipy's Sobol sequence, SALib's Saltelli design
+                require_extra("run-sweep [box]")
             if args.logs is not None:
                 spec = dataclasses.replace(spec, logs=args.logs)
             outcome = run_sweep(spec, args.out, scheduler=args.scheduler, workers=args.workers,
