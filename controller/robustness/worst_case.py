@@ -15,7 +15,9 @@ How bad a run is, its *badness* (:func:`badness`):
 - a run that failed (an exception, not a divergence): 0, counted in the summary, so the search
   does not chase a point where nothing runs.
 
-The optimiser minimises, so each evaluation's ``total`` is minus its badness.
+The optimiser minimises, so each evaluation's ``total`` is minus its badness. The ``cma``
+package does not run in one dimension (CMA-ES/pycma#86, whose maintainer suggests this): a box
+of one factor is searched with a second coordinate that nothing reads.
 """
 
 from __future__ import annotations
@@ -125,8 +127,7 @@ class WorstCaseSearch:
         if self.batch is not None and self.batch < 2:
             raise InputError("search-worst-case", "--batch", f"must be at least 2, got {self.batch}")
         self.names = tuple(f.name for f in self.box.factors)
-        self.centre = np.full(len(self.names), 0.5)
-        self.template = self.scenario(self.centre)
+        self.template = self.scenario(np.full(self.optimised, 0.5))
         run = self.template["run"]
         if self.metric == "ss_max_abs_e" and not run["duration"] > run["settling_time"]:
             raise InputError(self.box_path, "--metric", f"ss_max_abs_e needs run.duration > run.settling_time "
@@ -136,11 +137,20 @@ class WorstCaseSearch:
     def dimension(self) -> int:
         return len(self.names)
 
-    def scenario(self, unit) -> dict:
-        """The resolved scenario of the box at ``unit`` for this case (InputError naming the
-        box when that point is not a valid scenario)."""
+    @property
+    def optimised(self) -> int:
+        """The optimiser's dimension: the box's, at least 2 (the module's docstring)."""
+        return max(self.dimension, 2)
+
+    def unit(self, x) -> np.ndarray:
+        """The box's point of an optimiser's vector."""
+        return np.asarray(x, dtype=float)[:self.dimension]
+
+    def scenario(self, x) -> dict:
+        """The resolved scenario of the box at vector ``x`` for this case (InputError naming
+        the box when that point is not a valid scenario)."""
         try:
-            return self.box.scenario(np.asarray(unit, dtype=float), self.case).to_dict()
+            return self.box.scenario(self.unit(x), self.case).to_dict()
         except InputError as err:
             raise InputError(self.box_path, f"cases.{self.case}", str(err)) from None
 
@@ -165,7 +175,7 @@ class WorstCaseSearch:
 
     def varied_keys(self, unit) -> dict:
         """The dotted keys the factors set at ``unit`` (the box's fixed keys left out)."""
-        return {k: v for k, v in self.box.keys(np.asarray(unit, dtype=float)).items() if k not in self.box.fixed}
+        return {k: v for k, v in self.box.keys(self.unit(unit)).items() if k not in self.box.fixed}
 
 
 def default_out_dir(search: WorstCaseSearch) -> Path:
@@ -192,8 +202,8 @@ def search_worst_case(search: WorstCaseSearch, out_dir: str | Path | None = None
 
     began = time.monotonic()
     with StopOnSignals() as stop:
-        dim = search.dimension
-        optimiser = CmaOptimiser(search.centre, np.zeros(dim), np.ones(dim), [], search.sigma0,
+        dim = search.optimised
+        optimiser = CmaOptimiser(np.full(dim, 0.5), np.zeros(dim), np.ones(dim), [], search.sigma0,
                                  search.seed, search.batch)
         batch = optimiser.batch
         batches = math.ceil((search.evaluations - 1) / batch)
@@ -257,7 +267,7 @@ def search_worst_case(search: WorstCaseSearch, out_dir: str | Path | None = None
 
             try:
                 if 0 not in journal.records:
-                    run([(0, 0, search.centre.tolist(), search.template)])
+                    run([(0, 0, np.full(dim, 0.5).tolist(), search.template)])
                 for b in range(1, batches + 1):
                     xs = optimiser.ask()
                     numbers = range(1 + (b - 1) * batch, 1 + b * batch)
