@@ -39,7 +39,7 @@ import tomli_w
 
 REPO = Path(__file__).resolve().parents[2]
 PAGES = ["README.md", *sorted(str(p.relative_to(REPO)) for p in (REPO / "docs").glob("*.md"))]
-COMMANDS = ("run-scenario", "plot-run", "compare-runs", "run-sweep", "tune-fuzzy", "run-notebooks",
+COMMANDS = ("run-scenario", "plot-run", "compare-runs", "run-sweep", "tune-fuzzy", "search-worst-case", "run-notebooks",
             "export-ssp", "build-fmu", "python", "python3", "dask", "OMSimulator", "ecos")
 TIMEOUT_S = 900
 
@@ -206,6 +206,8 @@ NOT_RUNNABLE = {
     "run-sweep SWEEP.toml [--out DIR] [--scheduler ADDRESS] [--workers N] [--fmu PATH] "
     "[--logs all|I,J,...] [--retry-failed] [--no-progress] [--version]": "a synopsis",
     "tune-fuzzy TUNE.toml [--scheduler ADDRESS] [--workers N] [--out DIR]": "a synopsis",
+    "search-worst-case BOX.toml --case NAME [--evaluations N] [--batch N] [--metric max_abs_e|ss_max_abs_e] "
+    "[--seed S] [--sigma0 F] [--scheduler ADDRESS] [--workers N] [--out DIR]": "a synopsis",
     "run-notebooks [--quick] [--only NAME]... [--notebooks DIR] [--out DIR] [--timeout S]": "a synopsis",
     "plot-run RESULT_DIR... [--out FILE]": "a synopsis",
     "plot-run RESULT_DIR [--animate [--speed X] [--fps N] [--at T]] [--rerun] [--out FILE]": "a synopsis",
@@ -266,6 +268,9 @@ REPLACED = {
          "./ecos simulate --path results/ssp/fig19.ssp --parameterSet fig19 --stopTime 0.2 --stepSize 1e-4",
          "`ecos` is the binary in ecospy's wheel, which ships it without the execute bit and puts it on no "
          "PATH (docs/ssp.md says so); 0.2 s of the 10"),
+    "search-worst-case scenarios/robustness/box.toml --case table1 --evaluations 401 --workers 2":
+        ("search-worst-case scenarios/robustness/box.toml --case table1 --evaluations 9 --batch 4 --workers 2",
+         "9 of the 401 evaluations: the search and its files are the same"),
     "run-notebooks --quick":
         ("run-notebooks --quick --only gain_sweep",
          "one notebook (its quick form took 33 s on a shared machine) instead of six (6 min 52 s); where "
@@ -644,8 +649,8 @@ def _check_toml(block: Block, copy: Path) -> None:
         path.write_text(block.text)
         assert len(resolve_points(load_sweep_file(path))) == 42   # 2 x 21, each validated as a scenario
         return
-    if "scenarios" in data:
-        path = copy / "scenarios" / "tuned" / "doc.tune.toml"
+    if "scenarios" in data or "sample" in data:  # a tuning file (a sample's box beside the study's)
+        path = copy / "scenarios" / ("robustness" if "sample" in data else "tuned") / "doc.tune.toml"
         path.write_text(block.text)
         load_tuning_file(path)
         return
