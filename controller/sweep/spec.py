@@ -163,7 +163,7 @@ def parse_sweep(raw: dict, source: str | Path) -> SweepSpec:
         if "base" in raw:
             fail("base", "a box sweep takes its base scenario from the box file: leave base out")
         box_spec = _parse_box(raw["box"], source, fail)
-        raw = {**raw, "base": str(box_spec["box"].base)}
+        raw = {**raw, "base": str(box_spec["box"].base.resolve())}
     if "base" not in raw:
         fail("base", "missing: the path of the base scenario file")
     if not isinstance(raw["base"], str) or not raw["base"]:

@@ -18,6 +18,8 @@ from controller.cli_common import EXTRAS
 CASES = {
     "run-sweep": ("dask", ["scenarios/sweeps/smoke.toml", "--out", "{tmp}/sweep"]),
     "run-sweep distributed": ("distributed", ["scenarios/sweeps/smoke.toml", "--out", "{tmp}/sweep"]),
+    "run-sweep [box]": ("SALib", ["scenarios/robustness/study.sweep.toml", "--out", "{tmp}/sweep"]),
+    "analyse-study": ("SALib", ["{tmp}/study", "--out", "{tmp}/summary"]),
     "tune-fuzzy": ("cma", ["scenarios/tuned/fig13_fig19.tune.toml", "--out", "{tmp}/tune"]),
     "plot-run": ("matplotlib", ["{tmp}/a-run", "--out", "{tmp}/plot.png"]),
     "plot-run --rerun": ("rerun", ["{tmp}/a-run", "--rerun"]),

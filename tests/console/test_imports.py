@@ -23,7 +23,7 @@ FORBIDDEN = {"dask", "distributed", "cma", "matplotlib", "jupyter", "jupyter_cor
              "nbconvert", "nbformat", "IPython", "ipykernel", "skfuzzy", "networkx", "pandas", "scipy", "foxglove",
              "websockets"}
 COMMANDS = ("build-fmu", "run-scenario", "export-ssp", "run-sweep", "tune-fuzzy", "run-notebooks", "plot-run",
-            "compare-runs", "check-compatibility")
+            "compare-runs", "check-compatibility", "analyse-study")
 
 WATCH = """
 import atexit, json, os
