@@ -106,7 +106,7 @@ def test_every_case_is_the_base_with_the_same_sample_and_its_own_law(tmp_path):
 def test_the_committed_box_runs_the_named_controllers_on_fig19():
     box = load_box(BOX)
     assert box.base.resolve() == FIG19
-    assert list(box.cases) == ["robust", "adaptive", "table1", "best_fixed", "tuned"]
+    assert list(box.cases) == ["robust", "adaptive", "table1", "best_fixed", "tuned", "box_tuned", "box_fixed"]
     unit = np.full(box.dimension, 0.5)
     controllers = {case: box.scenario(unit, case).controller for case in box.cases}
     tuned_dir = ROOT / "scenarios" / "tuned"
