@@ -49,8 +49,9 @@ def comparison(study, against: str = "best_fixed") -> pd.DataFrame:
     table = pd.DataFrame(rows).set_index("case")
     for name in ("median_max_abs_e", "median_ss_max_abs_e"):
         table[f"{against}/{name}"] = table.loc[against, name] / table[name]
-    table["goal"] = ((table[f"{against}/median_max_abs_e"] >= GOAL)
-                     & (table["failure_rate"] <= table.loc[against, "failure_rate"]))
+    reached = ((table[f"{against}/median_max_abs_e"] >= GOAL)
+               & (table["failure_rate"] <= table.loc[against, "failure_rate"]))
+    table["goal"] = np.where(reached, "yes", "no")
     return table.reset_index()
 
 

@@ -251,6 +251,10 @@ NOT_RUNNABLE = {
     "README.md: pip install '.[plots]'      # plot-run, compare-runs (pandas, matplotlib)":
         "installs packages; tests/console/test_extras.py checks that each command names its extra and "
         "that all names every one",
+    "docs/robustness-search.md: for case in robust adaptive table1 best_fixed tuned box_tuned box_fixed; do":
+        "the fourteen searches of the table, about 20 minutes on 2 workers; docs/commands.md's search-worst-case "
+        "runs here shortened (REPLACED), tests/robustness/test_worst_case.py checks a search against a grid and "
+        "tests/robustness/test_committed_worst.py reruns every file this loop's table holds",
     "docs/sweeps-cli.md: results/smoke: 4 points, 4 done before, 0 run now (0 ok, 0 diverged, 0 failed)":
         "example output of reruns with failed points; tests/sweep/test_sweep_runs.py checks these lines",
 }
@@ -285,6 +289,9 @@ SHORTENED = {
     "scenarios/sweeps/fixed_gains_fig13_fine.toml": {"fixed.run.duration": 0.05, "grid": 2},
     "scenarios/sweeps/fixed_gains_fig19_fine.toml": {"fixed.run.duration": 0.05, "grid": 2},
     "scenarios/tuned/fig13_fig19.tune.toml": {"budget.evaluations": 3, "budget.batch": 2},
+    "scenarios/robustness/box_tuned.tune.toml": {"sample.n": 2, "budget.evaluations": 3, "budget.batch": 2},
+    "scenarios/robustness/box_fixed.tune.toml": {"sample.n": 2, "budget.evaluations": 3, "budget.batch": 2},
+    "scenarios/robustness/heldback.sweep.toml": {"box.n": 2, "fixed.run.duration": 0.05},
 }
 
 
