@@ -264,8 +264,13 @@ def _resolve_sample(path: Path, tuning: TuningFile) -> tuple[TuningScenario, ...
     if sample.case not in box.cases:
         raise InputError(path, "sample.case", f"no case {sample.case!r} in {sample.box} (its cases: "
                                               f"{', '.join(box.cases)})")
+    try:
+        units = box.sample(sample.n, sample.seed)
+    except ImportError as err:  # scipy's Sobol sequence: the [study] extra
+        raise InputError(path, "sample", f"drawing a box's sample needs the [study] extra: pip install "
+                                         f"'twolink-robust-fuzzy[study]' ({err})") from None
     out = []
-    for i, unit in enumerate(box.sample(sample.n, sample.seed)):
+    for i, unit in enumerate(units):
         label = f"{sample.box} point {i} of seed {sample.seed}"
         try:
             scenario = box.scenario(unit, sample.case)

@@ -21,6 +21,7 @@ CASES = {
     "run-sweep [box]": ("SALib", ["scenarios/robustness/study.sweep.toml", "--out", "{tmp}/sweep"]),
     "analyse-study": ("SALib", ["{tmp}/study", "--out", "{tmp}/summary"]),
     "tune-fuzzy": ("cma", ["scenarios/tuned/fig13_fig19.tune.toml", "--out", "{tmp}/tune"]),
+    "search-worst-case": ("cma", ["scenarios/robustness/box.toml", "--case", "robust", "--out", "{tmp}/worst"]),
     "plot-run": ("matplotlib", ["{tmp}/a-run", "--out", "{tmp}/plot.png"]),
     "plot-run --rerun": ("rerun", ["{tmp}/a-run", "--rerun"]),
     "compare-runs": ("pandas", ["{tmp}/a-run", "--csv", "{tmp}/table.csv"]),

@@ -22,7 +22,7 @@ OURS = ("controller", "fmu_src")
 FORBIDDEN = {"dask", "distributed", "cma", "matplotlib", "jupyter", "jupyter_core", "jupyter_client", "nbclient",
              "nbconvert", "nbformat", "IPython", "ipykernel", "skfuzzy", "networkx", "pandas", "scipy", "foxglove",
              "websockets"}
-COMMANDS = ("build-fmu", "run-scenario", "export-ssp", "run-sweep", "tune-fuzzy", "run-notebooks", "plot-run",
+COMMANDS = ("build-fmu", "run-scenario", "export-ssp", "run-sweep", "tune-fuzzy", "search-worst-case", "run-notebooks", "plot-run",
             "compare-runs", "check-compatibility", "analyse-study")
 
 WATCH = """

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import statistics
+import sys
 import textwrap
 import tomllib
 from pathlib import Path
@@ -179,3 +180,12 @@ def test_a_fixed_laws_gains_are_tuned_and_the_best_reruns_to_its_score(gains_run
     assert history.loc[0, "keys.controller.alpha"] == 100.0  # fig11's own alpha: the start
     assert history["keys.controller.beta"].between(1.0, 60.0).all()
     assert not (gains_run / "best_scheduler.toml").exists()
+
+
+def test_a_sample_without_scipy_names_the_study_extra_in_one_line(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "scipy.stats", None)  # as if the [study] extra were not installed
+    path = tmp_path / "s.tune.toml"
+    path.write_text(SAMPLE + VARY + BUDGET)
+    assert main([str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(f"{path}: sample: ") and "[study] extra" in err, err
