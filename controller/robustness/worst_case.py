@@ -319,7 +319,7 @@ def worst_text(search: WorstCaseSearch, record: dict, folder: Path) -> str:
         if not path.is_absolute():
             path = Path(search.source).parent / path
         controller["scheduler"] = os.path.relpath(path.resolve(), Path(folder).resolve())
-    figure = max(record["summary"]["max_abs_e1"] or 0.0, record["summary"]["max_abs_e2"] or 0.0)
+    figure = _larger(record["summary"]["max_abs_e1"], record["summary"]["max_abs_e2"])
     scenario["description"] = (f"the worst case of {search.case!r} found in {search.box_path.name} by "
                                f"search-worst-case (evaluation {record['evaluation']}, {record['status']}"
                                + (f", max |e| {figure:.6g} rad)" if record["status"] == "ok" else
@@ -369,13 +369,6 @@ def write_outputs(out_dir: Path, search: WorstCaseSearch, records: dict[int, dic
     start = records.get(0)
     statuses = [r["status"] for r in records.values()]
 
-    def described(r):
-        return {"evaluation": r["evaluation"], "badness": r["badness"], "status": r["status"],
-                "reason": r["reason"], **r["summary"],
-                "max_abs_e": max(r["summary"]["max_abs_e1"] or 0.0, r["summary"]["max_abs_e2"] or 0.0),
-                "ss_max_abs_e": max(r["summary"]["ss_max_abs_e1"] or 0.0, r["summary"]["ss_max_abs_e2"] or 0.0),
-                "unit": dict(zip(search.names, r["x"])), "keys": search.varied_keys(r["x"])}
-
     summary = {
         "box": str(search.box_path),
         "box_sha256": hashlib.sha256(search.box_text.encode("utf-8")).hexdigest(),
@@ -389,8 +382,8 @@ def write_outputs(out_dir: Path, search: WorstCaseSearch, records: dict[int, dic
         "factors": list(search.names),
         "metric": search.metric,
         "counts": {s: statuses.count(s) for s in ("ok", "diverged", "failed")},
-        "start": None if start is None else described(start),
-        "worst": None if worst is None else {**described(worst), "file": WORST},
+        "start": None if start is None else describe(search, start),
+        "worst": None if worst is None else {**describe(search, worst), "file": WORST},
         "optimiser": {"name": "cma", "seed": search.seed, "sigma0": search.sigma0,
                       "sigma": None if sigma is None or not math.isfinite(sigma) else sigma},
         "wall_time_s": wall_time_s,
@@ -401,6 +394,23 @@ def write_outputs(out_dir: Path, search: WorstCaseSearch, records: dict[int, dic
     text = json.dumps(summary, indent=2, allow_nan=False, default=_plain) + "\n"
     write_atomically(out_dir / SUMMARY, lambda p: p.write_text(text))
     return summary
+
+
+def _larger(a, b):
+    """The larger of two joints' figures; None when the run has neither (a figure over
+    t >= run.settling_time of a run that ended before it)."""
+    known = [v for v in (a, b) if v is not None]
+    return max(known) if known else None
+
+
+def describe(search: WorstCaseSearch, r: dict) -> dict:
+    """An evaluation as summary.json shows it: its badness and run, ``max_abs_e`` and
+    ``ss_max_abs_e`` (the larger joint's), its point by factor and the keys it sets."""
+    s = r["summary"]
+    return {"evaluation": r["evaluation"], "badness": r["badness"], "status": r["status"], "reason": r["reason"],
+            **s, "max_abs_e": _larger(s["max_abs_e1"], s["max_abs_e2"]),
+            "ss_max_abs_e": _larger(s.get("ss_max_abs_e1"), s.get("ss_max_abs_e2")),
+            "unit": dict(zip(search.names, r["x"])), "keys": search.varied_keys(r["x"])}
 
 
 def _plain(value):

@@ -45,7 +45,7 @@ def _search_of(folder: Path):
 def write_table(folders: list[Path], into: Path) -> list[dict]:
     import pandas as pd
 
-    from controller.robustness.worst_case import worst_text
+    from controller.robustness.worst_case import describe, worst_text
 
     rows = []
     for folder in folders:
@@ -54,7 +54,7 @@ def write_table(folders: list[Path], into: Path) -> list[dict]:
         path = into / f"{stem}.toml"
         text = worst_text(search, record, into)
         written.write_file(path, lambda p, text=text: p.write_text(text, encoding="utf-8"), COMMAND, "--into")
-        worst = summary["worst"]
+        worst = describe(search, record)
         rows.append({"case": search.case, "metric": search.metric, "file": path.name,
                      "evaluations": summary["evaluations"], "seed": search.seed,
                      **{k: worst.get(k) for k in FIGURES},
