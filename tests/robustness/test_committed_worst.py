@@ -14,7 +14,7 @@ import pytest
 from controller.cosim import run_scenario
 
 WORST = Path(__file__).resolve().parents[2] / "scenarios" / "robustness" / "worst"
-ROWS = pd.read_csv(WORST / "worst_cases.csv", float_precision="round_trip").to_dict("records") if (WORST / "worst_cases.csv").exists() else []
+ROWS = pd.read_csv(WORST / "worst_cases.csv").to_dict("records") if (WORST / "worst_cases.csv").exists() else []
 
 
 def test_there_is_a_worst_case_of_every_controller_of_the_box():
