@@ -91,7 +91,7 @@ EXTRAS = {
     "check-compatibility": ("engines", ("libcosimpy", "ecospy", "fmu_manipulation_toolbox"), ()),
     "run-scenario --live": ("live", ("foxglove",), ()),
     "run-notebooks": ("notebooks", ("nbformat", "nbclient", "nbconvert"),
-                      ("ipykernel", "pandas", "matplotlib", "scipy", "dask", "distributed")),
+                      ("ipykernel", "pandas", "matplotlib", "scipy", "dask", "distributed", "SALib")),
 }
 
 
