@@ -39,7 +39,7 @@ import tomli_w
 
 REPO = Path(__file__).resolve().parents[2]
 PAGES = ["README.md", *sorted(str(p.relative_to(REPO)) for p in (REPO / "docs").glob("*.md"))]
-COMMANDS = ("run-scenario", "plot-run", "compare-runs", "run-sweep", "tune-fuzzy", "run-notebooks",
+COMMANDS = ("run-scenario", "plot-run", "compare-runs", "run-sweep", "tune-fuzzy", "run-notebooks", "analyse-study",
             "export-ssp", "build-fmu", "python", "python3", "dask", "OMSimulator", "ecos")
 TIMEOUT_S = 900
 
@@ -206,6 +206,7 @@ NOT_RUNNABLE = {
     "run-sweep SWEEP.toml [--out DIR] [--scheduler ADDRESS] [--workers N] [--fmu PATH] "
     "[--logs all|I,J,...] [--retry-failed] [--no-progress] [--version]": "a synopsis",
     "tune-fuzzy TUNE.toml [--scheduler ADDRESS] [--workers N] [--out DIR]": "a synopsis",
+    "analyse-study RESULTS_DIR [--out DIR]": "a synopsis",
     "run-notebooks [--quick] [--only NAME]... [--notebooks DIR] [--out DIR] [--timeout S]": "a synopsis",
     "plot-run RESULT_DIR... [--out FILE]": "a synopsis",
     "plot-run RESULT_DIR [--animate [--speed X] [--fps N] [--at T]] [--rerun] [--out FILE]": "a synopsis",
@@ -280,6 +281,9 @@ SHORTENED = {
     "scenarios/sweeps/fixed_gains_fig13_fine.toml": {"fixed.run.duration": 0.05, "grid": 2},
     "scenarios/sweeps/fixed_gains_fig19_fine.toml": {"fixed.run.duration": 0.05, "grid": 2},
     "scenarios/tuned/fig13_fig19.tune.toml": {"budget.evaluations": 3, "budget.batch": 2},
+    # 13 samples of 0.05 s instead of 13,312 of 1 s, every case
+    "scenarios/robustness/study.sweep.toml": {"box.n": 1, "fixed.run.duration": 0.05,
+                                              "fixed.run.settling_time": 0.025},
 }
 
 
@@ -635,6 +639,19 @@ def _check_toml(block: Block, copy: Path) -> None:
     from controller.tuning.spec import load_tuning_file
 
     data = tomllib.loads(block.text)
+    if "factors" in data:  # a box file (docs/robustness.md): beside the committed one
+        from controller.robustness.box import load_box
+
+        path = copy / "scenarios" / "robustness" / "doc.box.toml"
+        path.write_text(block.text)
+        load_box(path)
+        return
+    if "box" in data:  # a sweep of a box: every case on the samples, each validated as a scenario
+        path = copy / "scenarios" / "robustness" / "doc.sweep.toml"
+        path.write_text(block.text)
+        spec = load_sweep_file(path)
+        assert len(resolve_points(spec)) == spec.box_n * (spec.box.dimension + 2) * len(spec.box_cases)
+        return
     if "project" in data:  # a pyproject.toml table: its entry point names an object
         (entry,) = data["project"]["entry-points"]["twolink.laws"].values()
         assert re.fullmatch(r"[\w.]+:\w+", entry)
