@@ -177,16 +177,6 @@ class Box:
         return unit
 
 
-def _flatten(table: dict, prefix: str = "") -> dict[str, Any]:
-    flat = {}
-    for key, value in table.items():
-        if isinstance(value, dict):
-            flat.update(_flatten(value, f"{prefix}{key}."))
-        else:
-            flat[f"{prefix}{key}"] = value
-    return flat
-
-
 def _number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
@@ -194,6 +184,7 @@ def _number(value: Any) -> bool:
 def load_box(path: str | Path) -> Box:
     """Read and check a box file; raise BoxError (one line ``file: key: problem``)."""
     from controller.cosim.scenario import PLANT_DEFAULTS, ScenarioError, load_scenario
+    from controller.sweep.spec import flatten
 
     path = Path(path)
 
@@ -223,7 +214,7 @@ def load_box(path: str | Path) -> Box:
         base_scenario = load_scenario(base)
     except ScenarioError as err:
         fail("base", f"bad base scenario: {err}")
-    base_flat = {**{f"plant.{k}": v for k, v in PLANT_DEFAULTS.items()}, **_flatten(base_scenario.to_dict())}
+    base_flat = {**{f"plant.{k}": v for k, v in PLANT_DEFAULTS.items()}, **flatten(base_scenario.to_dict())}
 
     def known(key: Any, where: str) -> str:
         if not isinstance(key, str) or not key:
@@ -237,7 +228,7 @@ def load_box(path: str | Path) -> Box:
     for section in ("fixed", "factors", "cases"):
         if section in raw and not isinstance(raw[section], dict):
             fail(section, "must be a table")
-    fixed = _flatten(raw.get("fixed", {}))
+    fixed = flatten(raw.get("fixed", {}), "fixed", fail)
     for key in fixed:
         known(key, f"fixed.{key}")
 
@@ -304,7 +295,7 @@ def load_box(path: str | Path) -> Box:
     for name, table in raw_cases.items():
         if not isinstance(table, dict):
             fail(f"cases.{name}", "must be a table of dotted scenario keys")
-        keys = _flatten(table)
+        keys = flatten(table, f"cases.{name}", fail)
         for key in keys:
             if key in set_by:
                 fail(f"cases.{name}.{key}", f"is set by factor {set_by[key]}")

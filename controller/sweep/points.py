@@ -170,6 +170,11 @@ def resolve_points(spec: SweepSpec) -> list[Point]:
     return points
 
 
+def _cannot_coerce(problem: str):
+    # the case validated at both corners with these keys set: a value of another type is a bug
+    raise RuntimeError(f"a box sample's value: {problem}")
+
+
 def box_points(spec: SweepSpec) -> list[Point]:
     """A box sweep's points: sample 0 in every case (in the sweep's order of cases), then
     sample 1, ...; ``values`` are the case, the sample's index and the factors' values.
@@ -199,7 +204,7 @@ def box_points(spec: SweepSpec) -> list[Point]:
             if scenario[section] is templates[case][section]:
                 scenario[section] = dict(scenario[section])
             like = templates[case][section][leaf]
-            scenario[section][leaf] = coerce(value, like, lambda problem: None)
+            scenario[section][leaf] = coerce(value, like, _cannot_coerce)
         return scenario
 
     for i in {0, len(unit) - 1}:
