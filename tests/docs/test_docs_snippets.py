@@ -182,7 +182,7 @@ NOT_RUNNABLE = {
         "scheduler and worker started as separate processes)",
     "run-sweep scenarios/sweeps/fig11_gains.toml --scheduler tcp://host:8786": "needs a Dask scheduler on another host",
     "tune-fuzzy scenarios/tuned/fig13_fig19.tune.toml --scheduler tcp://host:8786": "needs a Dask scheduler on another host",
-    "run-notebooks": "the full runs of all six notebooks take far longer than the suite may; the README's "
+    "run-notebooks": "the full runs of all seven notebooks take far longer than the suite may; the README's "
                      "`run-notebooks --quick` runs here (REPLACED), and tests/analysis/test_notebooks_execute.py "
                      "executes every notebook in quick mode",
     "dask scheduler": "starts a scheduler that runs until it is stopped, on another host",
