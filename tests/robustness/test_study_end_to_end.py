@@ -30,13 +30,27 @@ def study(tmp_path_factory, fmu2_path):
     folder = tmp_path_factory.mktemp("study")
     sweep = folder / "tiny.sweep.toml"
     sweep.write_text(f'[box]\nfile = "{BOX}"\nn = {N}\nseed = 4\nmethod = "saltelli"\n'
-                     f'[fixed]\n"run.duration" = {DURATION}\n"run.settling_time" = {DURATION / 2}\n')
+                     f'[fixed]\n"run.duration" = {DURATION}\n"run.settling_time" = {DURATION / 2}\n'
+                     '[logs]\npoints = [0]\n')
     out = folder / "results"
     proc = subprocess.run([str(BIN / "run-sweep"), str(sweep), "--out", str(out), "--workers", "1",
                            "--fmu", str(fmu2_path), "--no-progress"],
                           capture_output=True, text=True, timeout=TIMEOUT)
     assert proc.returncode == 0, proc.stderr
     return out
+
+
+def test_the_same_command_again_runs_nothing_and_the_kept_logs_are_there(study, fmu2_path):
+    sweep = study.parent / "tiny.sweep.toml"
+    proc = subprocess.run([str(BIN / "run-sweep"), str(sweep), "--out", str(study), "--workers", "1",
+                           "--fmu", str(fmu2_path), "--no-progress"],
+                          capture_output=True, text=True, timeout=TIMEOUT)
+    assert proc.returncode == 0, proc.stderr
+    points = N * 13 * 5
+    assert f"{points} points, {points} done before, 0 run now" in proc.stdout
+    (kept,) = (study / "points").iterdir()
+    assert kept.name.startswith("000000-")
+    assert {p.name for p in kept.iterdir()} >= {"timeseries.csv", "run.mcap", "summary.json", "scenario.toml"}
 
 
 def test_every_case_ran_every_sample_and_the_summary_is_written_from_the_folder(study, tmp_path):
