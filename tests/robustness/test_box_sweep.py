@@ -55,7 +55,7 @@ def test_the_committed_study_has_at_least_ten_thousand_samples_in_saltellis_desi
     spec = load_sweep_file(STUDY)
     assert spec.mode == "box" and spec.box_method == "saltelli"
     assert spec.box_n * (spec.box.dimension + 2) >= 10_000
-    assert list(spec.box_cases) == list(spec.box.cases)
+    assert list(spec.box_cases) == ["robust", "adaptive", "table1", "best_fixed", "tuned"]
 
 
 BAD = [
