@@ -39,7 +39,7 @@ import tomli_w
 
 REPO = Path(__file__).resolve().parents[2]
 PAGES = ["README.md", *sorted(str(p.relative_to(REPO)) for p in (REPO / "docs").glob("*.md"))]
-COMMANDS = ("run-scenario", "plot-run", "compare-runs", "run-sweep", "tune-fuzzy", "search-worst-case", "run-notebooks",
+COMMANDS = ("run-scenario", "plot-run", "compare-runs", "run-sweep", "tune-fuzzy", "search-worst-case", "run-notebooks", "analyse-study",
             "export-ssp", "build-fmu", "python", "python3", "dask", "OMSimulator", "ecos")
 TIMEOUT_S = 900
 
@@ -182,7 +182,7 @@ NOT_RUNNABLE = {
         "scheduler and worker started as separate processes)",
     "run-sweep scenarios/sweeps/fig11_gains.toml --scheduler tcp://host:8786": "needs a Dask scheduler on another host",
     "tune-fuzzy scenarios/tuned/fig13_fig19.tune.toml --scheduler tcp://host:8786": "needs a Dask scheduler on another host",
-    "run-notebooks": "the full runs of all six notebooks take far longer than the suite may; the README's "
+    "run-notebooks": "the full runs of all seven notebooks take far longer than the suite may; the README's "
                      "`run-notebooks --quick` runs here (REPLACED), and tests/analysis/test_notebooks_execute.py "
                      "executes every notebook in quick mode",
     "dask scheduler": "starts a scheduler that runs until it is stopped, on another host",
@@ -208,6 +208,7 @@ NOT_RUNNABLE = {
     "tune-fuzzy TUNE.toml [--scheduler ADDRESS] [--workers N] [--out DIR]": "a synopsis",
     "search-worst-case BOX.toml --case NAME [--evaluations N] [--batch N] [--metric max_abs_e|ss_max_abs_e] "
     "[--seed S] [--sigma0 F] [--scheduler ADDRESS] [--workers N] [--out DIR]": "a synopsis",
+    "analyse-study RESULTS_DIR [--out DIR]": "a synopsis",
     "run-notebooks [--quick] [--only NAME]... [--notebooks DIR] [--out DIR] [--timeout S]": "a synopsis",
     "plot-run RESULT_DIR... [--out FILE]": "a synopsis",
     "plot-run RESULT_DIR [--animate [--speed X] [--fps N] [--at T]] [--rerun] [--out FILE]": "a synopsis",
@@ -236,6 +237,8 @@ NOT_RUNNABLE = {
     "docs/fmu.md: M(q) q'' + C(q, q') q' + G(q) + f(q') + d(t) = tau": "an equation",
     "docs/fmu.md: f_i = fv_i dq_i + (fc_i + (fs_i - fc_i) exp(-(dq_i / v_s)^2)) tanh(dq_i / v_t)": "an equation",
     "docs/fmu.md: d_i = d_c_i + d_a_i sin(d_w_i t) + d_b_i sin(d_v_i t) + d_ext_i": "an equation",
+    "docs/fmu.md: y_k,i = Q(x_k,i + s_i z_k,i ; r_i)            s = (q_noise_std, q_noise_std, dq_noise_std, "
+    "dq_noise_std)": "the measurement's equations",
     "docs/fmu.md: |x_ME - x_CS| <= 2 S(t) rtol (1 + max |x_i|) + e_RK4(t)": "an inequality, the error budget of "
                                                                            "tests/fmu/test_fmu_model_exchange.py",
     "docs/formats.md: description = \"...\"": "an outline of a scheduler file (`...` elides centres and rows; "
@@ -292,6 +295,9 @@ SHORTENED = {
     "scenarios/robustness/box_tuned.tune.toml": {"sample.n": 2, "budget.evaluations": 3, "budget.batch": 2},
     "scenarios/robustness/box_fixed.tune.toml": {"sample.n": 2, "budget.evaluations": 3, "budget.batch": 2},
     "scenarios/robustness/heldback.sweep.toml": {"box.n": 2, "fixed.run.duration": 0.05},
+    # 13 samples of 0.05 s instead of 13,312 of 1 s, every case
+    "scenarios/robustness/study.sweep.toml": {"box.n": 1, "fixed.run.duration": 0.05,
+                                              "fixed.run.settling_time": 0.025},
 }
 
 
@@ -647,6 +653,19 @@ def _check_toml(block: Block, copy: Path) -> None:
     from controller.tuning.spec import load_tuning_file
 
     data = tomllib.loads(block.text)
+    if "factors" in data:  # a box file (docs/robustness.md): beside the committed one
+        from controller.robustness.box import load_box
+
+        path = copy / "scenarios" / "robustness" / "doc.box.toml"
+        path.write_text(block.text)
+        load_box(path)
+        return
+    if "box" in data:  # a sweep of a box: every case on the samples, each validated as a scenario
+        path = copy / "scenarios" / "robustness" / "doc.sweep.toml"
+        path.write_text(block.text)
+        spec = load_sweep_file(path)
+        assert len(resolve_points(spec)) == spec.box_n * (spec.box.dimension + 2) * len(spec.box_cases)
+        return
     if "project" in data:  # a pyproject.toml table: its entry point names an object
         (entry,) = data["project"]["entry-points"]["twolink.laws"].values()
         assert re.fullmatch(r"[\w.]+:\w+", entry)
