@@ -84,7 +84,7 @@ def run_sweep(sweep: SweepSpec | str | Path, out_dir: str | Path | None = None, 
         spec = sweep if isinstance(sweep, SweepSpec) else load_sweep_file(sweep)
         points = resolve_points(spec)
         fmus = fmus_for(points, spec.source, fmu_path)
-        loops = _start_compiling(points, spec.source)
+        loops = _start_compiling(points, str(spec.base))  # as the tasks: relative paths are the base's
         out = Path(out_dir) if out_dir is not None else default_out_dir(spec)
         stop_if_signalled()
         if client is None and scheduler_address(scheduler):

@@ -49,3 +49,22 @@ def test_the_best_reruns_on_the_training_sample_to_its_recorded_scores(name, fmu
     assert scores == recorded["scores"]
     geometric_mean = math.exp(sum(math.log(v) for v in scores.values()) / len(scores))
     assert geometric_mean == pytest.approx(recorded["score"], rel=1e-12)
+
+
+def test_a_box_sweep_whose_first_case_names_a_scheduler_runs(tmp_path, fmu2_path):
+    # the scheduler is relative to the base scenario (scenarios/), the sweep file elsewhere: the
+    # loop compiled before the sweep starts resolves it as the tasks do
+    from controller.sweep.runner import run_sweep
+
+    base = ROBUSTNESS.parent / "fig19.toml"
+    box = tmp_path / "one.box.toml"
+    box.write_text(f'base = "{base}"\n[factors.m2]\nkey = "plant.m2"\nlow = 5.0\nhigh = 15.0\n'
+                   '[cases.box_tuned]\n"controller.law" = "fuzzy"\n'
+                   '"controller.scheduler" = "robustness/box_tuned.scheduler.toml"\n')
+    sweep = tmp_path / "one.sweep.toml"
+    sweep.write_text(f'[box]\nfile = "{box}"\nn = 2\nseed = 1\n[fixed]\n"run.duration" = 0.05\n')
+    outcome = run_sweep(sweep, tmp_path / "out", workers=1, fmu_path=fmu2_path, progress=False)
+    import pandas as pd
+
+    table = pd.read_parquet(tmp_path / "out" / "sweep.parquet")
+    assert list(table["status"]) == ["ok", "ok"], outcome
