@@ -29,7 +29,9 @@ DURATION = 0.1   # s, the transient's start only, so that the test stays short
 def study(tmp_path_factory, fmu2_path):
     folder = tmp_path_factory.mktemp("study")
     sweep = folder / "tiny.sweep.toml"
+    # the study's five cases, pinned as study.sweep.toml pins them (the box has more)
     sweep.write_text(f'[box]\nfile = "{BOX}"\nn = {N}\nseed = 4\nmethod = "saltelli"\n'
+                     'cases = ["robust", "adaptive", "table1", "best_fixed", "tuned"]\n'
                      f'[fixed]\n"run.duration" = {DURATION}\n"run.settling_time" = {DURATION / 2}\n'
                      '[logs]\npoints = [0]\n')
     out = folder / "results"
