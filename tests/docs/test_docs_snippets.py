@@ -295,6 +295,9 @@ SHORTENED = {
     "scenarios/robustness/box_tuned.tune.toml": {"sample.n": 2, "budget.evaluations": 3, "budget.batch": 2},
     "scenarios/robustness/box_fixed.tune.toml": {"sample.n": 2, "budget.evaluations": 3, "budget.batch": 2},
     "scenarios/robustness/heldback.sweep.toml": {"box.n": 2, "fixed.run.duration": 0.05},
+    # 13 samples of 0.05 s instead of 13,312 of 0.8 s, the three cases
+    "scenarios/robustness/heldback_study.sweep.toml": {"box.n": 1, "fixed.run.duration": 0.05,
+                                                       "fixed.run.settling_time": 0.025},
     # 13 samples of 0.05 s instead of 13,312 of 1 s, every case
     "scenarios/robustness/study.sweep.toml": {"box.n": 1, "fixed.run.duration": 0.05,
                                               "fixed.run.settling_time": 0.025},
