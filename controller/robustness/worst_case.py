@@ -324,8 +324,8 @@ def worst_text(search: WorstCaseSearch, record: dict, folder: Path) -> str:
                                f"search-worst-case (evaluation {record['evaluation']}, {record['status']}"
                                + (f", max |e| {figure:.6g} rad)" if record["status"] == "ok" else
                                   f" at t = {record['summary']['t_end']:.6g} s)"))
-    head = [f"# {COMMAND} {search.box_path} --case {search.case} (metric {search.metric}, seed {search.seed}): "
-            f"evaluation {record['evaluation']}, badness {record['badness']:.6g}",
+    head = [(f"# {COMMAND} {search.box_path} --case {search.case} (metric {search.metric}, seed {search.seed}): "
+             f"evaluation {record['evaluation']}, badness {record['badness']:.6g}"),
             "# the box's point, each factor in [0, 1]:"]
     head += [f"#   {name} = {u!r}" for name, u in zip(search.names, record["x"])]
     return "\n".join(head) + "\n" + tomli_w.dumps(scenario)

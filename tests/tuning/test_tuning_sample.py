@@ -110,8 +110,8 @@ BAD = [
      "not used by law 'fuzzy'"),
     (SAMPLE.replace("table1", "best_fixed") + BUDGET + '[vary.keys]\n"controller.alpha" = [-5.0, 1.0]',
      "vary.keys.controller.alpha", "best_fixed-0"),
-    ("[vary]\nconsequents = [\"alpha\"]" + BUDGET, "scenarios", "required key is missing (give [[scenarios]], "
-                                                               "a [sample]"),
+    ("[vary]\nconsequents = [\"alpha\"]" + BUDGET, "scenarios",
+     "required key is missing (give [[scenarios]], a [sample]"),
 ]
 
 
