@@ -85,11 +85,14 @@ EXTRAS = {
     "plot-run --rerun": ("viewing", ("rerun",), ()),
     "compare-runs": ("plots", ("pandas",), ()),
     "run-sweep": ("sweep", ("pandas", "dask", "distributed"), ()),
+    "run-sweep [box]": ("study", ("scipy", "SALib"), ()),
+    "analyse-study": ("study", ("pandas", "scipy", "SALib"), ()),
     "tune-fuzzy": ("tuning", ("pandas", "dask", "distributed", "cma"), ()),
+    "search-worst-case": ("tuning", ("pandas", "dask", "distributed", "cma"), ()),
     "check-compatibility": ("engines", ("libcosimpy", "ecospy", "fmu_manipulation_toolbox"), ()),
     "run-scenario --live": ("live", ("foxglove",), ()),
     "run-notebooks": ("notebooks", ("nbformat", "nbclient", "nbconvert"),
-                      ("ipykernel", "pandas", "matplotlib", "scipy", "dask", "distributed")),
+                      ("ipykernel", "pandas", "matplotlib", "scipy", "dask", "distributed", "SALib")),
 }
 
 

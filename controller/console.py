@@ -84,6 +84,10 @@ def tune_fuzzy() -> None:
     _run("controller.tuning.cli:main")
 
 
+def search_worst_case() -> None:
+    _run("controller.robustness.search_cli:main")
+
+
 def run_notebooks() -> None:
     _run("controller.analysis.notebooks:main")
 
@@ -94,3 +98,7 @@ def plot_run() -> None:
 
 def compare_runs() -> None:
     _run("controller.viewing.cli:compare_main")
+
+
+def analyse_study() -> None:
+    _run("controller.robustness.cli:main")

@@ -39,7 +39,7 @@ import tomli_w
 
 REPO = Path(__file__).resolve().parents[2]
 PAGES = ["README.md", *sorted(str(p.relative_to(REPO)) for p in (REPO / "docs").glob("*.md"))]
-COMMANDS = ("run-scenario", "plot-run", "compare-runs", "run-sweep", "tune-fuzzy", "run-notebooks",
+COMMANDS = ("run-scenario", "plot-run", "compare-runs", "run-sweep", "tune-fuzzy", "search-worst-case", "run-notebooks", "analyse-study",
             "export-ssp", "build-fmu", "python", "python3", "dask", "OMSimulator", "ecos")
 TIMEOUT_S = 900
 
@@ -182,7 +182,7 @@ NOT_RUNNABLE = {
         "scheduler and worker started as separate processes)",
     "run-sweep scenarios/sweeps/fig11_gains.toml --scheduler tcp://host:8786": "needs a Dask scheduler on another host",
     "tune-fuzzy scenarios/tuned/fig13_fig19.tune.toml --scheduler tcp://host:8786": "needs a Dask scheduler on another host",
-    "run-notebooks": "the full runs of all six notebooks take far longer than the suite may; the README's "
+    "run-notebooks": "the full runs of all seven notebooks take far longer than the suite may; the README's "
                      "`run-notebooks --quick` runs here (REPLACED), and tests/analysis/test_notebooks_execute.py "
                      "executes every notebook in quick mode",
     "dask scheduler": "starts a scheduler that runs until it is stopped, on another host",
@@ -206,6 +206,9 @@ NOT_RUNNABLE = {
     "run-sweep SWEEP.toml [--out DIR] [--scheduler ADDRESS] [--workers N] [--fmu PATH] "
     "[--logs all|I,J,...] [--retry-failed] [--no-progress] [--version]": "a synopsis",
     "tune-fuzzy TUNE.toml [--scheduler ADDRESS] [--workers N] [--out DIR]": "a synopsis",
+    "search-worst-case BOX.toml --case NAME [--evaluations N] [--batch N] [--metric max_abs_e|ss_max_abs_e] "
+    "[--seed S] [--sigma0 F] [--scheduler ADDRESS] [--workers N] [--out DIR]": "a synopsis",
+    "analyse-study RESULTS_DIR [--out DIR]": "a synopsis",
     "run-notebooks [--quick] [--only NAME]... [--notebooks DIR] [--out DIR] [--timeout S]": "a synopsis",
     "plot-run RESULT_DIR... [--out FILE]": "a synopsis",
     "plot-run RESULT_DIR [--animate [--speed X] [--fps N] [--at T]] [--rerun] [--out FILE]": "a synopsis",
@@ -251,6 +254,10 @@ NOT_RUNNABLE = {
     "README.md: pip install '.[plots]'      # plot-run, compare-runs (pandas, matplotlib)":
         "installs packages; tests/console/test_extras.py checks that each command names its extra and "
         "that all names every one",
+    "docs/robustness-search.md: for case in robust adaptive table1 best_fixed tuned box_tuned box_fixed; do":
+        "the fourteen searches of the table, about 20 minutes on 2 workers; docs/commands.md's search-worst-case "
+        "runs here shortened (REPLACED), tests/robustness/test_worst_case.py checks a search against a grid and "
+        "tests/robustness/test_committed_worst.py reruns every file this loop's table holds",
     "docs/sweeps-cli.md: results/smoke: 4 points, 4 done before, 0 run now (0 ok, 0 diverged, 0 failed)":
         "example output of reruns with failed points; tests/sweep/test_sweep_runs.py checks these lines",
 }
@@ -268,6 +275,9 @@ REPLACED = {
          "./ecos simulate --path results/ssp/fig19.ssp --parameterSet fig19 --stopTime 0.2 --stepSize 1e-4",
          "`ecos` is the binary in ecospy's wheel, which ships it without the execute bit and puts it on no "
          "PATH (docs/ssp.md says so); 0.2 s of the 10"),
+    "search-worst-case scenarios/robustness/box.toml --case table1 --evaluations 401 --workers 2":
+        ("search-worst-case scenarios/robustness/box.toml --case table1 --evaluations 9 --batch 4 --workers 2",
+         "9 of the 401 evaluations: the search and its files are the same"),
     "run-notebooks --quick":
         ("run-notebooks --quick --only gain_sweep",
          "one notebook (its quick form took 33 s on a shared machine) instead of six (6 min 52 s); where "
@@ -282,6 +292,15 @@ SHORTENED = {
     "scenarios/sweeps/fixed_gains_fig13_fine.toml": {"fixed.run.duration": 0.05, "grid": 2},
     "scenarios/sweeps/fixed_gains_fig19_fine.toml": {"fixed.run.duration": 0.05, "grid": 2},
     "scenarios/tuned/fig13_fig19.tune.toml": {"budget.evaluations": 3, "budget.batch": 2},
+    "scenarios/robustness/box_tuned.tune.toml": {"sample.n": 2, "budget.evaluations": 3, "budget.batch": 2},
+    "scenarios/robustness/box_fixed.tune.toml": {"sample.n": 2, "budget.evaluations": 3, "budget.batch": 2},
+    "scenarios/robustness/heldback.sweep.toml": {"box.n": 2, "fixed.run.duration": 0.05},
+    # 13 samples of 0.05 s instead of 13,312 of 0.8 s, the three cases
+    "scenarios/robustness/heldback_study.sweep.toml": {"box.n": 1, "fixed.run.duration": 0.05,
+                                                       "fixed.run.settling_time": 0.025},
+    # 13 samples of 0.05 s instead of 13,312 of 1 s, every case
+    "scenarios/robustness/study.sweep.toml": {"box.n": 1, "fixed.run.duration": 0.05,
+                                              "fixed.run.settling_time": 0.025},
 }
 
 
@@ -637,6 +656,19 @@ def _check_toml(block: Block, copy: Path) -> None:
     from controller.tuning.spec import load_tuning_file
 
     data = tomllib.loads(block.text)
+    if "factors" in data:  # a box file (docs/robustness.md): beside the committed one
+        from controller.robustness.box import load_box
+
+        path = copy / "scenarios" / "robustness" / "doc.box.toml"
+        path.write_text(block.text)
+        load_box(path)
+        return
+    if "box" in data:  # a sweep of a box: every case on the samples, each validated as a scenario
+        path = copy / "scenarios" / "robustness" / "doc.sweep.toml"
+        path.write_text(block.text)
+        spec = load_sweep_file(path)
+        assert len(resolve_points(spec)) == spec.box_n * (spec.box.dimension + 2) * len(spec.box_cases)
+        return
     if "project" in data:  # a pyproject.toml table: its entry point names an object
         (entry,) = data["project"]["entry-points"]["twolink.laws"].values()
         assert re.fullmatch(r"[\w.]+:\w+", entry)
@@ -646,8 +678,8 @@ def _check_toml(block: Block, copy: Path) -> None:
         path.write_text(block.text)
         assert len(resolve_points(load_sweep_file(path))) == 42   # 2 x 21, each validated as a scenario
         return
-    if "scenarios" in data:
-        path = copy / "scenarios" / "tuned" / "doc.tune.toml"
+    if "scenarios" in data or "sample" in data:  # a tuning file (a sample's box beside the study's)
+        path = copy / "scenarios" / ("robustness" if "sample" in data else "tuned") / "doc.tune.toml"
         path.write_text(block.text)
         load_tuning_file(path)
         return
