@@ -52,15 +52,21 @@ def sha256(path: Path) -> str:
     return digest.hexdigest()
 
 
+# What an FMU holds that running it does not need: its C sources, documentation and the
+# references of docs/fmu.md (most of our plant's bytes; 0.8 ms to unzip the rest, 6 ms all).
+_NOT_RUN = ("sources/", "documentation/", "extra/")
+
+
 def _unzip(path: Path) -> str:
-    """FMPy's extract of the FMU, into a temporary folder named after this process. close()
-    removes it; a process killed hard (SIGKILL, a Dask worker lost) cannot, so the folders of
-    processes that no longer exist are removed here first."""
+    """FMPy's extract of what the FMU needs to run, into a temporary folder named after this
+    process. close() removes it; a process killed hard (SIGKILL, a Dask worker lost) cannot,
+    so the folders of processes that no longer exist are removed here first."""
     for folder in Path(tempfile.gettempdir()).glob(f"{_UNZIP_PREFIX}*-*"):
         pid = folder.name[len(_UNZIP_PREFIX):].split("-")[0]
         if pid.isdigit() and not _alive(int(pid)):
             shutil.rmtree(folder, ignore_errors=True)
-    return extract(str(path), unzipdir=tempfile.mkdtemp(prefix=f"{_UNZIP_PREFIX}{os.getpid()}-"))
+    return extract(str(path), unzipdir=tempfile.mkdtemp(prefix=f"{_UNZIP_PREFIX}{os.getpid()}-"),
+                   include=lambda name: not name.startswith(_NOT_RUN))
 
 
 def _model_description(path: Path):
