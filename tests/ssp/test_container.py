@@ -28,12 +28,21 @@ def _container(scenario, fmi, plant_fmus, controller_fmus, folder):
     return export_container(scenario, folder, plant_fmus[fmi], controller_fmus[fmi])
 
 
-@pytest.mark.parametrize("fmi", [2, 3])
-def test_the_container_steps_our_master_s_order_bit_for_bit(fmi, plant_fmus, controller_fmus, tmp_path):
+# What a real loop has (tests/ssp/engine_runs.py's REALISM, as scenario keys)
+MEASURING = {f"plant.{k}": v for k, v in (("q_noise_std", 1e-4), ("dq_noise_std", 1e-3), ("q_resolution", 1e-5),
+                                          ("dq_resolution", 1e-4), ("measurement_delay", 2), ("noise_seed", 11),
+                                          ("tau_max1", 150.0), ("tau_max2", 40.0))}
+
+
+@pytest.mark.parametrize("fmi, plant", [(2, {}), (3, {}), (2, MEASURING), (3, MEASURING)],
+                         ids=["fmi2", "fmi3", "fmi2-measuring", "fmi3-measuring"])
+def test_the_container_steps_our_master_s_order_bit_for_bit(fmi, plant, plant_fmus, controller_fmus, tmp_path):
     """Every internal step logged: the plant's outputs are our rows exactly, the law's outputs
-    our row k at the container's row k + 1 (the response to the last internal step's q)."""
+    our row k at the container's row k + 1 (the response to the last internal step's q). With a
+    measuring, saturated plant too; its controller's e1, e2 are then of what it measured, where our
+    CSV's are the true errors, so those two are left out."""
     scenario = override(load_scenario(SCENARIOS / "fig19.toml"),
-                        {"run.fmi": fmi, "run.duration": 0.2, "run.log_every": 1})
+                        {"run.fmi": fmi, "run.duration": 0.2, "run.log_every": 1, **plant})
     fmu = _container(scenario, fmi, plant_fmus, controller_fmus, tmp_path / "out")
     assert read_model_description(str(fmu)).fmiVersion.startswith(str(fmi))
     h = scenario.run.period
@@ -46,6 +55,8 @@ def test_the_container_steps_our_master_s_order_bit_for_bit(fmi, plant_fmus, con
     for name in PLANT_OUT:
         np.testing.assert_array_equal(theirs[name][:n], ours[name].to_numpy(), err_msg=name)
     for name in LAW_OUT:
+        if plant and name in ("e1", "e2"):
+            continue
         np.testing.assert_array_equal(theirs[name][1:], ours[name].to_numpy(), err_msg=name)
 
 
