@@ -197,7 +197,7 @@ def search_worst_case(search: WorstCaseSearch, out_dir: str | Path | None = None
     from controller.sweep.stopping import StopOnSignals, stop_if_signalled
     from controller.tuning.evaluation import Evaluator, fmus_of
     from controller.tuning.journal import Journal
-    from controller.tuning.optimiser import CmaOptimiser
+    from controller.tuning.optimiser import CmaOptimiser, run_batches
     from controller.tuning.progress import TuneProgress
 
     began = time.monotonic()
@@ -268,24 +268,9 @@ def search_worst_case(search: WorstCaseSearch, out_dir: str | Path | None = None
             try:
                 if 0 not in journal.records:
                     run([(0, 0, np.full(dim, 0.5).tolist(), search.template)])
-                for b in range(1, batches + 1):
-                    xs = optimiser.ask()
-                    numbers = range(1 + (b - 1) * batch, 1 + b * batch)
-                    todo = []
-                    for n, x in zip(numbers, xs):
-                        x = np.clip(x, 0.0, 1.0).tolist()  # cma's bounds keep it inside already
-                        record = journal.records.get(n)
-                        if record is None:
-                            todo.append((n, b, x, search.scenario(x)))
-                        elif record["x"] != x:
-                            raise InputError(journal.path, f"evaluation {n}",
-                                             "the optimiser does not replay this journal (another version "
-                                             "of cma or NumPy?): give another --out")
-                    if todo:
-                        run(todo)
-                    optimiser.tell(xs, [journal.records[n]["total"] for n in numbers])
-                    if todo:
-                        bar.batch_done(b, batches, state["worst"])
+                run_batches(optimiser, journal, batches, lambda x, n: search.scenario(x), run,
+                            lambda b: bar.batch_done(b, batches, state["worst"]),
+                            point=lambda x: np.clip(x, 0.0, 1.0).tolist())  # cma's bounds keep it inside already
             except KeyboardInterrupt as stopped:
                 outcome.interrupted = True
                 outcome.signum = getattr(stopped, "signum", None)

@@ -12,8 +12,11 @@ from __future__ import annotations
 import math
 import warnings
 from contextlib import contextmanager
+from typing import Callable
 
 import numpy as np
+
+from controller.errors import InputError
 
 
 class CmaOptimiser:
@@ -76,3 +79,31 @@ def make_optimiser(file, x0, parametrisation) -> CmaOptimiser:
     opt = file.optimiser
     return CmaOptimiser(x0, parametrisation.lower, parametrisation.upper, parametrisation.integer,
                         opt.sigma0, opt.seed, file.budget.batch)
+
+
+def run_batches(optimiser: CmaOptimiser, journal, batches: int, candidate: Callable, run: Callable,
+                batch_done: Callable[[int], None], point: Callable = lambda x: x.tolist()) -> None:
+    """Batches 1 .. `batches` of the ask/tell loop, after evaluation 0: each evaluation the journal
+    (``journal.records``, by number) holds is checked to be the one asked and not run again; the
+    others of the batch are `run` together as (number, batch, x, candidate(x, number)), x =
+    point(the optimiser's vector); then the batch's journaled totals are told, and
+    `batch_done(batch)` is called if any ran."""
+    batch = optimiser.batch
+    for b in range(1, batches + 1):
+        xs = optimiser.ask()
+        numbers = range(1 + (b - 1) * batch, 1 + b * batch)
+        todo = []
+        for n, x in zip(numbers, xs):
+            x = point(x)
+            record = journal.records.get(n)
+            if record is None:
+                todo.append((n, b, x, candidate(x, n)))
+            elif record["x"] != x:
+                raise InputError(journal.path, f"evaluation {n}",
+                                 "the optimiser does not replay this journal (another version "
+                                 "of cma or NumPy?): give another --out")
+        if todo:
+            run(todo)
+        optimiser.tell(xs, [journal.records[n]["total"] for n in numbers])
+        if todo:
+            batch_done(b)

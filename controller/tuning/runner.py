@@ -21,7 +21,7 @@ from controller.errors import InputError
 from controller.sweep.stopping import StopOnSignals, stop_if_signalled
 from controller.tuning.journal import Journal
 from controller.tuning.objective import combine, scenario_score
-from controller.tuning.optimiser import make_optimiser
+from controller.tuning.optimiser import make_optimiser, run_batches
 from controller.tuning.outputs import History, best_record, write_best, write_outputs
 from controller.tuning.parametrisation import Parametrisation
 from controller.tuning.progress import TuneProgress
@@ -158,24 +158,8 @@ def tune(tuning: TuningSpec | str | Path, out_dir: str | Path | None = None, *,
             try:
                 if 0 not in journal.records:
                     run([(0, 0, par.vector(start).tolist(), Candidate(start if tuned else None))])
-                for b in range(1, batches + 1):
-                    xs = optimiser.ask()
-                    numbers = range(1 + (b - 1) * batch, 1 + b * batch)
-                    todo = []
-                    for n, x in zip(numbers, xs):
-                        x = x.tolist()
-                        record = journal.records.get(n)
-                        if record is None:
-                            todo.append((n, b, x, candidate(x, n)))
-                        elif record["x"] != x:
-                            raise InputError(journal.path, f"evaluation {n}",
-                                             "the optimiser does not replay this journal (another version "
-                                             "of cma or NumPy?): give another --out")
-                    if todo:
-                        run(todo)
-                    optimiser.tell(xs, [journal.records[n]["total"] for n in numbers])
-                    if todo:
-                        bar.batch_done(b, batches, state["best"])
+                run_batches(optimiser, journal, batches, candidate, run,
+                            lambda b: bar.batch_done(b, batches, state["best"]))
             except KeyboardInterrupt as stopped:
                 outcome.interrupted = True
                 outcome.signum = getattr(stopped, "signum", None)
