@@ -209,7 +209,7 @@ def load_box(path: str | Path) -> Box:
         fail("description", "must be a string")
     if not isinstance(raw.get("base"), str) or not raw["base"]:
         fail("base", "missing: the path of the base scenario file, relative to the box file")
-    base = Path(raw["base"]) if Path(raw["base"]).is_absolute() else path.parent / raw["base"]
+    base = path.parent / raw["base"]  # an absolute base stays itself
     try:
         base_scenario = load_scenario(base)
     except ScenarioError as err:

@@ -325,7 +325,7 @@ def _parse_box(table: Any, source: Path, fail) -> dict[str, Any]:
             fail(f"box.{key}", unknown_among(f"box.{key}", BOX_KEYS))
     if not isinstance(table.get("file"), str) or not table["file"]:
         fail("box.file", "missing: the path of the box file, relative to the sweep file")
-    path = Path(table["file"]) if Path(table["file"]).is_absolute() else source.parent / table["file"]
+    path = source.parent / table["file"]  # an absolute file stays itself
     try:
         box = load_box(path)
     except BoxError as err:
