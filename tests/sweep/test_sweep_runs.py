@@ -283,7 +283,10 @@ def test_worker_killed_during_a_task_has_the_task_retried_elsewhere(tmp_path, fm
 
     from controller.sweep.runner import run_sweep
 
-    sweep = alpha_sweep(4, 6.0)  # 4 points for 2 workers: a task each (controller.sweep.grouping)
+    # 4 points for 2 workers: a task each (controller.sweep.grouping); 600 s of Fig. 11 is about 2 s of a
+    # compiled run, so the kill 0.2 s after the task is seen running lands inside it (6 s, 0.03 s of
+    # wall time, was often over before the kill, and the victim itself recorded it)
+    sweep = alpha_sweep(4, 600.0)
     out = tmp_path / "out"
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
                       local_directory=str(tmp_path / "dask")) as cluster, \
